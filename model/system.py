@@ -338,7 +338,7 @@ class LonglineSystem(FluidEnvironment):
         return self.asm.component_name(i)
 
     def linear_layout(self) -> dict | None:
-        """Block-tree structure of df/dx for ``model.solvers.sdirk.BlockTreeLU``: the main-line
+        """Block-tree structure of df/dx for ``model.solvers.blocktree.BlockTreeLU``: the main-line
         nodes form a chain (core, position and velocity of each node, coupled to the next node
         only), every rigid body, point-mass body and Coulomb block is a leaf coupled to one node."""
         asm = self.asm

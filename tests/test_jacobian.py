@@ -22,7 +22,7 @@ from scipy.sparse.linalg import splu
 
 from model.scene import load_scene, scene_from_dict
 from model.solvers.jacobian import ColoredJacobian
-from model.solvers.sdirk import BlockTreeLU
+from model.solvers.blocktree import BlockTreeLU
 from model.solvers.static import StaticSolver
 from model.system import LonglineSystem
 

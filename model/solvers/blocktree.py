@@ -1,0 +1,145 @@
+"""Direct solver for ``I - a J`` of a chain with leaves (a longline's Jacobian), vectorised.
+
+Used by the implicit solvers (:mod:`model.solvers.sdirk`, :mod:`model.solvers.rosenbrock`) when
+the problem describes its Jacobian with a ``linear_layout``; anything outside the layout raises
+:class:`NotStructured` and the caller falls back to SuperLU.
+"""
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.linalg.lapack import dgbtrf, dgbtrs
+
+
+class NotStructured(Exception):
+    """The matrix has an entry outside the block-tree layout (fall back to SuperLU)."""
+
+
+class BlockTreeLU:
+    """Direct solver for ``I - a J`` on a chain of core blocks with leaf blocks hanging off it.
+
+    Layout (from the problem's ``linear_layout``): ``core`` (Nc, dc) state indices of the chain
+    components in chain order (a main line's nodes: position and velocity), coupled only to
+    chain neighbours within ``core_bandwidth`` components; ``leaves``: groups of components
+    (rigid bodies, point masses, block sliders), each coupled only to itself and to one
+    ``parent`` core component. Eliminating the leaves (batched dense inverses) leaves the
+    Schur complement on the chain, which is banded (bandwidth ``(bw + 1) dc - 1``) and is
+    factored by LAPACK ``dgbtrf``. No fill beyond the band, and every operation is vectorised
+    over the leaves: on the Cascapedia line (3356 states) a factorization costs ~1 ms and a
+    solve ~0.1 ms instead of SuperLU's ~10 ms and ~1 ms.
+    """
+
+    def __init__(self, layout: dict, n: int) -> None:
+        core = np.asarray(layout["core"], dtype=np.int64)
+        self.n = n
+        self.Nc, self.dc = core.shape
+        self.core = core.ravel()
+        self.nc = self.core.size
+        bw = int(layout.get("core_bandwidth", 1))
+        self.kl = self.ku = (bw + 1) * self.dc - 1
+        kind = -np.ones(n, np.int64)
+        elem = np.zeros(n, np.int64)
+        loc = np.zeros(n, np.int64)
+        kind[self.core] = 0
+        elem[self.core] = np.repeat(np.arange(self.Nc), self.dc)
+        loc[self.core] = np.tile(np.arange(self.dc), self.Nc)
+        self.groups = []
+        for g, (idx, parent) in enumerate(layout["leaves"]):
+            idx = np.asarray(idx, dtype=np.int64)
+            if idx.size == 0:
+                continue
+            G, dl = idx.shape
+            if np.any(kind[idx.ravel()] >= 0):
+                raise NotStructured("a state belongs to two components")
+            kind[idx.ravel()] = len(self.groups) + 1
+            elem[idx.ravel()] = np.repeat(np.arange(G), dl)
+            loc[idx.ravel()] = np.tile(np.arange(dl), G)
+            self.groups.append((idx, np.asarray(parent, dtype=np.int64)))
+        if np.any(kind < 0):
+            raise NotStructured("states outside the layout")
+        self._kind, self._elem, self._loc = kind, elem, loc
+        self._cpos = elem * self.dc + loc          # position in the core vector (core states)
+        # Schur contributions land on the parents' diagonal blocks of the band
+        r, s = np.meshgrid(np.arange(self.dc), np.arange(self.dc), indexing="ij")
+        self._diag_rows = (self.kl + self.ku + r - s)
+        self._diag_cols = s
+        self.J_band = None
+
+    # ---- J -> blocks (once per Jacobian) -------------------------------------------------
+    def set_jacobian(self, J) -> None:
+        coo = sp.coo_matrix(J)
+        r, c, v = coo.row.astype(np.int64), coo.col.astype(np.int64), coo.data
+        kr, kc = self._kind[r], self._kind[c]
+        er, ec, lr, lc = self._elem[r], self._elem[c], self._loc[r], self._loc[c]
+        used = np.zeros(len(v), bool)
+        kl, ku, nc = self.kl, self.ku, self.nc
+        m = (kr == 0) & (kc == 0)
+        ci, cj = self._cpos[r[m]], self._cpos[c[m]]
+        if np.any(np.abs(ci - cj) > kl):
+            raise NotStructured("core coupling beyond the band")
+        band = np.zeros((kl + ku + 1, nc))
+        np.add.at(band, (ku + ci - cj, cj), v[m])
+        used |= m
+        self.J_band = band
+        self.J_leaf = []
+        for g, (idx, parent) in enumerate(self.groups):
+            G, dl = idx.shape
+            gk = g + 1
+            LL = np.zeros((G, dl, dl)); LC = np.zeros((G, dl, self.dc)); CL = np.zeros((G, self.dc, dl))
+            m = (kr == gk) & (kc == gk)
+            if np.any(er[m] != ec[m]):
+                raise NotStructured("leaf-leaf coupling")
+            np.add.at(LL, (er[m], lr[m], lc[m]), v[m]); used |= m
+            m = (kr == gk) & (kc == 0)
+            if np.any(parent[er[m]] != ec[m]):
+                raise NotStructured("leaf coupled to a core component other than its parent")
+            np.add.at(LC, (er[m], lr[m], lc[m]), v[m]); used |= m
+            m = (kr == 0) & (kc == gk)
+            if np.any(parent[ec[m]] != er[m]):
+                raise NotStructured("core component coupled to a leaf not its child")
+            np.add.at(CL, (ec[m], lr[m], lc[m]), v[m]); used |= m
+            self.J_leaf.append((LL, LC, CL))
+        if not used.all():
+            raise NotStructured("coupling between leaves")
+
+    # ---- factor I - a J ------------------------------------------------------------------
+    def factor(self, a: float) -> "BlockTreeLU":
+        kl, ku, nc, dc = self.kl, self.ku, self.nc, self.dc
+        ab = np.zeros((2 * kl + ku + 1, nc))
+        ab[kl:] = -a * self.J_band
+        ab[kl + ku] += 1.0
+        self._leaf = []
+        for (idx, parent), (LL, LC, CL) in zip(self.groups, self.J_leaf):
+            G, dl = idx.shape
+            M = -a * LL
+            M[:, np.arange(dl), np.arange(dl)] += 1.0
+            Linv = np.linalg.inv(M)
+            MCL = -a * CL
+            W = Linv @ (-a * LC)                         # (G, dl, dc)
+            S = MCL @ W                                  # (G, dc, dc) onto the parent's block
+            flat = (self._diag_rows[None] * nc + parent[:, None, None] * dc
+                    + self._diag_cols[None]).ravel()
+            ab.ravel()[:] -= np.bincount(flat, S.ravel(), ab.size)
+            self._leaf.append((idx, parent, Linv, MCL, W))
+        lu, piv, info = dgbtrf(ab, kl, ku)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"singular banded Schur complement (info {info})")
+        self._ab, self._piv = lu, piv
+        return self
+
+    def solve(self, rhs: np.ndarray) -> np.ndarray:
+        rC = rhs[self.core].copy()
+        ys = []
+        for idx, parent, Linv, MCL, W in self._leaf:
+            y = (Linv @ rhs[idx][:, :, None])[:, :, 0]
+            t = (MCL @ y[:, :, None])[:, :, 0]
+            rC -= np.bincount((parent[:, None] * self.dc + np.arange(self.dc)).ravel(),
+                              t.ravel(), self.nc)
+            ys.append(y)
+        xC, info = dgbtrs(self._ab, self.kl, self.ku, rC, self._piv)
+        out = np.empty(self.n)
+        out[self.core] = xC
+        XC = xC.reshape(self.Nc, self.dc)
+        for (idx, parent, Linv, MCL, W), y in zip(self._leaf, ys):
+            out[idx] = y - (W @ XC[parent][:, :, None])[:, :, 0]
+        return out
