@@ -12,6 +12,13 @@ Exact for springs, damping, seabed contact, drag of the line and of the bodies i
 current, gravity and the bodies' rotating mass matrix. Neglected (they only slow Newton's
 convergence, never change the solution): spatial gradients of the wave kinematics and of a
 sheared current, the fluid-inertia term's rotation, and the Coulomb blocks' sliding law.
+
+Assembly: the force terms are batches of small dense blocks between components (node: 3
+reduced DOFs, body: 6) collected in :class:`Blocks`. The index arrays that sum them into one
+6x6 block per coupled component pair and scatter those into the result (:class:`Pattern`) are
+built once per pattern and reused while it holds: contacts only change values, the pattern
+changes when blocks slip. The mass matrix and the quaternion map act on the summed blocks as
+batched 3x3 / 3x4 products, not as sparse-matrix products.
 """
 from __future__ import annotations
 
@@ -22,200 +29,382 @@ from model.forces.drag import cylinder_drag_jacobian
 from model.forces.springs import axial_springs_jacobian
 from model.rigid import skew
 
+K_, C_ = 0, 1            # block kinds: dQ/dq (stiffness) and dQ/du (damping)
+_MAX_PATTERNS = 8        # slip states seen in one run are few; bound the cache anyway
+
+
+def _linear_map(rows: list[list[str]], names: str) -> np.ndarray:
+    """Constant (k, r*c) tensor of a matrix whose entries are +-0.5/1 times one of ``names``
+    (or 0), so that the batched matrix is one product ``v @ T`` (exact: +-1 and 0 weights)."""
+    T = np.zeros((len(names), len(rows) * len(rows[0])))
+    for e, name in enumerate(sum(rows, [])):
+        if name != "0":
+            T[names.index(name.lstrip("-")), e] = -1.0 if name.startswith("-") else 1.0
+    return T
+
+
+# dtheta = Xi dq (body-frame rotation increment of a quaternion increment), Xi = 2 [..]
+_XI = _linear_map([["-x", "w", "z", "-y"], ["-y", "-z", "w", "x"], ["-z", "y", "-x", "w"]], "wxyz")
+# qdot = 1/2 q ⊗ (0, w): d/dq = 1/2 Om(w), d/dw = 1/2 Qm(q)
+_OM = _linear_map([["0", "-p", "-r", "-s"], ["p", "0", "s", "-r"], ["r", "-s", "0", "p"], ["s", "r", "-p", "0"]], "prs")
+_QM = _linear_map([["-x", "-y", "-z"], ["w", "-z", "y"], ["z", "w", "-x"], ["-y", "x", "w"]], "wxyz")
+
 
 def _xi(q: np.ndarray) -> np.ndarray:
     """(B,3,4): dtheta = Xi dq, body-frame rotation increment of a quaternion increment."""
-    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    X = np.empty((q.shape[0], 3, 4))
-    X[:, 0] = np.stack([-x, w, z, -y], 1)
-    X[:, 1] = np.stack([-y, -z, w, x], 1)
-    X[:, 2] = np.stack([-z, y, -x, w], 1)
-    return 2.0 * X
+    return (2.0 * q @ _XI).reshape(-1, 3, 4)
 
 
 def _qrate_jac(q: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """d(qdot)/dq (B,4,4) and d(qdot)/domega (B,4,3) for qdot = 1/2 q ⊗ (0, w)."""
-    p, r, s = w[:, 0], w[:, 1], w[:, 2]
-    z = np.zeros_like(p)
-    Om = 0.5 * np.stack([np.stack([z, -p, -r, -s], 1), np.stack([p, z, s, -r], 1),
-                         np.stack([r, -s, z, p], 1), np.stack([s, r, -p, z], 1)], 1)
-    qw, qx, qy, qz = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    Qm = 0.5 * np.stack([np.stack([-qx, -qy, -qz], 1), np.stack([qw, -qz, qy], 1),
-                         np.stack([qz, qw, -qx], 1), np.stack([-qy, qx, qw], 1)], 1)
-    return Om, Qm
+    return (0.5 * w @ _OM).reshape(-1, 4, 4), (0.5 * q @ _QM).reshape(-1, 4, 3)
+
+
+def _grid(*shape: int) -> list[np.ndarray]:
+    """Flattened index grids of an array of ``shape`` (one array per axis)."""
+    return [g.ravel() for g in np.indices(shape)]
+
+
+class Blocks:
+    """Jacobian blocks of one evaluation. ``add(kind, ci, cj, M, sign, r0, c0)`` puts
+    ``sign * M[s]`` (S, a, b) at rows r0.., columns c0.. of the 6x6 block of the component
+    pair (ci[s], cj[s]); entries of a fixed point (component -1) or on a node's padding DOFs
+    3..5 are dropped. An array added several times (other signs or targets) is stored once."""
+
+    def __init__(self) -> None:
+        self.values: list[np.ndarray] = []     # also keeps the arrays alive: ids stay unique
+        self._offset: dict[int, int] = {}
+        self.size = 0
+        self.meta: list[tuple] = []
+        self.comps: list[np.ndarray] = []
+
+    def add(self, kind: int, ci, cj, M: np.ndarray, sign: float = 1.0, r0: int = 0, c0: int = 0) -> None:
+        off = self._offset.get(id(M))
+        if off is None:
+            off = self._offset[id(M)] = self.size
+            self.values.append(M)
+            self.size += M.size
+        S, a, b = M.shape
+        self.meta.append((kind, S, a, b, r0, c0, float(sign), off))
+        for c in (ci, cj):
+            c = np.asarray(c, np.int64)
+            self.comps.append(c if c.shape == (S,) else np.broadcast_to(c, (S,)))
+
+    def key(self) -> tuple:
+        return tuple(self.meta), np.concatenate(self.comps).tobytes()
+
+    def vector(self) -> np.ndarray:
+        return np.concatenate([M.ravel() for M in self.values])
+
+
+class Pattern:
+    """Index arrays of one block pattern: the ``Blocks`` values -> one 6x6 sum per coupled
+    component pair (``vsrc``, ``sign``, ``tgt``: a gather and a ``bincount``), and those sums
+    -> the CSR entries of df/dx (``csr``) and of the reduced matrices (``reduced_csr``)."""
+
+    def __init__(self, jac: "LonglineJacobian", blocks: Blocks) -> None:
+        Nn, Nc, ndof = jac.Nn, jac.Nc, jac.ndof
+        comps = np.concatenate(blocks.comps)
+        K, P, R, C, V, G = [], [], [], [], [], []
+        pos = 0
+        for kind, S, a, b, r0, c0, sign, off in blocks.meta:
+            ci, cj = comps[pos:pos + S], comps[pos + S:pos + 2 * S]
+            pos += 2 * S
+            s, r, c = _grid(S, a, b)
+            i, j = ci[s], cj[s]
+            ok = (i >= 0) & (j >= 0)
+            ok &= (r + r0 < ndof[np.maximum(i, 0)]) & (c + c0 < ndof[np.maximum(j, 0)])
+            K.append(np.full(ok.sum(), kind)); P.append(i[ok] * Nc + j[ok])
+            R.append(r[ok] + r0); C.append(c[ok] + c0)
+            V.append((off + (s * a + r) * b + c)[ok]); G.append(np.full(ok.sum(), sign))
+        keys, pid = np.unique(np.concatenate(P), return_inverse=True)
+        U = self.U = len(keys)
+        tgt = ((np.concatenate(K) * U + pid) * 6 + np.concatenate(R)) * 6 + np.concatenate(C)
+        order = np.argsort(tgt, kind="stable")      # ordered targets: cache-friendly sums
+        self.tgt, self.vsrc = tgt[order], np.concatenate(V)[order]
+        sign = np.concatenate(G)[order]
+        self.sign = None if np.all(sign == 1.0) else sign
+        self.nsum = 2 * U * 36
+        self.ci, self.cj = keys // Nc, keys % Nc
+        self.brow = np.flatnonzero(self.ci >= Nn); self.bi = self.ci[self.brow] - Nn
+        self.bcol = np.flatnonzero(self.cj >= Nn); self.bj = self.cj[self.bcol] - Nn
+        bodies = Nn + np.arange(jac.B)
+        self.bdiag = np.searchsorted(keys, bodies * Nc + bodies)
+        if jac.B and not np.array_equal(keys[self.bdiag], bodies * Nc + bodies):
+            raise RuntimeError("a body without its diagonal block")
+        self._state_csr(jac)
+        self._reduced = None
+
+    def _state_csr(self, jac: "LonglineJacobian") -> None:
+        """CSR of df/dx: value sources in [Aq | Aq rot @ Xi | Au | Om | Qm | 1]."""
+        asm, U, B = jac.sys.asm, self.U, jac.B
+        rows_m, q_m, u_m = jac.state_maps()
+        I, J, S = [], [], []
+        p, r, c = _grid(U, 6, 3)                                     # position columns
+        I.append(rows_m[self.ci[p], r]); J.append(q_m[self.cj[p], c]); S.append((p * 6 + r) * 6 + c)
+        o = U * 36
+        k, r, c = _grid(len(self.bcol), 6, 4)                        # quaternion columns
+        I.append(rows_m[self.ci[self.bcol[k]], r]); J.append(q_m[self.cj[self.bcol[k]], 3 + c])
+        S.append(o + (k * 6 + r) * 4 + c)
+        o += len(self.bcol) * 24
+        p, r, c = _grid(U, 6, 6)                                     # velocity columns
+        I.append(rows_m[self.ci[p], r]); J.append(u_m[self.cj[p], c]); S.append(o + (p * 6 + r) * 6 + c)
+        o += U * 36
+        j, r, c = _grid(B, 4, 4)
+        qs = asm.s_quat.start + 4 * j
+        I.append(qs + r); J.append(qs + c); S.append(o + (j * 4 + r) * 4 + c)
+        o += B * 16
+        j, r, c = _grid(B, 4, 3)
+        I.append(asm.s_quat.start + 4 * j + r); J.append(asm.s_omega.start + 3 * j + c)
+        S.append(o + (j * 4 + r) * 3 + c)
+        o += B * 12
+        for a, b in ((asm.s_pos, asm.s_vel), (asm.s_rb, asm.s_vb)):   # kinematic rows: ones
+            I.append(np.arange(a.start, a.stop)); J.append(np.arange(b.start, b.stop))
+            S.append(np.full(a.stop - a.start, o))
+        I, J, S = np.concatenate(I), np.concatenate(J), np.concatenate(S)
+        ok = (I >= 0) & (J >= 0)                                     # node padding slots
+        self.csr = _csr_structure(I[ok], J[ok], S[ok], asm.n, asm.n)
+
+    def reduced_csr(self, jac: "LonglineJacobian") -> tuple:
+        """CSR (nr x nr) structure of the reduced matrices; sources in a (U,6,6) array."""
+        if self._reduced is None:
+            d = jac.dof_table()
+            p, r, c = _grid(self.U, 6, 6)
+            I, J = d[self.ci[p], r], d[self.cj[p], c]
+            ok = (I >= 0) & (J >= 0)
+            self._reduced = _csr_structure(I[ok], J[ok], ((p * 6 + r) * 6 + c)[ok], jac.nr, jac.nr)
+        return self._reduced
+
+
+def _csr_structure(I: np.ndarray, J: np.ndarray, S: np.ndarray, n: int, m: int) -> tuple:
+    """(indices, indptr, source of each entry, shape) in CSR order; entries must be unique."""
+    order = np.lexsort((J, I))
+    I, J = I[order], J[order]
+    if np.any((I[1:] == I[:-1]) & (J[1:] == J[:-1])):
+        raise RuntimeError("duplicate Jacobian entries")
+    indptr = np.zeros(n + 1, np.int32)
+    np.cumsum(np.bincount(I, minlength=n), out=indptr[1:])
+    return J.astype(np.int32), indptr, S[order], (n, m)
+
+
+def _csr(structure: tuple, data: np.ndarray) -> sps.csr_matrix:
+    indices, indptr, _, shape = structure
+    # copies: callers may change a matrix's structure in place (eliminate_zeros, sort ...)
+    return sps.csr_matrix((data, indices.copy(), indptr.copy()), shape=shape)
 
 
 class LonglineJacobian:
-    """``jac(t, x)`` for a ``LonglineSystem`` as a CSC matrix of the pattern's shape."""
+    """``jac(t, x)`` for a ``LonglineSystem`` as a CSR matrix (n x n) of the state."""
 
     def __init__(self, system) -> None:
         self.sys = system
         asm = system.asm
         self.Nn, self.B = asm.n_nodes, asm.bodies.n
+        self.Nc = self.Nn + self.B
         # reduced generalised-coordinate layout: node pos (3Nn) | body pos (3B) | body rot (3B)
         self.nr = 3 * self.Nn + 6 * self.B
+        self.ndof = np.r_[np.full(self.Nn, 3), np.full(self.B, 6)]
+        self._patterns: dict[tuple, Pattern] = {}
+
+    # ---------------------------------------------------------------- layout tables
+    def dof_table(self) -> np.ndarray:
+        """(components, 6) reduced DOF indices; -1 pads the 3-DOF nodes."""
+        if not hasattr(self, "_dof"):
+            Nn, B = self.Nn, self.B
+            d = -np.ones((Nn + B, 6), np.int64)
+            d[:Nn, :3] = np.arange(3 * Nn).reshape(Nn, 3)
+            j = np.arange(B)
+            d[Nn:, :3] = 3 * Nn + 3 * j[:, None] + np.arange(3)
+            d[Nn:, 3:] = 3 * Nn + 3 * B + 3 * j[:, None] + np.arange(3)
+            self._dof = d
+        return self._dof
+
+    def state_maps(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """State indices per component (-1 pads): acceleration rows (Nc,6), q columns (Nc,7:
+        position, then quaternion), u columns (Nc,6)."""
+        asm, Nn, B = self.sys.asm, self.Nn, self.B
+        rows, q, u = -np.ones((self.Nc, 6), np.int64), -np.ones((self.Nc, 7), np.int64), -np.ones((self.Nc, 6), np.int64)
+        i3, j3, j4 = 3 * np.arange(Nn)[:, None] + np.arange(3), 3 * np.arange(B)[:, None] + np.arange(3), \
+            4 * np.arange(B)[:, None] + np.arange(4)
+        rows[:Nn, :3] = u[:Nn, :3] = asm.s_vel.start + i3
+        q[:Nn, :3] = asm.s_pos.start + i3
+        rows[Nn:, :3] = u[Nn:, :3] = asm.s_vb.start + j3
+        rows[Nn:, 3:] = u[Nn:, 3:] = asm.s_omega.start + j3
+        q[Nn:, :3], q[Nn:, 3:] = asm.s_rb.start + j3, asm.s_quat.start + j4
+        return rows, q, u
 
     # ---------------------------------------------------------------- point maps
     def _point_maps(self, x, ev):
-        """For every point: owner column block and position / velocity maps (P,3,d)."""
+        """For every point: owner component, position map G (P,3,6) (also the velocity map),
+        rotation term of the velocity map Gw (P,3,6), and whether the point is "plain" (a node
+        or a fixed point: G = [I 0], Gw = 0, no product needed)."""
         asm, b = self.sys.asm, self.sys.asm.bodies
         Nn, B = self.Nn, self.B
-        P = asm.n_points
-        owner = -np.ones(P, int)       # -1: fixed point
-        owner[:Nn] = np.arange(Nn)
-        owner[asm.P_body:asm.P_body + B] = Nn + np.arange(B)
-        R = ev.R
-        omega = x[asm.s_omega].reshape(B, 3)
-        Gp = np.zeros((P, 3, 6)); Gv = np.zeros((P, 3, 6)); Gw = np.zeros((P, 3, 6))
-        Gp[:Nn, :, :3] = np.eye(3); Gv[:Nn, :, :3] = np.eye(3)
-        if B:
-            sl = slice(asm.P_body, asm.P_body + B)
-            RS = R @ skew(b.attach)
-            Gp[sl, :, :3] = np.eye(3); Gp[sl, :, 3:] = -RS
-            Gv[sl, :, :3] = np.eye(3); Gv[sl, :, 3:] = -RS
-            # velocity of the point depends on the rotation too: d(R (w x s))/dtheta
-            Gw[sl, :, 3:] = -R @ skew(np.cross(omega, b.attach))
         blk = asm.blocks
         slipped = self.sys.slipped & ~blk.coulomb
-        if slipped.any():   # paper rule: block point follows the node horizontally
-            pts = blk.point[slipped]
+        key = slipped.tobytes()
+        if getattr(self, "_maps_key", None) != key:       # depends on the slip state only
+            P = asm.n_points
+            owner = -np.ones(P, np.int64)       # -1: fixed point
+            owner[:Nn] = np.arange(Nn)
+            owner[asm.P_body:asm.P_body + B] = Nn + np.arange(B)
+            G0 = np.zeros((P, 3, 6))
+            G0[:Nn, :, :3] = np.eye(3); G0[asm.P_body:asm.P_body + B, :, :3] = np.eye(3)
+            pts = blk.point[slipped]           # paper rule: block point follows the node horizontally
             owner[pts] = blk.node[slipped]
-            D = np.diag([1.0, 1.0, 0.0])
-            Gp[pts, :, :3] = D; Gv[pts, :, :3] = D
-        return owner, Gp, Gv, Gw
+            G0[pts, :, :3] = np.diag([1.0, 1.0, 0.0])
+            plain = owner < Nn
+            plain[pts] = False
+            self._maps_key, self._maps = key, (owner, G0, plain)
+        owner, G0, plain = self._maps
+        G, Gw = G0.copy(), np.zeros_like(G0)
+        if B:
+            sl = slice(asm.P_body, asm.P_body + B)
+            R, omega = ev.R, x[asm.s_omega].reshape(B, 3)
+            G[sl, :, 3:] = -R @ skew(b.attach)
+            # velocity of the point depends on the rotation too: d(R (w x s))/dtheta
+            Gw[sl, :, 3:] = -R @ skew(np.cross(omega, b.attach))
+        return owner, G, Gw, plain
 
-    # ---------------------------------------------------------------- assembly
-    def reduced(self, t: float, x: np.ndarray, ev=None):
-        """(dQ/dq, dQ/du): generalised-force Jacobians (nr x nr) in reduced coordinates."""
+    # ---------------------------------------------------------------- force blocks
+    def collect(self, t: float, x: np.ndarray, ev=None, general: bool = False):
+        """(Blocks of dQ/dq and dQ/du in reduced coordinates, evaluation). ``general``: every
+        point through its G maps, no shortcut for plain nodes (reference for the tests)."""
         sysm, asm = self.sys, self.sys.asm
         if ev is None:
             ev = sysm.evaluate(t, x)
         sg, sp = asm.seg, ev.springs
-        owner, Gp, Gv, Gw = self._point_maps(x, ev)
-        Nn, B = self.Nn, self.B
-        blocks_K: dict[tuple[int, int], np.ndarray] = {}
-        blocks_C: dict[tuple[int, int], np.ndarray] = {}
-        rows_K, rows_C = [], []
-
-        def add(store, i, j, M):
-            store.append((i, j, M))
-
-        # -- springs: force on a = T t; dFa/dpb = K, dFa/dpa = -K, Fb = -Fa
+        owner, G, Gw, plain = self._point_maps(x, ev)
+        if general:
+            plain = np.zeros_like(plain)
+        Nn, blk = self.Nn, Blocks()
+        # -- springs: dF_a/dp_a = -K, dF_a/dp_b = K, dF_b/dp_a = K, dF_b/dp_b = -K
         Kp, Kv = axial_springs_jacobian(sp, sg.k, sg.c)
-        self._spring_blocks(sg.a, sg.b, Kp, Kv, owner, Gp, Gv, Gw, rows_K, rows_C)
-        # -- drag on the half segments at node ends
-        V = x[asm.s_vel].reshape(-1, 3)
-        pos = x[asm.s_pos].reshape(-1, 3)
-        uf, _ = sysm.fluid(pos, t)
-        for end, other, sign in ((sg.a, sg.b, 1.0), (sg.b, sg.a, -1.0)):
-            m = sg.drag & (end < Nn)
+        pa, pb = plain[sg.a], plain[sg.b]
+        for sel in (pa & pb, pa & ~pb, ~pa & pb, ~pa & ~pb):
+            if not sel.any():
+                continue
+            K, C = Kp[sel], Kv[sel]
+            ends = []
+            for p in (sg.a[sel], sg.b[sel]):
+                if plain[p[0]]:          # G^T M G = M on a plain end
+                    ends.append((owner[p], None, K, C))
+                else:
+                    ends.append((owner[p], np.swapaxes(G[p], 1, 2), K @ G[p] + C @ Gw[p], C @ G[p]))
+            for (oi, GiT, _, _), (oj, _, XK, XC), sgn in ((ends[0], ends[0], -1.0), (ends[0], ends[1], 1.0),
+                                                            (ends[1], ends[0], 1.0), (ends[1], ends[1], -1.0)):
+                blk.add(K_, oi, oj, XK if GiT is None else GiT @ XK, sgn)
+                blk.add(C_, oi, oj, XC if GiT is None else GiT @ XC, sgn)
+        # -- drag: line halves at node ends, nodal bodies and rigid bodies in one call
+        V, pos = x[asm.s_vel].reshape(-1, 3), x[asm.s_pos].reshape(-1, 3)
+        rb, vb = x[asm.s_rb].reshape(-1, 3), x[asm.s_vb].reshape(-1, 3)
+        uf = sysm.fluid(np.concatenate([pos, rb]), t)[0]
+        drag = self._drag_jacobians(ev, pos, V, uf[:Nn], vb, uf[Nn:])
+        for end, m, (dFdu, dFdt, FL) in zip((sg.a, sg.b), self._drag_m, drag[:2]):
             if not m.any():
                 continue
-            nodes = end[m]
-            u = uf[nodes] - V[nodes]
-            t_ = sp.tangent[m]
-            dFdu, dFdt, FL = cylinder_drag_jacobian(u, t_, sp.length[m], sg.diameter[m], sg.Cdt[m],
-                                                    sg.Cdn[m], sysm.rho, 0.25)
+            nodes, t_ = end[m], sp.tangent[m]
             L = np.maximum(sp.length[m], 1e-12)
             proj = np.eye(3)[None] - t_[:, :, None] * t_[:, None, :]
-            # t and L as functions of p_b (for the a end the signs flip)
+            # t and L as functions of p_b; d/dp_a = -d/dp_b whichever end the node is
             dF_dpb = dFdt @ proj / L[:, None, None] + FL[:, :, None] * t_[:, None, :]
-            oa, ob = (sg.a[m], sg.b[m])
-            for which, pts, s_ in ((0, ob, 1.0), (1, oa, -1.0)):
-                M = s_ * dF_dpb
-                self._emit(nodes, pts, M, owner, Gp, rows_K)
-            rows_C.append((nodes, nodes, -dFdu))
-        # -- drag of bodies carried by nodes (point masses: axis from the parent node; lumped)
-        nb = asm.nodal
-        if len(nb.node):
-            self._nodal_drag_blocks(pos, V, uf, rows_K, rows_C)
-        # -- seabed under nodes
+            for pts, sgn in ((sg.b[m], 1.0), (sg.a[m], -1.0)):
+                s_ = plain[pts]
+                if s_.any():
+                    blk.add(K_, nodes[s_], owner[pts[s_]], dF_dpb[s_], sgn)
+                if not s_.all():
+                    o = ~s_
+                    blk.add(K_, nodes[o], owner[pts[o]], dF_dpb[o] @ G[pts[o]], sgn)
+            blk.add(C_, nodes, nodes, dFdu, -1.0)
+        if len(asm.nodal.node):
+            self._nodal_drag_blocks(pos, *drag[2], blk)
+        # -- seabed under nodes (all of them, zero when off: the pattern does not change)
         idx = asm.seabed_nodes
-        pen = -sysm.depth - pos[idx, 2]
-        on = pen > 0
-        if on.any():
-            Mk = np.zeros((on.sum(), 3, 3)); Mk[:, 2, 2] = -sysm.k_seabed[on]
-            Mc = np.zeros((on.sum(), 3, 3)); Mc[:, 2, 2] = -sysm.c_seabed[on]
-            rows_K.append((idx[on], idx[on], Mk)); rows_C.append((idx[on], idx[on], Mc))
-        # -- bodies: drag, contact, rotating arm of the attachment force
-        if B:
-            self._body_blocks(t, x, ev, rows_K, rows_C)
-        return self._to_sparse(rows_K), self._to_sparse(rows_C), ev
+        if len(idx):
+            on = -sysm.depth - pos[idx, 2] > 0
+            kz = np.where(on, -np.broadcast_to(sysm.k_seabed, on.shape), 0.0)[:, None, None]
+            cz = np.where(on, -np.broadcast_to(sysm.c_seabed, on.shape), 0.0)[:, None, None]
+            blk.add(K_, idx, idx, kz, 1.0, 2, 2); blk.add(C_, idx, idx, cz, 1.0, 2, 2)
+        if self.B:
+            self._body_blocks(ev, *drag[3], blk)
+        return blk, ev
 
-    def _nodal_drag_blocks(self, pos, V, uf, rows_K, rows_C) -> None:
+    def _drag_setup(self) -> None:
+        """Constant inputs of the batched drag Jacobian (see ``_drag_jacobians``)."""
+        asm = self.sys.asm
+        sg, nb, b, Nn = asm.seg, asm.nodal, asm.bodies, self.Nn
+        self._drag_m = [sg.drag & (sg.a < Nn), sg.drag & (sg.b < Nn)]
+        ma, mb = self._drag_m
+        groups = [(sg.a[ma], sg.diameter[ma], sg.Cdt[ma], sg.Cdn[ma], 0.25),
+                  (sg.b[mb], sg.diameter[mb], sg.Cdt[mb], sg.Cdn[mb], 0.25),
+                  (nb.node, nb.diameter, nb.Cdt, nb.Cdn, 0.5),
+                  (np.zeros(0, np.int64), b.diameter, b.Cdt, b.Cdn, 0.5)]
+        n = [len(g[1]) for g in groups]
+        self._drag_cut = np.r_[0, np.cumsum(n)]
+        self._drag_nodes = np.concatenate([g[0] for g in groups[:3]])
+        self._drag_const = [np.concatenate([g[k] for g in groups]) for k in (1, 2, 3)] + \
+            [np.repeat([g[4] for g in groups], n)]
+
+    def _drag_jacobians(self, ev, pos, V, uf, vb, ufb) -> list:
+        """``cylinder_drag_jacobian`` of the line halves at the a and b ends (fraction 1/4),
+        of the nodal bodies (1/2, axis parent to node) and of the rigid bodies (1/2, axis e3),
+        batched into one call (the per-call overhead dominates at these sizes); spheres:
+        isotropic c |u| u drag, c = 1/2 rho Cd pi d^2/4 [kg/m]."""
+        asm = self.sys.asm
+        sg, sp, nb, b = asm.seg, ev.springs, asm.nodal, asm.bodies
+        rho = self.sys.rho
+        if not hasattr(self, "_drag_cut"):
+            self._drag_setup()
+        ma, mb = self._drag_m
+        d = pos[nb.node] - pos[nb.parent]
+        Ln = np.maximum(np.linalg.norm(d, axis=1), 1e-12)
+        axis_n = d / Ln[:, None]
+        u = np.concatenate([(uf - V)[self._drag_nodes], ufb - vb])
+        axis = np.concatenate([sp.tangent[ma], sp.tangent[mb], axis_n, ev.R[:, :, 2]])
+        L = np.concatenate([sp.length[ma], sp.length[mb], nb.length, b.length])
+        res = cylinder_drag_jacobian(u, axis, L, *self._drag_const[:3], rho, self._drag_const[3])
+        cut = self._drag_cut
+        out = [[a[cut[k]:cut[k + 1]] for a in res] for k in range(4)]
+        for k, sel in ((2, ~nb.point | nb.sphere), (3, b.sphere)):
+            if sel.any():   # c |u| u: d/du = c (|u| I + u u^T/|u|)
+                us, dia, Cdn = u[cut[k]:cut[k + 1]][sel], self._drag_const[0][cut[k]:cut[k + 1]][sel], \
+                    self._drag_const[2][cut[k]:cut[k + 1]][sel]
+                mag = np.maximum(np.linalg.norm(us, axis=1), 1e-12)
+                sph = nb.sphere[sel] if k == 2 else np.ones(sel.sum(), bool)
+                c = np.where(sph, 0.5 * rho * Cdn * np.pi * dia ** 2 / 4.0,
+                             0.5 * rho * Cdn * dia * L[cut[k]:cut[k + 1]][sel])
+                out[k][0][sel] = c[:, None, None] * (mag[:, None, None] * np.eye(3)
+                                                     + us[:, :, None] * us[:, None, :] / mag[:, None, None])
+                out[k][1][sel] = 0.0
+        out[2].append((axis_n, Ln))
+        return out
+
+    def _nodal_drag_blocks(self, pos, dFdu, dFdt, FL, axis_len, blk: Blocks) -> None:
         """Point rung: cylinder drag about the parent-to-node axis (depends on both positions
         through the axis); lumped rung and spheres: isotropic |u| u drag."""
-        sysm, nb = self.sys, self.sys.asm.nodal
-        rho = sysm.rho
-        u = uf[nb.node] - V[nb.node]
-        d = pos[nb.node] - pos[nb.parent]
-        L = np.maximum(np.linalg.norm(d, axis=1), 1e-12)
-        axis = d / L[:, None]
-        dFdu, dFdt, _ = cylinder_drag_jacobian(u, axis, nb.length, nb.diameter, nb.Cdt, nb.Cdn, rho, 0.5)
-        iso = ~nb.point | nb.sphere
-        if iso.any():   # c |u| u: d/du = c (|u| I + u u^T/|u|)
-            ui = u[iso]
-            mag = np.maximum(np.linalg.norm(ui, axis=1), 1e-12)
-            c = np.where(nb.sphere[iso], 0.5 * rho * nb.Cdn[iso] * np.pi * nb.diameter[iso] ** 2 / 4.0,
-                         0.5 * rho * nb.Cdn[iso] * nb.diameter[iso] * nb.length[iso])
-            dFdu[iso] = c[:, None, None] * (mag[:, None, None] * np.eye(3) + ui[:, :, None] * ui[:, None, :] / mag[:, None, None])
-            dFdt[iso] = 0.0
-        rows_C.append((nb.node, nb.node, -dFdu))
+        nb = self.sys.asm.nodal
+        blk.add(C_, nb.node, nb.node, dFdu, -1.0)
         pt = nb.point & ~nb.sphere
         if pt.any():
+            axis, L = axis_len
             proj = np.eye(3)[None] - axis[pt][:, :, None] * axis[pt][:, None, :]
             K = dFdt[pt] @ proj / L[pt][:, None, None]          # d axis / d p_node = P / L
-            rows_K.append((nb.node[pt], nb.node[pt], K))
-            rows_K.append((nb.node[pt], nb.parent[pt], -K))
+            blk.add(K_, nb.node[pt], nb.node[pt], K, 1.0)
+            blk.add(K_, nb.node[pt], nb.parent[pt], K, -1.0)
 
-    def _emit(self, rows_comp, pts, M, owner, G, out):
-        """Point force on components ``rows_comp`` (nodes) depending on point positions ``pts``."""
-        ow = owner[pts]
-        ok = ow >= 0
-        if ok.any():
-            out.append((rows_comp[ok], ow[ok], np.einsum("sij,sjk->sik", M[ok], G[pts[ok]])))
-
-    def _spring_blocks(self, a, b, Kp, Kv, owner, Gp, Gv, Gw, rows_K, rows_C):
-        for pi, pj, sgn in ((a, a, -1.0), (a, b, 1.0), (b, a, 1.0), (b, b, -1.0)):
-            # force on point pi from dependence on point pj: dF_a/dp_a = -K, dF_a/dp_b = K,
-            # dF_b/dp_a = K, dF_b/dp_b = -K
-            oi, oj = owner[pi], owner[pj]
-            ok = (oi >= 0) & (oj >= 0)
-            if not ok.any():
-                continue
-            GiT = np.swapaxes(Gp[pi[ok]], 1, 2)
-            K = sgn * Kp[ok]; C = sgn * Kv[ok]
-            stiff = GiT @ (K @ Gp[pj[ok]] + C @ Gw[pj[ok]])
-            damp = GiT @ (C @ Gv[pj[ok]])
-            rows_K.append((oi[ok], oj[ok], stiff)); rows_C.append((oi[ok], oj[ok], damp))
-
-    def _body_blocks(self, t, x, ev, rows_K, rows_C):
+    def _body_blocks(self, ev, dFdu, dFdt, FL, blk: Blocks) -> None:
         sysm, asm = self.sys, self.sys.asm
         b = asm.bodies
         Nn, B = self.Nn, self.B
         R = ev.R
         comp = Nn + np.arange(B)
-        vb = x[asm.s_vb].reshape(B, 3)
-        rb = x[asm.s_rb].reshape(B, 3)
-        uf, _ = sysm.fluid(rb, t)
-        u = uf - vb
-        e3 = R[:, :, 2]
-        dFdu, dFdt, _ = cylinder_drag_jacobian(u, e3, b.length, b.diameter, b.Cdt, b.Cdn, sysm.rho, 0.5)
-        if b.sphere.any():
-            us = u[b.sphere]
-            mag = np.maximum(np.linalg.norm(us, axis=1), 1e-12)
-            c = 0.5 * sysm.rho * b.Cdn[b.sphere] * np.pi * b.diameter[b.sphere] ** 2 / 4.0
-            dFdu[b.sphere] = c[:, None, None] * (mag[:, None, None] * np.eye(3) + us[:, :, None] * us[:, None, :] / mag[:, None, None])
-            dFdt[b.sphere] = 0.0
-        de3 = -R @ skew(np.tile([0.0, 0.0, 1.0], (B, 1)))
-        Kd = np.zeros((B, 6, 6)); Cd = np.zeros((B, 6, 6))
-        Kd[:, :3, 3:] = dFdt @ de3
-        Cd[:, :3, :3] = -dFdu
+        Kd = np.zeros((B, 6, 6))
+        Kd[:, :3, 3:] = dFdt @ (-R @ skew(np.tile([0.0, 0.0, 1.0], (B, 1))))   # d e3 / dtheta
         # rotating arm: tau = s x R^T F  ->  d/dtheta = [s]x [R^T F]x (F held fixed)
         F_line = ev.point_force[asm.P_body:asm.P_body + B]
-        FlB = np.einsum("bji,bj->bi", R, F_line)
+        FlB = (np.swapaxes(R, 1, 2) @ F_line[:, :, None])[:, :, 0]
         Kd[:, 3:, 3:] += skew(b.attach) @ skew(FlB)
-        # sock bottom touchdown: F_c = k_E max(0, -h) e_z at Q
+        # sock bottom touchdown: F_c = k_E max(0, -h) e_z at Q (values only: Kd is dense)
         on = ev.contact > 0
         if on.any():
             kE = sysm.scene.environment.seabed_stiffness
@@ -226,123 +415,81 @@ class LonglineJacobian:
             Fc = np.zeros((on.sum(), 3)); Fc[:, 2] = ev.contact[on]
             Kc[:, 3:, 3:] += skew(b.bottom[on]) @ skew(np.einsum("bji,bj->bi", R[on], Fc))
             Kd[on] += Kc
-        rows_K.append(("body", comp, Kd)); rows_C.append(("body", comp, Cd))
+        blk.add(K_, comp, comp, Kd); blk.add(C_, comp, comp, dFdu, -1.0)
 
-    def _to_sparse(self, rows) -> sps.csr_matrix:
-        """Blocks (component i, component j, (S, ri, cj)) -> reduced-coordinate sparse matrix.
+    # ---------------------------------------------------------------- summed blocks
+    def _pattern(self, blk: Blocks) -> Pattern:
+        key = blk.key()
+        pat = self._patterns.get(key)
+        if pat is None:
+            if len(self._patterns) >= _MAX_PATTERNS:
+                self._patterns.pop(next(iter(self._patterns)))
+            pat = self._patterns[key] = Pattern(self, blk)
+        return pat
 
-        Node components own 3 DOFs and bodies 6; blocks are up to 6 wide and the padding
-        entries of nodes are dropped.
-        """
-        dof = self._dof_table()
-        I, J, Vv = [], [], []
-        for ri, cj, M in rows:
-            if isinstance(ri, str):
-                ri = cj
-            ri, cj = np.asarray(ri), np.asarray(cj)
-            nr_, nc_ = M.shape[1], M.shape[2]
-            di, dj = dof[ri][:, :nr_], dof[cj][:, :nc_]
-            II = np.broadcast_to(di[:, :, None], M.shape).ravel()
-            JJ = np.broadcast_to(dj[:, None, :], M.shape).ravel()
-            ok = (II >= 0) & (JJ >= 0)
-            I.append(II[ok]); J.append(JJ[ok]); Vv.append(M.ravel()[ok])
-        if not I:
-            return sps.csr_matrix((self.nr, self.nr))
-        return sps.csr_matrix((np.concatenate(Vv), (np.concatenate(I), np.concatenate(J))),
-                              shape=(self.nr, self.nr))
+    def _sums(self, t: float, x: np.ndarray, ev=None):
+        """(pattern, dQ/dq and dQ/du summed per component pair (U,6,6) each, evaluation)."""
+        blk, ev = self.collect(t, x, ev)
+        pat = self._pattern(blk)
+        w = blk.vector()[pat.vsrc]
+        if pat.sign is not None:
+            w *= pat.sign
+        KC = np.bincount(pat.tgt, w, pat.nsum).reshape(2, pat.U, 6, 6)
+        return pat, KC[0], KC[1], ev
 
-    def _dof_table(self) -> np.ndarray:
-        """(components, 6) reduced DOF indices; -1 pads the 3-DOF nodes."""
-        if not hasattr(self, "_dof"):
-            Nn, B = self.Nn, self.B
-            d = -np.ones((Nn + B, 6), int)
-            d[:Nn, :3] = np.arange(3 * Nn).reshape(Nn, 3)
-            j = np.arange(B)
-            d[Nn:, :3] = 3 * Nn + 3 * j[:, None] + np.arange(3)
-            d[Nn:, 3:] = 3 * Nn + 3 * B + 3 * j[:, None] + np.arange(3)
-            self._dof = d
-        return self._dof
+    def reduced(self, t: float, x: np.ndarray, ev=None):
+        """(dQ/dq, dQ/du): generalised-force Jacobians (nr x nr, CSR) in reduced coordinates."""
+        pat, Kb, Cb, ev = self._sums(t, x, ev)
+        st = pat.reduced_csr(self)
+        return _csr(st, Kb.ravel()[st[2]]), _csr(st, Cb.ravel()[st[2]]), ev
 
-    # ---------------------------------------------------------------- accelerations
-    def acceleration(self, t: float, x: np.ndarray):
-        """(dacc/dq_red, dacc/du) with acc = M^-1 Q (the rotating mass matrix included)."""
+    def _accelerations(self, t: float, x: np.ndarray):
+        """(pattern, dacc/dq_red and dacc/du per component pair (U,6,6), evaluation) with
+        acc = M^-1 Q, the rotating mass matrix included."""
         sysm, asm = self.sys, self.sys.asm
-        Kq, Cu, ev = self.reduced(t, x)
+        pat, Kb, Cb, ev = self._sums(t, x)
         Nn, B = self.Nn, self.B
-        b = asm.bodies
-        R = ev.R
-        inv_node = np.repeat(1.0 / sysm.node_mass_eff, 3)
+        scale = np.zeros((self.Nc, 6))          # diagonal of M^-1 (body translations below)
+        scale[:Nn, :3] = 1.0 / sysm.node_mass_eff[:, None]
         if not B:
-            Minv = sps.diags(inv_node)
-            return (Minv @ Kq).tocsr(), (Minv @ Cu).tocsr(), ev
-        Dinv = 1.0 / (b.mass[:, None] + b.added)                     # (B,3)
-        MinvB = np.einsum("bij,bj,bkj->bik", R, Dinv, R)              # R D^-1 R^T
+            return pat, scale[pat.ci][:, :, None] * Kb, scale[pat.ci][:, :, None] * Cb, ev
+        b, R = asm.bodies, ev.R
         Jinv = 1.0 / b.inertia
-        n3 = 3 * Nn
-        rows, cols, vals = [np.arange(n3)], [np.arange(n3)], [inv_node]
-        base = n3 + 3 * np.arange(B)
-        ii = base[:, None, None] + np.arange(3)[None, :, None]
-        jj = base[:, None, None] + np.arange(3)[None, None, :]
-        rows.append(np.broadcast_to(ii, MinvB.shape).ravel()); cols.append(np.broadcast_to(jj, MinvB.shape).ravel())
-        vals.append(MinvB.ravel())
-        rb = n3 + 3 * B + np.arange(3 * B)
-        rows.append(rb); cols.append(rb); vals.append(Jinv.ravel())
-        Minv = sps.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                              shape=(self.nr, self.nr))
-        A_q = Minv @ Kq
-        A_u = Minv @ Cu
+        scale[Nn:, 3:] = Jinv
+        Dinv = 1.0 / (b.mass[:, None] + b.added)                     # (B,3)
+        MinvB = (R * Dinv[:, None, :]) @ np.swapaxes(R, 1, 2)          # R D^-1 R^T
+        sc = scale[pat.ci][:, :, None]
+        Aq, Au = sc * Kb, sc * Cb
+        Mb = MinvB[pat.bi]
+        Aq[pat.brow, :3] = Mb @ Kb[pat.brow, :3]
+        Au[pat.brow, :3] = Mb @ Cb[pat.brow, :3]
         # d(M^-1 F)/dtheta = R (D^-1 [f_b]x - [D^-1 f_b]x), f_b = R^T F (total force on the body)
         acc = ev.dx[asm.s_vb].reshape(B, 3)
-        F_tot = np.einsum("bij,bj->bi", np.linalg.inv(MinvB), acc)
-        fb = np.einsum("bji,bj->bi", R, F_tot)
-        Mrot = R @ (Dinv[:, :, None] * skew(fb) - skew(Dinv * fb))
+        fb = (np.swapaxes(R, 1, 2) @ acc[:, :, None])[:, :, 0] / Dinv    # R^T M acc = D R^T acc
+        Aq[pat.bdiag, :3, 3:] += R @ (Dinv[:, :, None] * skew(fb) - skew(Dinv * fb))
         # gyroscopic: d(-J^-1 w x J w)/dw = -J^-1 ([w]x J - [J w]x)
         w = x[asm.s_omega].reshape(B, 3)
-        G = -Jinv[:, :, None] * (skew(w) * b.inertia[:, None, :] - skew(b.inertia * w))
-        rr = n3 + 3 * B + 3 * np.arange(B)
-        extra_q = sps.csr_matrix((Mrot.ravel(), (np.broadcast_to(ii, Mrot.shape).ravel(),
-                                                 np.broadcast_to(rr[:, None, None] + np.arange(3)[None, None, :], Mrot.shape).ravel())),
-                                 shape=(self.nr, self.nr))
-        extra_u = sps.csr_matrix((G.ravel(), (np.broadcast_to(rr[:, None, None] + np.arange(3)[None, :, None], G.shape).ravel(),
-                                              np.broadcast_to(rr[:, None, None] + np.arange(3)[None, None, :], G.shape).ravel())),
-                                 shape=(self.nr, self.nr))
-        return (A_q + extra_q).tocsr(), (A_u + extra_u).tocsr(), ev
+        Au[pat.bdiag, 3:, 3:] += -Jinv[:, :, None] * (skew(w) * b.inertia[:, None, :] - skew(b.inertia * w))
+        return pat, Aq, Au, ev
 
-    def __call__(self, t: float, x: np.ndarray) -> sps.csc_matrix:
-        """Jacobian of f in the solver's state (quaternions), CSC (n x n)."""
-        sysm, asm = self.sys, self.sys.asm
-        A_q, A_u, ev = self.acceleration(t, x)
-        Nn, B = self.Nn, self.B
-        n = asm.n
-        quat = x[asm.s_quat].reshape(B, 4)
-        omega = x[asm.s_omega].reshape(B, 3)
-        # map reduced q -> state q: positions identity, rotations via Xi (3x4 per body)
-        n3 = 3 * Nn + 3 * B
-        Xi = _xi(quat)
-        ti = [np.arange(n3)]; tj = [np.r_[np.arange(asm.s_pos.start, asm.s_pos.stop), np.arange(asm.s_rb.start, asm.s_rb.stop)]]
-        tv = [np.ones(n3)]
+    def acceleration(self, t: float, x: np.ndarray):
+        """(dacc/dq_red, dacc/du) (nr x nr, CSR) with acc = M^-1 Q and the evaluation."""
+        pat, Aq, Au, ev = self._accelerations(t, x)
+        st = pat.reduced_csr(self)
+        return _csr(st, Aq.ravel()[st[2]]), _csr(st, Au.ravel()[st[2]]), ev
+
+    def __call__(self, t: float, x: np.ndarray) -> sps.csr_matrix:
+        """Jacobian of f in the solver's state (quaternions), CSR (n x n)."""
+        asm, B = self.sys.asm, self.B
+        pat, Aq, Au, ev = self._accelerations(t, x)
+        parts = [Aq.ravel()]
         if B:
-            ri = n3 + 3 * np.arange(B)[:, None, None] + np.arange(3)[None, :, None]
-            cj = asm.s_quat.start + 4 * np.arange(B)[:, None, None] + np.arange(4)[None, None, :]
-            ti.append(np.broadcast_to(ri, Xi.shape).ravel()); tj.append(np.broadcast_to(cj, Xi.shape).ravel())
-            tv.append(Xi.ravel())
-        T = sps.csr_matrix((np.concatenate(tv), (np.concatenate(ti), np.concatenate(tj))), shape=(self.nr, n))
-        acc_rows = A_q @ T                                    # (nr, n) on q columns
-        u0 = asm.s_vel.start
-        Au = sps.csr_matrix(A_u)
-        Au = sps.csr_matrix((Au.data, Au.indices + u0, Au.indptr), shape=(self.nr, n))
-        lower = (acc_rows + Au).tocoo()
-        I, J, V = [lower.row + u0], [lower.col], [lower.data]
-        # kinematic rows: positions' rate is the velocity
-        npos = 3 * Nn
-        I.append(np.arange(asm.s_pos.start, asm.s_pos.stop)); J.append(np.arange(asm.s_vel.start, asm.s_vel.stop)); V.append(np.ones(npos))
-        I.append(np.arange(asm.s_rb.start, asm.s_rb.stop)); J.append(np.arange(asm.s_vb.start, asm.s_vb.stop)); V.append(np.ones(3 * B))
-        if B:
-            Om, Qm = _qrate_jac(quat, omega)
-            qi = asm.s_quat.start + 4 * np.arange(B)[:, None, None]
-            I.append(np.broadcast_to(qi + np.arange(4)[None, :, None], Om.shape).ravel())
-            J.append(np.broadcast_to(qi + np.arange(4)[None, None, :], Om.shape).ravel()); V.append(Om.ravel())
-            wi = asm.s_omega.start + 3 * np.arange(B)[:, None, None]
-            I.append(np.broadcast_to(qi + np.arange(4)[None, :, None], Qm.shape).ravel())
-            J.append(np.broadcast_to(wi + np.arange(3)[None, None, :], Qm.shape).ravel()); V.append(Qm.ravel())
-        return sps.csc_matrix((np.concatenate(V), (np.concatenate(I), np.concatenate(J))), shape=(n, n))
+            quat = x[asm.s_quat].reshape(B, 4)
+            # rotation columns to quaternion columns: dtheta = Xi dq
+            parts.append((Aq[pat.bcol, :, 3:] @ _xi(quat)[pat.bj]).ravel())
+            parts.append(Au.ravel())
+            parts += [M.ravel() for M in _qrate_jac(quat, x[asm.s_omega].reshape(B, 3))]
+        else:
+            parts.append(Au.ravel())
+        parts.append(np.ones(1))
+        return _csr(pat.csr, np.concatenate(parts)[pat.csr[2]])

@@ -5,7 +5,9 @@
 - the coloured forward-difference Jacobian (model.solvers.jacobian, the fallback) on the
   Cascapedia-like line (3356 states, 206 rigid bodies) in current and waves;
 - the analytic pattern lies inside ``jac_sparsity``; sparse == dense;
-- the block-tree linear solver of the implicit integrator against SuperLU.
+- the block-tree linear solver of the implicit integrator against SuperLU;
+- the cached-pattern assembly against a dense entry-by-entry reference (contacts, slipped
+  blocks, pattern switches) and the block tree's cached entry map.
 States are static equilibria with velocity perturbations: every segment is away from its
 slack/taut kink (|L - L0| >> the FD step), where differences are not meaningful.
 """
@@ -21,6 +23,8 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
 from model.scene import load_scene, scene_from_dict
+from model.jacobian import _qrate_jac as qrate_jac, _xi as xi
+from model.rigid import skew
 from model.solvers.jacobian import ColoredJacobian
 from model.solvers.blocktree import BlockTreeLU
 from model.solvers.static import StaticSolver
@@ -167,3 +171,132 @@ def test_block_tree_solver_matches_superlu(case):
         x_ref = splu(M).solve(b)
         x_tree = tree.factor(a).solve(b)
         assert np.abs(x_tree - x_ref).max() <= 1e-9 * np.abs(x_ref).max()
+
+
+# ---------------------------------------------------------------- assembly vs a dense reference
+def _dense_reference(s: LonglineSystem, t: float, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(df/dx, dacc/dq_red, dacc/du) assembled densely, entry by entry, from the blocks of the
+    general path (every point through its G maps): the slow, obvious assembly the cached
+    pattern path of ``LonglineJacobian`` must reproduce."""
+    jac, asm, b = s.jacobian, s.asm, s.asm.bodies
+    Nn, B, nr = jac.Nn, jac.B, jac.nr
+    blk, ev = jac.collect(t, x, general=True)
+    v, comps, d = blk.vector(), np.concatenate(blk.comps), jac.dof_table()
+    KC, pos = np.zeros((2, nr, nr)), 0
+    for kind, S, na, nb_, r0, c0, sign, off in blk.meta:
+        ci, cj = comps[pos:pos + S], comps[pos + S:pos + 2 * S]
+        pos += 2 * S
+        M = sign * v[off:off + S * na * nb_].reshape(S, na, nb_)
+        for k in np.flatnonzero((ci >= 0) & (cj >= 0)):
+            rr, cc = d[ci[k], r0:r0 + na], d[cj[k], c0:c0 + nb_]
+            KC[kind][np.ix_(rr[rr >= 0], cc[cc >= 0])] += M[k][np.ix_(rr >= 0, cc >= 0)]
+    Minv = np.diag(np.r_[np.repeat(1.0 / s.node_mass_eff, 3), np.zeros(6 * B)])
+    Aq, Au = Minv @ KC[0], Minv @ KC[1]
+    if B:
+        R, n3 = ev.R, 3 * Nn
+        Dinv = 1.0 / (b.mass[:, None] + b.added)
+        w = x[asm.s_omega].reshape(B, 3)
+        acc = ev.dx[asm.s_vb].reshape(B, 3)
+        for j in range(B):
+            t3, r3 = n3 + 3 * j + np.arange(3), n3 + 3 * B + 3 * j + np.arange(3)
+            MB = R[j] @ np.diag(Dinv[j]) @ R[j].T
+            Aq[t3], Au[t3] = MB @ KC[0][t3], MB @ KC[1][t3]
+            Aq[r3], Au[r3] = KC[0][r3] / b.inertia[j][:, None], KC[1][r3] / b.inertia[j][:, None]
+            fb = R[j].T @ np.linalg.solve(MB, acc[j])
+            Aq[np.ix_(t3, r3)] += R[j] @ (Dinv[j][:, None] * skew(fb) - skew(Dinv[j] * fb))
+            Jw = b.inertia[j] * w[j]
+            Au[np.ix_(r3, r3)] += -(skew(w[j]) * b.inertia[j][None, :] - skew(Jw)) / b.inertia[j][:, None]
+    n, J = s.n, np.zeros((s.n, s.n))
+    T = np.zeros((nr, n))                         # reduced q -> state q
+    qs = np.r_[np.arange(asm.s_pos.start, asm.s_pos.stop), np.arange(asm.s_rb.start, asm.s_rb.stop)]
+    T[np.arange(len(qs)), qs] = 1.0
+    quat = x[asm.s_quat].reshape(B, 4)
+    for j in range(B):
+        r = 3 * Nn + 3 * B + 3 * j + np.arange(3)
+        T[np.ix_(r, asm.s_quat.start + 4 * j + np.arange(4))] = xi(quat[j:j + 1])[0]
+    us = np.r_[np.arange(asm.s_vel.start, asm.s_vel.stop), np.arange(asm.s_vb.start, asm.s_vb.stop),
+               np.arange(asm.s_omega.start, asm.s_omega.stop)]
+    J[us] = Aq @ T
+    J[np.ix_(us, us)] += Au
+    J[np.arange(asm.s_pos.start, asm.s_pos.stop), np.arange(asm.s_vel.start, asm.s_vel.stop)] = 1.0
+    J[np.arange(asm.s_rb.start, asm.s_rb.stop), np.arange(asm.s_vb.start, asm.s_vb.stop)] = 1.0
+    Om, Qm = qrate_jac(quat, x[asm.s_omega].reshape(B, 3))
+    for j in range(B):
+        q4 = asm.s_quat.start + 4 * j + np.arange(4)
+        J[np.ix_(q4, q4)] = Om[j]
+        J[np.ix_(q4, asm.s_omega.start + 3 * j + np.arange(3))] = Qm[j]
+    return J, Aq, Au
+
+
+def _touchdown_state() -> tuple[LonglineSystem, np.ndarray]:
+    """Test problem whose sock touches the seabed, two main-line nodes pushed into the seabed."""
+    d = _raw("test_problem")
+    d["sock"][0]["line"]["length"] = 2.4
+    d["current"] = {"speed": 0.3, "direction": 20.0}
+    s = LonglineSystem(scene_from_dict(d))
+    with s.steady():
+        x = StaticSolver(s).solve(s.asm.initial_state()).x.copy()
+    x[s.asm.n_q:] += 0.05 * np.random.default_rng(2).standard_normal(s.n - s.asm.n_q)
+    k = s.asm.seabed_nodes[[1, -2]]
+    x[s.asm.s_pos.start + 3 * k + 2] = -s.depth - 0.05
+    return s, x
+
+
+def _same(A, A_ref) -> None:
+    """Equal to rounding: 1e-13 of the largest entry of the row or column."""
+    _assert_close(A.toarray() if sp.issparse(A) else A, A_ref, 1e-13)
+
+
+@pytest.mark.parametrize("case", ["touchdown", "test_problem+current+blocks+paper+slipped",
+                                  "test_problem+waves+blocks+slipped", "test_problem+current+blocks",
+                                  "single_line+waves", "casc_like+current+point"])
+def test_assembly_matches_dense_reference(case):
+    s, x = _touchdown_state() if case == "touchdown" else _state(case)
+    if case == "touchdown":
+        ev = s.evaluate(T_EVAL, x)
+        assert (ev.contact > 0).any(), "the sock touches down"
+        assert (-s.depth - x[s.asm.s_pos].reshape(-1, 3)[s.asm.seabed_nodes, 2] > 0).sum() == 2
+    J_ref, Aq_ref, Au_ref = _dense_reference(s, T_EVAL, x)
+    _same(s.jac(T_EVAL, x), J_ref)
+    Aq, Au, _ = s.jacobian.acceleration(T_EVAL, x)
+    _same(Aq, Aq_ref); _same(Au, Au_ref)
+    Kq, Cu, _ = s.jacobian.reduced(T_EVAL, x)
+    M = np.r_[np.repeat(s.node_mass_eff, 3), np.ones(6 * s.asm.bodies.n)]   # node rows: Minv scaling
+    n3 = 3 * s.asm.n_nodes
+    _same(Kq.toarray()[:n3] / M[:n3, None], Aq_ref[:n3]); _same(Cu.toarray()[:n3] / M[:n3, None], Au_ref[:n3])
+
+
+def test_pattern_cache_follows_slip_and_contact():
+    """Slip states switch between cached patterns (values always those of the reference);
+    contact on/off only changes values: the structure of J stays the same."""
+    s, x = _state("test_problem+current+blocks+paper")
+    for slipped in (False, True, False, True):
+        s.slipped[:] = slipped
+        _same(s.jac(T_EVAL, x), _dense_reference(s, T_EVAL, x)[0])
+    assert len(s.jacobian._patterns) == 2
+    s, x = _touchdown_state()
+    J1 = s.jac(T_EVAL, x)
+    x2 = x.copy()
+    x2[s.asm.s_pos.start + 2::3][: s.asm.n_main] = 0.0     # every node off the seabed
+    x2[s.asm.s_rb.start + 2::3] = 0.0                      # every sock off the seabed
+    J2 = s.jac(T_EVAL, x2)
+    assert np.array_equal(J1.indptr, J2.indptr) and np.array_equal(J1.indices, J2.indices)
+    _same(J2, _dense_reference(s, T_EVAL, x2)[0])
+
+
+def test_block_tree_reuses_its_map_and_accepts_any_format():
+    s, x = _state("test_problem+current+blocks+paper")
+    lay = s.linear_layout()
+    rng = np.random.default_rng(5)
+    b = rng.standard_normal(s.n)
+    tree = BlockTreeLU(lay, s.n)
+    for slipped in (False, True):
+        s.slipped[:] = slipped
+        J = s.jac(T_EVAL, x)
+        x_ref = splu((sp.identity(s.n, format="csc") - 0.05 * J).tocsc()).solve(b)
+        for JJ in (J, J.tocsc(), J.tocoo(), J.toarray(), J):      # J twice: the cached map
+            tree.set_jacobian(JJ)
+            fresh = BlockTreeLU(lay, s.n)
+            fresh.set_jacobian(sp.coo_matrix(JJ))
+            assert np.array_equal(tree.J_band, fresh.J_band)
+            assert np.abs(tree.factor(0.05).solve(b) - x_ref).max() <= 1e-9 * np.abs(x_ref).max()

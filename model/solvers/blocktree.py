@@ -64,43 +64,62 @@ class BlockTreeLU:
         self._diag_rows = (self.kl + self.ku + r - s)
         self._diag_cols = s
         self.J_band = None
+        self._map = None           # (format, indptr, indices, entry map) of the last J
 
     # ---- J -> blocks (once per Jacobian) -------------------------------------------------
     def set_jacobian(self, J) -> None:
-        coo = sp.coo_matrix(J)
-        r, c, v = coo.row.astype(np.int64), coo.col.astype(np.int64), coo.data
+        """Take J (any scipy sparse or dense (n, n) matrix; duplicates are summed). The map from
+        stored entries to band / leaf positions is built once per sparsity structure and then
+        only the values are scattered (one ``bincount``)."""
+        if not (sp.issparse(J) and J.format in ("csr", "csc")):
+            J = sp.csr_matrix(J)
+        m = self._map
+        if m is None or not (m[0] == J.format and np.array_equal(m[1], J.indptr)
+                             and np.array_equal(m[2], J.indices)):
+            self._map = m = (J.format, J.indptr.copy(), J.indices.copy(), *self._entry_map(J))
+        target, size, views = m[3:]
+        buf = np.bincount(target, J.data, size)
+        self.J_band = buf[views[0][0]:views[0][1]].reshape(views[0][2])
+        self.J_leaf = [tuple(buf[a:b].reshape(shape) for a, b, shape in g) for g in views[1:]]
+
+    def _entry_map(self, J) -> tuple[np.ndarray, int, list]:
+        """(flat target of every stored entry in [band | LL, LC, CL of each group], buffer
+        size, (start, stop, shape) of each array); NotStructured if J leaves the layout."""
+        major = np.repeat(np.arange(J.shape[0] if J.format == "csr" else J.shape[1]), np.diff(J.indptr))
+        r, c = (major, J.indices.astype(np.int64)) if J.format == "csr" else (J.indices.astype(np.int64), major)
         kr, kc = self._kind[r], self._kind[c]
         er, ec, lr, lc = self._elem[r], self._elem[c], self._loc[r], self._loc[c]
-        used = np.zeros(len(v), bool)
-        kl, ku, nc = self.kl, self.ku, self.nc
+        target = -np.ones(len(r), np.int64)
+        kl, ku, nc, dc = self.kl, self.ku, self.nc, self.dc
         m = (kr == 0) & (kc == 0)
         ci, cj = self._cpos[r[m]], self._cpos[c[m]]
         if np.any(np.abs(ci - cj) > kl):
             raise NotStructured("core coupling beyond the band")
-        band = np.zeros((kl + ku + 1, nc))
-        np.add.at(band, (ku + ci - cj, cj), v[m])
-        used |= m
-        self.J_band = band
-        self.J_leaf = []
+        target[m] = (ku + ci - cj) * nc + cj
+        views = [(0, (kl + ku + 1) * nc, (kl + ku + 1, nc))]
+        o = views[0][1]
         for g, (idx, parent) in enumerate(self.groups):
             G, dl = idx.shape
-            gk = g + 1
-            LL = np.zeros((G, dl, dl)); LC = np.zeros((G, dl, self.dc)); CL = np.zeros((G, self.dc, dl))
+            gk, group = g + 1, []
             m = (kr == gk) & (kc == gk)
             if np.any(er[m] != ec[m]):
                 raise NotStructured("leaf-leaf coupling")
-            np.add.at(LL, (er[m], lr[m], lc[m]), v[m]); used |= m
+            target[m] = o + (er[m] * dl + lr[m]) * dl + lc[m]
+            group.append((o, o + G * dl * dl, (G, dl, dl))); o += G * dl * dl
             m = (kr == gk) & (kc == 0)
             if np.any(parent[er[m]] != ec[m]):
                 raise NotStructured("leaf coupled to a core component other than its parent")
-            np.add.at(LC, (er[m], lr[m], lc[m]), v[m]); used |= m
+            target[m] = o + (er[m] * dl + lr[m]) * dc + lc[m]
+            group.append((o, o + G * dl * dc, (G, dl, dc))); o += G * dl * dc
             m = (kr == 0) & (kc == gk)
             if np.any(parent[ec[m]] != er[m]):
                 raise NotStructured("core component coupled to a leaf not its child")
-            np.add.at(CL, (ec[m], lr[m], lc[m]), v[m]); used |= m
-            self.J_leaf.append((LL, LC, CL))
-        if not used.all():
+            target[m] = o + (ec[m] * dc + lr[m]) * dl + lc[m]
+            group.append((o, o + G * dc * dl, (G, dc, dl))); o += G * dc * dl
+            views.append(group)
+        if np.any(target < 0):
             raise NotStructured("coupling between leaves")
+        return target, o, views
 
     # ---- factor I - a J ------------------------------------------------------------------
     def factor(self, a: float) -> "BlockTreeLU":
