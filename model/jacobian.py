@@ -399,7 +399,9 @@ class LonglineJacobian:
         R = ev.R
         comp = Nn + np.arange(B)
         Kd = np.zeros((B, 6, 6))
-        Kd[:, :3, 3:] = dFdt @ (-R @ skew(np.tile([0.0, 0.0, 1.0], (B, 1))))   # d e3 / dtheta
+        de3 = np.zeros((B, 3, 3))                  # d e3 / dtheta = -R [e3]x
+        de3[:, :, 0], de3[:, :, 1] = -R[:, :, 1], R[:, :, 0]
+        Kd[:, :3, 3:] = dFdt @ de3
         # rotating arm: tau = s x R^T F  ->  d/dtheta = [s]x [R^T F]x (F held fixed)
         F_line = ev.point_force[asm.P_body:asm.P_body + B]
         FlB = (np.swapaxes(R, 1, 2) @ F_line[:, :, None])[:, :, 0]
