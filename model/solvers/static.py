@@ -12,9 +12,15 @@ q <- q ⊗ exp(dtheta/2) with dtheta in the body frame, so no orientation is sin
 J is a finite-difference Jacobian in these reduced coordinates, coloured by the coupling graph
 of the structure (two blocks share a colour when no segment joins them or a common neighbour),
 so its cost is a few dozen residual evaluations whatever the number of nodes.
+
+Convergence is max |r| < tol, or, once a step no longer halves the residual, every |r_i| below
+the round-off floor of its DOF (``_roundoff_floor``): on a long line of short stiff segments the
+floor exceeds any fixed tol (300 segments of the single-line scene: 2e-7 m/s^2), and iterating
+further only stirs noise.
 """
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,6 +28,11 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from model.errors import StepFailure
+
+_EPS = float(np.finfo(float).eps)
+# the last equilibrium found for each system: a solve that starts there (Simulator.initialize
+# re-solving after blocks slipped) is a warm start
+_LAST: "weakref.WeakKeyDictionary[object, np.ndarray]" = weakref.WeakKeyDictionary()
 
 
 @dataclass
@@ -31,6 +42,7 @@ class StaticResult:
     iterations: int
     nfev: int
     converged: bool
+    floor: float = 0.0       # largest round-off floor of the residual at x [m/s^2 or rad/s^2]
 
 
 class StaticSolver:
@@ -155,6 +167,27 @@ class StaticSolver:
             parts += [(b.mass[:, None] + b.added).ravel(), b.inertia.ravel()]
         return np.sqrt(np.concatenate(parts))
 
+    def _roundoff_floor(self, J: sp.spmatrix, x: np.ndarray) -> np.ndarray:
+        """Residual round-off alone produces, per reduced DOF [m/s^2 or rad/s^2].
+
+        Positions are absolute coordinates known to eps |p| [m] (a segment's length, hence its
+        tension, carries that error), rotations are known to eps [rad] (unit quaternions), so
+        the accelerations are uncertain by eps sum_j |J_ij| |q_j|. A block's three rows share
+        their largest value: a tension error is along its segment, whatever the axis.
+        """
+        asm = self.sys.asm
+        parts = [np.abs(x[asm.s_pos]).reshape(-1, 3).max(axis=1)]
+        if self.B:
+            parts += [np.abs(x[asm.s_rb]).reshape(-1, 3).max(axis=1), np.ones(self.B)]
+        q = np.repeat(np.concatenate(parts), 3)
+        f = abs(J) @ q
+        return _EPS * np.repeat(f.reshape(-1, 3).max(axis=1), 3)
+
+    def _converged(self, r: np.ndarray, floor: np.ndarray, stalled: bool) -> bool:
+        """Below tol, or stalled (the last step did not halve the merit) at round-off."""
+        a = np.abs(r)
+        return bool(a.max(initial=0.0) < self.tol or (stalled and np.all(a <= floor)))
+
     # --------------------------------------------------------------- iteration
     def solve(self, x0: np.ndarray, stages: tuple[float, ...] = (1e-3, 1e-2, 1e-1, 1.0)) -> StaticResult:
         """Equilibrium from x0; first tried directly, then by continuation in line stiffness.
@@ -166,17 +199,36 @@ class StaticSolver:
         steady = getattr(self.sys, "steady", None)
         if steady is not None:
             with steady():
-                return self._solve_continued(x0, stages)
-        return self._solve_continued(x0, stages)
+                res = self._solve_continued(x0, stages)
+        else:
+            res = self._solve_continued(x0, stages)
+        if res.converged:
+            try:
+                _LAST[self.sys] = res.x.copy()
+            except TypeError:        # a system that cannot be weakly referenced: no warm starts
+                pass
+        return res
+
+    def _is_warm(self, x0: np.ndarray) -> bool:
+        """x0 is the last equilibrium of this system (only a discrete state changed since)."""
+        try:
+            last = _LAST.get(self.sys)
+        except TypeError:
+            return False
+        return last is not None and last.shape == x0.shape and np.array_equal(last, x0)
 
     def _solve_continued(self, x0: np.ndarray, stages: tuple[float, ...]) -> StaticResult:
         # the direct attempt may take long on a large structure that is far from equilibrium
         # (e.g. after blocks slipped), but is abandoned as soon as it stalls (see _solve)
         # merit of the globalisation: mass-weighted first, then plain accelerations; which of
         # the two converges directly depends on the structure (measured on the shipped scenes)
+        # from a previous equilibrium the first step need not be strongly damped (Cascapedia after
+        # its 18 blocks slip: 33 iterations instead of 70 with mu0 1e-3; 50 with 1e-2, 29 with
+        # 1e-4, so only the order matters); a failure still falls back to the continuation below
+        mu0 = 1e-3 if self._is_warm(x0) else 10.0
         for weighted in (True, False):
             self.weighted = weighted
-            res = self._solve(x0, max_iter=100)
+            res = self._solve(x0, max_iter=100, mu0=mu0)
             if res.converged:
                 return res
         seg = self.sys.asm.seg
@@ -189,17 +241,19 @@ class StaticSolver:
                 x = res.x
         finally:
             seg.k = k0
-        return StaticResult(res.x, res.residual, res.iterations, self.nfev, res.converged)
+        return StaticResult(res.x, res.residual, res.iterations, self.nfev, res.converged, res.floor)
 
-    def _solve(self, x0: np.ndarray, max_iter: int, stall: int | None = None) -> StaticResult:
+    def _solve(self, x0: np.ndarray, max_iter: int, stall: int | None = None,
+               mu0: float = 10.0) -> StaticResult:
         """Iterate from x0; with ``stall``, give up when the residual 2-norm has not fallen by
-        10x over the last ``stall`` iterations (the caller then continues in stiffness)."""
+        10x over the last ``stall`` iterations (the caller then continues in stiffness).
+        ``mu0`` [1/m] sets the first pseudo-time damping, mu = mu0 max(|r|, 1 m/s^2) [1/s^2]."""
         asm = self.sys.asm
         x = x0.copy()
         x[asm.n_q:asm.s_z.start] = 0.0                      # at rest
         r = self.residual(x)
         rn = np.max(np.abs(r))
-        mu = max(rn, 1.0) * 10.0                            # first step: strongly damped
+        mu = max(rn, 1.0) * mu0                             # cold start: strongly damped
         mu_min = 1e-10
         it = 0
         w = self._merit_weights()
@@ -208,13 +262,16 @@ class StaticSolver:
         radius = self.step_limit               # trust radius on any displacement [m]
         it = 0
         r2_hist: list[float] = []
+        floor = np.zeros(self.nr)        # from the last Jacobian: x moves little near the end
+        stalled = False
         for it in range(1, max_iter + 1):
-            if rn < self.tol:
+            if self._converged(r, floor, stalled):
                 break
             r2_hist.append(r2)
             if stall and len(r2_hist) > stall and r2 > 0.1 * r2_hist[-stall - 1]:
                 break
             J = self._jac(x, r)
+            floor = self._roundoff_floor(J, x)
             A = (sp.identity(self.nr, format="csc") * mu - J).tocsc()
             try:
                 dq = spla.splu(A).solve(r)
@@ -239,8 +296,10 @@ class StaticSolver:
             else:
                 mu *= 2.0
                 radius = max(0.5 * radius, 1e-6)
+            stalled = r2_new > 0.5 * r2
             x, r, rn, r2 = xn, rv, rn_new, r2_new
-        return StaticResult(x, rn, it, self.nfev, rn < self.tol)
+        return StaticResult(x, rn, it, self.nfev, self._converged(r, floor, stalled),
+                            float(floor.max(initial=0.0)))
 
 
 def _qmul(p: np.ndarray, q: np.ndarray) -> np.ndarray:
