@@ -1,6 +1,6 @@
 """aquasim vs MoorDyn v2 (PyPI `moordyn`) on the `single_line` scene. Writes benchmarks/results/moordyn.md.
 
-    python benchmarks/moordyn_compare.py [--stop 60] [--quick]
+    python benchmarks/moordyn_compare.py [--stop 60] [--quick] [--no-ladder]
 
 Same line in both codes, every number taken from the loaded aquasim scene (load_scene("single_line")):
 100 m, 50 segments, 2 kg/m, 40 mm, EA 1 MN, anchor (0,0,-50) on a 50 m seabed, fairlead (80,0,-10).
@@ -10,19 +10,27 @@ Convention matching (MoorDyn source/Line.cpp, v2):
   segment -> Cd (MoorDyn "Cdn") = aquasim Cdn.
 - tangential drag: MoorDyn already multiplies by pi (0.25*rho*Cdt*pi*d*l), exactly as aquasim's
   Cdt*pi*d*L -> CdAx = Cdt (NOT Cdt*pi). Difference left: MoorDyn applies the drag with the node tangent
-  (mean of the two segments), aquasim on each half segment with that segment's tangent.
-- added mass: aquasim Ca = 0 -> Can = Cat = 0.
+  (chord r_i+1 - r_i-1) and the unstretched length, aquasim on each half segment with that segment's
+  tangent and stretched length.
+- added mass: aquasim line nodes carry none (Ca = 0; Froude-Krylov only, zero in still water) -> Can = Cat = 0.
 - internal damping: aquasim c = zeta*2*sqrt(k*m_seg) per segment; MoorDyn's "-zeta" form gives
-  zeta*sqrt(k*m_seg) (no factor 2), so BA is written explicitly in N*s: BA = c*l_seg.
+  zeta*sqrt(k*m_seg) (no factor 2), so BA is written explicitly in N*s: BA = c*l_seg. Difference left:
+  aquasim damps a segment only while taut (paper eq 7-10), MoorDyn on every segment, slack or taut
+  (Td = c A (dl/dt)/l, no slack test). MoorDyn has no input to switch that off.
 - seabed: aquasim k = seabed_line_stiffness [N/m per m of line] on each node's length, damping
   2*zeta_b*sqrt(k_node*m_node); MoorDyn B = (kb*pen - cb*vz)*d*l_node -> kBot = k/d, cBot = c_node/(d*l_node).
   Both frictionless.
-Dynamic case: still water, fairlead heave z = z0 + A sin(2 pi t/T) (aquasim [anchor.motion]; MoorDyn
-coupled point, position and velocity passed to Step every output step).
+Dynamic case: still water, fairlead heave z = z0 + A sin(2 pi t/T) (aquasim [anchor.motion], exact; MoorDyn
+coupled point, stepped every output step with the secant velocity (x(t+dt)-x(t))/dt so that its
+piecewise-linear path passes through the exact positions).
+
+The "ladder" section reruns both codes at fixed settings with one convention changed at a time; the
+aquasim variants with MoorDyn's conventions are monkeypatched here only (model/ is not modified).
 """
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import os
 import platform
@@ -43,36 +51,39 @@ from tests.references import catenary  # noqa: E402
 
 OUT_DIR = REPO / "benchmarks" / "moordyn"
 RESULT = REPO / "benchmarks" / "results" / "moordyn.md"
+FIGURE = REPO / "benchmarks" / "results" / "moordyn_ladder.png"
 A_HEAVE, T_HEAVE = 2.0, 10.0
 DT_OUT = 0.05            # output / coupling step of both codes [s]
 
 
-def line_data(sc):
+def line_data(sc, N: int | None = None):
     env = sc.environment
     sec = sc.mainline.sections[0]
     p = sec.props
     L = sec.segments * sec.segment_length
-    l = sec.segment_length
+    N = N or sec.segments
+    l = L / N
     k = p.EA / l
     mseg = p.mass_per_length * l
     c_seg = p.damping_ratio * 2.0 * math.sqrt(k * mseg)
     k_node = env.seabed_line_stiffness * l
     c_node = 2.0 * env.seabed_damping_ratio * math.sqrt(k_node * p.mass_per_length * l)
-    return dict(L=L, N=sec.segments, d=p.diameter, m=p.mass_per_length, EA=p.EA, BA=c_seg * l,
-                Cdn=p.Cdn, Cdt=p.Cdt, kbot=env.seabed_line_stiffness / p.diameter,
+    return dict(L=L, N=N, d=p.diameter, m=p.mass_per_length, EA=p.EA, BA=c_seg * l,
+                Cdn=p.Cdn, Cdt=p.Cdt, Can=p.Ca, Cat=p.Ca, kbot=env.seabed_line_stiffness / p.diameter,
                 cbot=c_node / (p.diameter * l), depth=env.depth, rho=env.density, g=env.gravity,
                 A=sc.mainline.start.position, B=sc.mainline.end.position, zeta=p.damping_ratio)
 
 
-def write_dat(path: Path, sc, dtM: float, tscheme: str = "RK2") -> None:
-    D = line_data(sc)
+def write_dat(path: Path, sc, dtM: float, tscheme: str = "RK2", **over) -> None:
+    D = line_data(sc, over.pop("N", None))
+    D.update(over)
     ax, ay, az = D["A"]
     bx, by, bz = D["B"]
     path.write_text(f"""--------------------- MoorDyn v2 input: aquasim single_line scene (benchmarks/moordyn_compare.py) ----
 ---------------------- LINE TYPES -----------------------------------
 TypeName   Diam     Mass/m     EA         BA/-zeta    EI    Cd     Ca    CdAx    CaAx
 (name)     (m)      (kg/m)     (N)        (N-s/-)     (N-m^2) (-)  (-)   (-)     (-)
-chain      {D['d']:.6g}  {D['m']:.6g}  {D['EA']:.6g}  {D['BA']:.8g}  0.0  {D['Cdn']:.6g}  0.0  {D['Cdt']:.6g}  0.0
+chain      {D['d']:.6g}  {D['m']:.6g}  {D['EA']:.6g}  {D['BA']:.8g}  0.0  {D['Cdn']:.6g}  {D['Can']:.6g}  {D['Cdt']:.6g}  {D['Cat']:.6g}
 ---------------------- POINTS ---------------------------------------
 ID  Attachment  X       Y     Z      Mass   Volume  CdA    Ca
 (#) (-)         (m)     (m)   (m)    (kg)   (m^3)   (m^2)  (-)
@@ -100,112 +111,226 @@ ID  LineType  AttachA  AttachB  UnstrLen  NumSegs  LineOutputs
 """)
 
 
-def fairlead(t: float, home):
-    w = 2 * math.pi / T_HEAVE
-    return ([home[0], home[1], home[2] + A_HEAVE * math.sin(w * t)],
-            [0.0, 0.0, A_HEAVE * w * math.cos(w * t)])
+def heave(t: float, z0: float) -> float:
+    return z0 + A_HEAVE * math.sin(2 * math.pi * t / T_HEAVE)
 
 
-def run_moordyn(sc, dtM: float, stop: float, tmp: Path, tscheme: str = "RK2"):
+@contextlib.contextmanager
+def quiet_stdout():
+    """MoorDyn prints its banner and every Step's time to fd 1; keep `make bench` readable."""
+    sys.stdout.flush()
+    fd = os.dup(1)
+    null = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(null, 1)
+    try:
+        yield
+    finally:
+        os.dup2(fd, 1)
+        os.close(fd)
+        os.close(null)
+
+
+def run_moordyn(sc, dtM: float, stop: float, tmp: Path, tscheme: str = "RK2", couple: str = "secant", **over):
+    """couple='secant': velocity (x(t+dt)-x(t))/dt held over each Step (continuous path through the exact
+    positions); 'start': velocity at the start of the Step (the path jumps back at each Step)."""
     import moordyn
-    f = tmp / f"md_{tscheme}_{dtM:g}.dat"
-    write_dat(f, sc, dtM, tscheme)
-    home = sc.mainline.end.position
-    t0 = time.perf_counter()
-    s = moordyn.Create(str(f))
-    x, _ = fairlead(0.0, home)
-    moordyn.Init(s, x, [0.0, 0.0, 0.0])   # static IC at rest; the heave velocity enters at the first Step
-    t_init = time.perf_counter() - t0
-    line = moordyn.GetLine(s, 1)
-    N = moordyn.GetLineN(line)
-    pt = moordyn.GetPoint(s, 2)
-    # anchor: tension of the first segment (fixed points report no force); fairlead: force on the
-    # coupled point (segment tension + end-node weight, as the support force in aquasim)
-    ten = lambda: (float(np.linalg.norm(moordyn.GetLineNodeTen(line, 0))),
-                   float(np.linalg.norm(moordyn.GetPointForce(pt))))
-    static = ten()
-    n = int(round(stop / DT_OUT))
-    Ta, Tb = np.empty(n + 1), np.empty(n + 1)
-    Ta[0], Tb[0] = static
-    t = 0.0
-    for i in range(n):
-        x, v = fairlead(t, home)
-        moordyn.Step(s, x, v, t, DT_OUT)
-        t += DT_OUT
-        Ta[i + 1], Tb[i + 1] = ten()
-    wall = time.perf_counter() - t0
-    moordyn.Close(s)
-    return dict(static=static, Ta=Ta, Tb=Tb, wall=wall, t_init=t_init)
+    tag = "_".join(f"{k}{v:g}" for k, v in over.items())
+    f = tmp / f"md_{tscheme}_{dtM:g}_{couple}_{tag}.dat"
+    write_dat(f, sc, dtM, tscheme, **over)
+    D = line_data(sc, over.get("N"))
+    home = list(sc.mainline.end.position)
+    z0 = home[2]
+    w = 2 * math.pi / T_HEAVE
+    whalf = 0.5 * (D["m"] - D["rho"] * math.pi * D["d"] ** 2 / 4) * D["g"] * D["L"] / D["N"]
+    with quiet_stdout():
+        t0, c0 = time.perf_counter(), time.process_time()
+        s = moordyn.Create(str(f))
+        moordyn.Init(s, home, [0.0, 0.0, 0.0])   # static IC at rest; the heave velocity enters at the first Step
+        t_init = time.perf_counter() - t0
+        line = moordyn.GetLine(s, 1)
+        N = moordyn.GetLineN(line)
+        pt = moordyn.GetPoint(s, 2)
+
+        # anchor: tension of the first segment (fixed points report no force); fairlead: force on the
+        # coupled point (segment tension + end-node weight + end-node drag); 'Tb_nodrag': end segment
+        # tension + half-segment weight only, which is what aquasim's support force contains
+        def ten():
+            Tn = np.asarray(moordyn.GetLineNodeTen(line, N))
+            return (float(np.linalg.norm(moordyn.GetLineNodeTen(line, 0))),
+                    float(np.linalg.norm(moordyn.GetPointForce(pt))),
+                    float(np.linalg.norm(-Tn + np.array([0.0, 0.0, -whalf]))))
+        n = int(round(stop / DT_OUT))
+        out = np.empty((n + 1, 3))
+        out[0] = ten()
+        t = 0.0
+        for i in range(n):
+            if couple == "secant":
+                v = (heave(t + DT_OUT, z0) - heave(t, z0)) / DT_OUT
+            else:
+                v = A_HEAVE * w * math.cos(w * t)
+            moordyn.Step(s, [home[0], home[1], heave(t, z0)], [0.0, 0.0, v], t, DT_OUT)
+            t += DT_OUT
+            out[i + 1] = ten()
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        moordyn.Close(s)
+    return dict(static=tuple(out[0, :2]), Ta=out[:, 0], Tb=out[:, 1], Tb_nodrag=out[:, 2],
+                wall=wall, cpu=cpu, t_init=t_init)
 
 
-def heave_scene(sc, tmp: Path):
-    """The scene's own TOML with [anchor.motion] on the fairlead (Simulator.set rebuilds from source)."""
+def variant_scene(sc, tmp: Path, name: str, segments: int | None = None, zeta: float | None = None):
+    """The scene's own TOML with [anchor.motion] on the fairlead (and optional N / damping ratio)."""
     src = sc.source
     key = "position = [80.0, 0.0, -10.0]\n"
     assert src.count(key) == 1
     src = src.replace(key, key + f"\n[anchor.motion]\namplitude = [0.0, 0.0, {A_HEAVE}]\nperiod = {T_HEAVE}\n")
-    f = tmp / "single_line_heave.toml"
+    if segments is not None:
+        assert src.count("segments = 50\n") == 1
+        src = src.replace("segments = 50\n", f"segments = {segments}\n")
+    if zeta is not None:
+        assert src.count("damping_ratio = 0.1\n") == 1
+        src = src.replace("damping_ratio = 0.1\n", f"damping_ratio = {zeta}\n")
+    f = tmp / f"{name}.toml"
     f.write_text(src)
     sc2 = load_scene(f)
     assert sc2.mainline.end.motion_period == T_HEAVE
     return sc2
 
 
-def run_aquasim(sc, method: str, rtol: float, stop: float):
-    t0 = time.perf_counter()
-    sim = Simulator(sc)
-    sim.set("solver.method", method)
-    sim.set("solver.rtol", rtol)
-    sim.set("solver.atol", min(1e-7, rtol * 1e-2))
-    sim.initialize()
-    t_init = time.perf_counter() - t0
-    ten = lambda: (float(sim.get("anchor[1].tension")), float(sim.get("anchor[2].tension")))
-    static = ten()
-    n = int(round(stop / DT_OUT))
-    Ta, Tb = np.empty(n + 1), np.empty(n + 1)
-    Ta[0], Tb[0] = static
-    t = 0.0
-    for i in range(n):
-        sim.advance(t, DT_OUT)
-        t += DT_OUT
-        Ta[i + 1], Tb[i + 1] = ten()
-    return dict(static=static, Ta=Ta, Tb=Tb, wall=time.perf_counter() - t0, t_init=t_init)
+def heave_scene(sc, tmp: Path):
+    return variant_scene(sc, tmp, "single_line_heave")
 
 
-def err(r, ref):
-    pk = abs(r["Tb"].max() - ref["Tb"].max()) / ref["Tb"].max()
-    ts = np.abs(r["Tb"] - ref["Tb"]).max() / ref["Tb"].max()
+# ---------------------------------------------------------------- MoorDyn's conventions inside aquasim
+def _springs_damped_always(pa, pb, va, vb, L0, k, c):
+    """MoorDyn's segment force: elastic part only while taut, damping c*dl/dt on every segment."""
+    from model.forces.springs import SpringState
+    d = pb - pa
+    length = np.sqrt(np.einsum("ij,ij->i", d, d))
+    tangent = d / np.maximum(length, 1e-12)[:, None]
+    dv = vb - va
+    rate = np.einsum("ij,ij->i", tangent, dv)
+    taut = length > L0
+    tension = np.where(taut, k * (length - L0), 0.0) + c * rate
+    return SpringState(length, tangent, taut, tension, dv)
+
+
+def _drag_node_tangent(self, Fn, sp, uf, vel):
+    """MoorDyn's line drag: per node, tangent = chord r_(i+1) - r_(i-1), unstretched node length."""
+    asm = self.asm
+    nm, sg = asm.n_main, asm.seg
+    d = sp.length[:nm + 1, None] * sp.tangent[:nm + 1]          # main-line segments, in order
+    q = d[:nm] + d[1:]
+    q /= np.linalg.norm(q, axis=1)[:, None]
+    u = uf[:nm] - vel[:nm]
+    s = np.einsum("ij,ij->i", u, q)
+    un = u - s[:, None] * q
+    half = lambda C: 0.25 * self.rho * (C[:nm] * sg.diameter[:nm] * sg.L0[:nm]
+                                        + C[1:nm + 1] * sg.diameter[1:nm + 1] * sg.L0[1:nm + 1])
+    ct, cn = np.pi * half(sg.Cdt), half(sg.Cdn)
+    Fn[:nm] += (ct * np.abs(s) * s)[:, None] * q + (cn * np.linalg.norm(un, axis=1))[:, None] * un
+
+
+@contextlib.contextmanager
+def moordyn_conventions(damping_always: bool = False, node_tangent_drag: bool = False):
+    import model.system as sysm
+    saved = sysm.axial_springs, sysm.LonglineSystem._segment_drag_into
+    try:
+        if damping_always:
+            sysm.axial_springs = _springs_damped_always
+        if node_tangent_drag:
+            sysm.LonglineSystem._segment_drag_into = _drag_node_tangent
+        yield
+    finally:
+        sysm.axial_springs, sysm.LonglineSystem._segment_drag_into = saved
+
+
+def run_aquasim(sc, method: str, rtol: float, stop: float, damping_always: bool = False,
+                node_tangent_drag: bool = False):
+    with moordyn_conventions(damping_always, node_tangent_drag):
+        t0, c0 = time.perf_counter(), time.process_time()
+        sim = Simulator(sc)
+        sim.set("solver.method", method)
+        sim.set("solver.rtol", rtol)
+        sim.set("solver.atol", min(1e-7, rtol * 1e-2))
+        sim.initialize()
+        t_init = time.perf_counter() - t0
+        ten = lambda: (float(sim.get("anchor[1].tension")), float(sim.get("anchor[2].tension")))
+        static = ten()
+        n = int(round(stop / DT_OUT))
+        Ta, Tb = np.empty(n + 1), np.empty(n + 1)
+        Ta[0], Tb[0] = static
+        t = 0.0
+        for i in range(n):
+            sim.advance(t, DT_OUT)
+            t += DT_OUT
+            Ta[i + 1], Tb[i + 1] = ten()
+    return dict(static=static, Ta=Ta, Tb=Tb, Tb_nodrag=Tb, wall=time.perf_counter() - t0,
+                cpu=time.process_time() - c0, t_init=t_init)
+
+
+def err(r, ref, key="Tb"):
+    """(peak err, series err) of r[key] against ref[key], both relative to the reference peak."""
+    pk = abs(r[key].max() - ref[key].max()) / ref[key].max()
+    ts = np.abs(r[key] - ref[key]).max() / ref[key].max()
     return pk, ts
 
 
-NOTES = """## Notes
+def cycle_peaks(T: np.ndarray, stop: float | None = None):
+    """Peaks of cycles 2, 3, ... (t >= T_HEAVE) up to stop: (mean, min, max, mean phase t mod T)."""
+    if stop is not None:
+        T = T[:int(round(stop / DT_OUT)) + 1]
+    t = np.arange(len(T)) * DT_OUT
+    pk, ph = [], []
+    k = 1
+    while (k + 1) * T_HEAVE <= t[-1] + 1e-9:
+        m = np.flatnonzero((t >= k * T_HEAVE - 1e-9) & (t < (k + 1) * T_HEAVE - 1e-9))
+        i = m[np.argmax(T[m])]
+        pk.append(T[i]); ph.append(t[i] - k * T_HEAVE)
+        k += 1
+    pk = np.array(pk)
+    return pk.mean(), pk.min(), pk.max(), float(np.mean(ph))
 
-- Cross-code agreement: static tensions both within 0.02 % of the catenary. The "peak fairlead
-  tension" of the 60 s run is the start-up snatch at t = 0.3 s: the heave starts impulsively at
-  velocity A·ω = 1.26 m/s. There the codes agree within ~0.9 %. The periodic peaks afterwards
-  (cycles 2-6, separate diagnostic run: MoorDyn dtM 2e-4, aquasim rk45 rtol 1e-5, same script
-  functions) are **2045 N in MoorDyn and 1823-1851 N in aquasim, ~10 % apart**. MoorDyn's peak comes
-  ~0.25 s earlier in each cycle (t = 9.70 vs 9.95 mod 10). So the sample-wise series difference
-  between the two references is large (37 % max, 5 % rms of the peak), and no time shift removes it.
-  This model discrepancy is unresolved. Candidate causes: drag applied on the node tangent vs the
-  half-segment tangent, the internal-damping formulation, and MoorDyn holding the coupled point at
-  constant velocity within each 0.05 s `Step`. Until it is explained, treat the error columns as
-  self-convergence only.
-- aquasim: rk45 is faster *and* more accurate than sdirk here (sdirk rtol 1e-3 is 2.8 % low on the
-  snatch peak); stiffness does not limit rk45 at these tolerances.
-- MoorDyn set-up is its dynamic-relaxation IC (TmaxIC 200 s, threshIC 1e-6, run at dtM), so it grows
-  as 1/dtM; the last column of the ratio table leaves set-up out. With a looser IC (threshIC 1e-3,
-  TmaxIC 60) MoorDyn stopped after 0.3 s with anchor tension 20 % low, so the tight IC is needed.
-- Every dtM tested (2e-3 ... 5e-5, RK2) was stable. Current not compared (no WaterKin set-up): still
-  water with prescribed fairlead heave only.
-"""
+
+def periodic_series_diff(a, b, key_a="Tb", key_b="Tb"):
+    """max |a - b| over t >= T_HEAVE, relative to b's mean periodic peak."""
+    i0 = int(round(T_HEAVE / DT_OUT))
+    return np.abs(a[key_a][i0:] - b[key_b][i0:]).max() / cycle_peaks(b[key_b])[0]
+
+
+def plot_ladder(LM, LA, stop: float, path: Path) -> None:
+    """Fairlead tension over the last ladder cycle: MoorDyn, aquasim as shipped, aquasim with MoorDyn's
+    damping, and with MoorDyn's damping and drag."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    n = len(LM["secant"]["Tb"])
+    t = np.arange(n) * DT_OUT
+    m = t >= stop - T_HEAVE - 1e-9
+    fig, ax = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    curves = [(LM["secant"], "Tb_nodrag", "Ta", "MoorDyn", dict(color="k", lw=2)),
+              (LA["base"], "Tb", "Ta", "aquasim as shipped (damping only while taut)", dict(color="C3")),
+              (LA["damp"], "Tb", "Ta", "aquasim, damping also while slack (MoorDyn's)", dict(color="C0", ls="--")),
+              (LA["damp_drag"], "Tb", "Ta", "aquasim, MoorDyn's damping and node-tangent drag", dict(color="C2", ls=":", lw=2))]
+    for r, kb, ka, lab, st in curves:
+        ax[0].plot(t[m] - (stop - T_HEAVE), r[kb][m], label=lab, **st)
+        ax[1].plot(t[m] - (stop - T_HEAVE), r[ka][m], **st)
+    ax[0].set_ylabel("fairlead tension [N]")
+    ax[1].set_ylabel("anchor tension [N]")
+    ax[1].set_xlabel(f"t − {stop - T_HEAVE:g} s (last cycle; heave z0 + {A_HEAVE:g} sin(2πt/{T_HEAVE:g}))")
+    ax[0].legend(fontsize=8)
+    ax[0].set_title("single_line, 2 m / 10 s fairlead heave: MoorDyn vs aquasim conventions")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--stop", type=float, default=60.0)
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--no-ladder", action="store_true", help="skip the model-difference ladder")
     a = ap.parse_args()
+    load0 = os.getloadavg()
     sc = load_scene("single_line")
     D = line_data(sc)
     OUT_DIR.mkdir(exist_ok=True)
@@ -219,7 +344,9 @@ def main() -> None:
     TA_ref, TB_ref = float(cat.tension(0.0)), float(cat.tension(D["L"]))
 
     stop = a.stop
+    lstop = min(stop, 40.0)          # ladder runs: cycles 2-4
     tmp = Path(tempfile.mkdtemp())
+    ladder_md, ladder_aq = {}, {}
     try:
         md_dts = [2e-3, 1e-3, 5e-4, 2e-4, 1e-4] if not a.quick else [1e-3, 5e-4]
         md_ref_dt = 5e-5 if not a.quick else 1e-4
@@ -244,6 +371,22 @@ def main() -> None:
             except Exception as e:
                 aq[c] = None
                 print(f"aquasim {c}: failed {e!r}", flush=True)
+        if not a.no_ladder:
+            dtL, caseL = 2e-4, ("rk45", 1e-5)
+            sc100 = variant_scene(sc, tmp, "n100", segments=100)
+            sc0 = variant_scene(sc, tmp, "zeta0", zeta=0.0)
+            jobs_md = {"base": dict(couple="start"), "secant": {}, "cbot0": dict(cbot=0.0),
+                       "n100": dict(N=100), "ba0": dict(BA=0.0)}
+            for k, kw in jobs_md.items():
+                ladder_md[k] = run_moordyn(sc, dtL, lstop, tmp, **kw)
+                print(f"ladder moordyn {k}: wall {ladder_md[k]['wall']:.1f} s", flush=True)
+            jobs_aq = {"base": (sch, {}), "damp": (sch, dict(damping_always=True)),
+                       "damp_drag": (sch, dict(damping_always=True, node_tangent_drag=True)),
+                       "n100": (sc100, {}), "n100_damp_drag": (sc100, dict(damping_always=True, node_tangent_drag=True)),
+                       "zeta0": (sc0, {}), "zeta0_drag": (sc0, dict(node_tangent_drag=True))}
+            for k, (s_, kw) in jobs_aq.items():
+                ladder_aq[k] = run_aquasim(s_, *caseL, lstop, **kw)
+                print(f"ladder aquasim {k}: wall {ladder_aq[k]['wall']:.1f} s", flush=True)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
@@ -252,17 +395,31 @@ def main() -> None:
     lines = []
     P = lines.append
     P("# aquasim vs MoorDyn v2: single_line scene, anchor/fairlead tension\n")
-    P(f"Generated by `benchmarks/moordyn_compare.py` (moordyn {__import__('moordyn').__version__ if hasattr(__import__('moordyn'), '__version__') else '2.7.2'} "
-      f"from PyPI); machine: {platform.machine()}, {os.cpu_count()} cores (shared), Python "
-      f"{platform.python_version()}; load average at the end {load[0]:.2f} / {load[1]:.2f} / {load[2]:.2f} (1/5/15 min).\n")
+    try:
+        from importlib.metadata import version
+        mdv = version("moordyn")
+    except Exception:
+        mdv = "?"
+    P(f"Generated by `benchmarks/moordyn_compare.py` (moordyn {mdv} from PyPI); machine: "
+      f"{platform.machine()}, nproc = {os.cpu_count()} (shared with other jobs; this script runs one simulation "
+      f"at a time), Python {platform.python_version()}; load average at the start "
+      f"{load0[0]:.2f} / {load0[1]:.2f} / {load0[2]:.2f}, at the end {load[0]:.2f} / {load[1]:.2f} / "
+      f"{load[2]:.2f} (1/5/15 min).\n")
+    P("## Setup\n")
     P("Same line in both codes, all values written from `load_scene(\"single_line\")` into "
-      "`benchmarks/moordyn/single_line.dat` (MoorDyn v2 format). Drag conventions: MoorDyn's axial drag "
-      "is 0.25·ρ·CdAx·π·d·l per node (π is inside MoorDyn), the same as aquasim's Cdt·π·d·L on half "
-      "segments, so **CdAx = Cdt** (not Cdt·π); Cd = Cdn; Ca = CaAx = 0 (aquasim Ca = 0). Internal "
-      "damping given as BA = c·l_seg [N·s] because MoorDyn's `-zeta` form is ζ·√(k m) (no factor 2) "
-      "whereas aquasim uses 2ζ√(k m). Seabed: kBot = k_line/d, cBot = c_node/(d·l_node), frictionless "
-      "in both. Remaining model difference: MoorDyn applies drag with the node tangent (mean of the two "
-      "segments), aquasim per half segment.\n")
+      "`benchmarks/moordyn/single_line.dat` (MoorDyn v2 format): 100 m, 50 segments, 2 kg/m, d = 40 mm, "
+      "EA = 1 MN, ζ = 0.1, Cdn = 1.2, Cdt = 0.1, anchor (0, 0, −50) on a 50 m frictionless seabed, "
+      "fairlead (80, 0, −10). Conventions matched: Cd = Cdn; CdAx = Cdt (MoorDyn's axial drag "
+      "0.25·ρ·CdAx·π·d·l already contains π, as aquasim's Cdt·π·d·L); Can = Cat = 0 (aquasim line "
+      "nodes carry no added mass, only Froude-Krylov, which is zero in still water); BA = c·l_seg [N·s] "
+      "with aquasim's c = 2ζ√(k m_seg) (MoorDyn's `-zeta` form is ζ√(k m), no factor 2); kBot = k_line/d, "
+      "cBot = c_node/(d·l_node), frictionless in both; MoorDyn's line weight (m − ρπd²/4)·g = "
+      f"{w:.4f} N/m is aquasim's (mass in air minus the displaced water, volume-equivalent d in both). "
+      "Dynamic case: still water, fairlead heave z = z0 + A sin(2πt/T) from the static state at t = 0 "
+      f"(A = {A_HEAVE:g} m, T = {T_HEAVE:g} s, no ramp in either code), aquasim `[anchor.motion]` (exact "
+      "sinusoid), MoorDyn coupled point stepped every 0.05 s with the secant velocity "
+      "(x(t+0.05) − x(t))/0.05, so its piecewise-linear path passes through the exact positions. "
+      "Tensions sampled every 0.05 s in both.\n")
     P("## Steady state (still water) vs elastic catenary on a frictionless seabed\n")
     P(f"`tests/references/catenary.elastic_catenary_seabed(X={X:g}, Z={Z:g}, L={D['L']:g}, EA={D['EA']:g}, w={w:.4f})`; "
       "MoorDyn after its dynamic-relaxation IC, aquasim after its static solve.\n")
@@ -275,61 +432,176 @@ def main() -> None:
         sa, sb = r["static"]
         P(f"| {name} | {sa:.2f} | {100*(sa-TA_ref)/TA_ref:+.3f} % | {sb:.2f} | {100*(sb-TB_ref)/TB_ref:+.3f} % |")
     P("")
-    P(f"## Dynamic: {stop:g} s of fairlead heave, A = {A_HEAVE:g} m, T = {T_HEAVE:g} s, still water\n")
-    P(f"Tensions sampled every {DT_OUT:g} s in both codes (MoorDyn: fairlead position/velocity passed to "
-      "`Step` every sample, constant velocity inside). Errors of each code against **its own** converged "
-      f"reference: MoorDyn at dtM = {md_ref_dt:g} s (RK2), aquasim rk45 rtol {aq_ref_case[1]:g}. "
-      "'peak err' = |peak fairlead tension − reference peak| / reference peak; 'series err' = "
-      "max over samples |T_fairlead − T_ref| / reference peak. Wall time includes set-up (MoorDyn "
-      "Create+Init IC relaxation; aquasim initialize with static solve), listed separately.\n")
-    if mref is not None and aref is not None:
-        pk, ts = err(mref, aref)
-        P(f"Model difference between the two references: peak fairlead tension MoorDyn "
-          f"{mref['Tb'].max():.2f} N vs aquasim {aref['Tb'].max():.2f} N ({100*pk:.3f} %), "
-          f"series difference {100*ts:.3f} %; peak anchor tension {mref['Ta'].max():.2f} vs "
-          f"{aref['Ta'].max():.2f} N.\n")
-    P("| code | setting | wall [s] | of which set-up [s] | peak fairlead T [N] | peak anchor T [N] | peak err | series err |")
-    P("|---|---|---|---|---|---|---|---|")
+
+    if ladder_md and ladder_aq:
+        LM, LA = ladder_md, ladder_aq
+        try:
+            plot_ladder(LM, LA, lstop, FIGURE)
+        except Exception as e:  # matplotlib missing: the tables still stand
+            print(f"figure not written: {e!r}", flush=True)
+        cp = lambda r, k="Tb": cycle_peaks(r[k])
+        P(f"## The ~10 % periodic-peak difference: candidates, one at a time\n")
+        P(f"Fixed settings: MoorDyn RK2 dtM = 2e-4 s, aquasim rk45 rtol 1e-5 (both self-converged to "
+          f"≤ 0.1 % on these peaks, see below), {lstop:g} s; 'periodic peak' = mean of the per-cycle maxima "
+          f"of cycles 2–{int(lstop // T_HEAVE)} (the start-up snatch of cycle 1 left out), [min–max] over "
+          "those cycles, phase = mean time of the maximum within the cycle. Δ = (aquasim − MoorDyn) / "
+          "MoorDyn. aquasim rows marked *patched* use MoorDyn's convention through a monkeypatch inside this "
+          "script only (model/ is unchanged).\n")
+        P("**What happens in this case**: the 2 m heave is violent for this line. On each down-stroke the "
+          "upper line goes slack: aquasim's fairlead force falls to the half-segment weight "
+          f"({w * D['L'] / D['N'] / 2:.2f} N, end segment carrying nothing) for ~2.5 s of every cycle, and "
+          "the lying part goes slack too (anchor tension 0). The periodic peak is the snatch when the line "
+          "re-tensions on the up-stroke, so every convention that acts on *slack* segments matters.\n")
+        P(f"![fairlead and anchor tension, last cycle]({FIGURE.name})\n")
+        P("| # | change | MoorDyn fairlead peak [N] | aquasim fairlead peak [N] | Δ fairlead | MoorDyn anchor peak [N] | aquasim anchor peak [N] | Δ anchor | phase MoorDyn / aquasim [s] |")
+        P("|---|---|---|---|---|---|---|---|---|")
+
+        def row(no, text, rm, ra, km="Tb", ka="Tb"):
+            fm, fa = cp(rm, km), cp(ra, ka)
+            am, aa = cp(rm, "Ta"), cp(ra, "Ta")
+            P(f"| {no} | {text} | {fm[0]:.1f} [{fm[1]:.0f}–{fm[2]:.0f}] | {fa[0]:.1f} [{fa[1]:.0f}–{fa[2]:.0f}] | "
+              f"{100*(fa[0]-fm[0])/fm[0]:+.1f} % | {am[0]:.1f} | {aa[0]:.1f} | {100*(aa[0]-am[0])/am[0]:+.1f} % | "
+              f"{fm[3]:.2f} / {fa[3]:.2f} |")
+            return fm[0], fa[0]
+        r0 = row(0, "as in the previous report: MoorDyn velocity at the start of each Step (path jumps "
+                    "back by up to ½Aω²Δt² = 1 mm at each Step), fairlead = coupled-point force", LM["base"], LA["base"])
+        row(1, "fairlead motion: MoorDyn secant velocity (continuous path through the exact sinusoid); "
+               "kept from here on", LM["secant"], LA["base"])
+        row(2, "fairlead quantity: MoorDyn end-segment tension + half-segment weight, without the drag on "
+               "the end node that the coupled-point force contains (aquasim's support force has none); "
+               "kept from here on", LM["secant"], LA["base"], km="Tb_nodrag")
+        row(3, "line added mass: Can = Cat = 0 already (aquasim: none); still water, no Froude-Krylov; "
+               "same mass and buoyancy per node in both (statics agree to 0.02 %) — no change",
+            LM["secant"], LA["base"], km="Tb_nodrag")
+        row(4, "seabed: same k, c formula; sensitivity only: MoorDyn cBot = 0 (not kept)", LM["cbot0"],
+            LA["base"], km="Tb_nodrag")
+        r5 = row(5, "**internal damping: aquasim *patched* to damp every segment, slack or taut (MoorDyn's Td "
+                    "has no slack test; aquasim/paper damps only while taut)**", LM["secant"], LA["damp"], km="Tb_nodrag")
+        r6 = row(6, "+ drag: aquasim *patched* to MoorDyn's per-node drag (node tangent = chord r_(i+1) − "
+                    "r_(i−1), unstretched length) instead of per half segment with the segment's tangent",
+                 LM["secant"], LA["damp_drag"], km="Tb_nodrag")
+        row(7, "node count 100 (both as shipped, i.e. aquasim damps only while taut)", LM["n100"], LA["n100"], km="Tb_nodrag")
+        r8 = row(8, "node count 100 with aquasim *patched* as in 6", LM["n100"], LA["n100_damp_drag"], km="Tb_nodrag")
+        row(9, "no internal damping in either (BA = 0, ζ = 0: the damping conventions coincide), drags as shipped",
+            LM["ba0"], LA["zeta0"], km="Tb_nodrag")
+        row(10, "no internal damping in either, aquasim drag *patched* as in 6", LM["ba0"], LA["zeta0_drag"], km="Tb_nodrag")
+        P("")
+        sd0 = periodic_series_diff(LA["base"], LM["secant"], "Tb", "Tb_nodrag")
+        sd6 = periodic_series_diff(LA["damp_drag"], LM["secant"], "Tb", "Tb_nodrag")
+        P(f"Sample-wise fairlead difference over cycles 2–{int(lstop // T_HEAVE)} (max |ΔT| / MoorDyn periodic "
+          f"peak): {100*sd0:.1f} % as shipped (row 2), {100*sd6:.1f} % with both conventions matched (row 6).\n")
+        # self-convergence of the ladder settings: same cycles from the converged references
+        if mref is not None and aref is not None:
+            sm = cycle_peaks(LM["secant"]["Tb_nodrag"])[0] / cycle_peaks(mref["Tb_nodrag"], lstop)[0] - 1
+            sa = cycle_peaks(LA["base"]["Tb"])[0] / cycle_peaks(aref["Tb"], lstop)[0] - 1
+            P(f"Self-convergence of the ladder settings on the periodic fairlead peak (same cycles of the "
+              f"references below): MoorDyn dtM 2e-4 vs {md_ref_dt:g}: {100*sm:+.3f} %; aquasim rk45 rtol 1e-5 "
+              f"vs {aq_ref_case[1]:g}: {100*sa:+.3f} %.\n")
+        c_seg = D["BA"] / (D["L"] / D["N"])
+        wn = w * D["L"] / D["N"]
+        pk = lambda r, k="Tb": cycle_peaks(r[k])[0]
+        d100 = 100 * (pk(LA["n100"]) / pk(LA["base"]) - 1)
+        m100 = 100 * (pk(LM["n100"], "Tb_nodrag") / pk(LM["secant"], "Tb_nodrag") - 1)
+        a100 = 100 * (pk(LA["n100_damp_drag"]) / pk(LA["damp_drag"]) - 1)
+        anc = [100 * (pk(LA["base"], "Ta") / pk(LM[k], "Ta") - 1) for k in ("base", "secant")]
+        spread = lambda r, k="Tb": 100 * (cycle_peaks(r[k])[2] - cycle_peaks(r[k])[1]) / cycle_peaks(r[k])[0]
+        snatch = (100 * (aref["Tb"].max() / mref["Tb"].max() - 1)) if (mref is not None and aref is not None) else float("nan")
+        u9 = [100 * (pk(LA[k], kk) / pk(LM["ba0"], kk2) - 1) for k in ("zeta0", "zeta0_drag")
+              for kk, kk2 in (("Tb", "Tb_nodrag"), ("Ta", "Ta"))]
+        P("**Conclusion.** The ~10 % periodic-peak gap is a modelling difference, not an error in either "
+          "code: it comes from how a *slack* segment is damped. MoorDyn applies the internal damping "
+          "c·dl/dt to every segment, slack or taut (no slack test on Td in Line.cpp), so a slack segment that "
+          f"shortens still pushes back: c = BA/l = {c_seg:.0f} N·s/m per segment, i.e. a shortening rate of "
+          f"only {wn / c_seg:.2f} m/s already gives the node's submerged weight ({wn:.1f} N). The slack line "
+          "is kept from bunching, and the re-tensioning snatch comes earlier and harder. aquasim, following "
+          "the paper (eq 7-10), damps a segment only while taut, so a slack segment carries nothing. Giving "
+          f"aquasim MoorDyn's damping (row 5) moves its periodic fairlead peak from {r0[1]:.0f} N to "
+          f"{r5[1]:.0f} N and its phase onto MoorDyn's; adding MoorDyn's per-node drag tangent (row 6) closes "
+          f"the rest: {r6[1]:.0f} N vs MoorDyn's {r6[0]:.0f} N ({100*(r6[1]-r6[0])/r6[0]:+.1f} %), and "
+          f"{100*(r8[1]-r8[0])/r8[0]:+.1f} % at 100 segments (row 8). The drag tangent matters here only "
+          "because the slack stretches of line are kinked, where the chord and the two segment directions "
+          "differ. What is left is within the size of the small terms not matched (the anchor-end half "
+          "segment, stretched vs unstretched length, MoorDyn's time step). MoorDyn has no input for damping "
+          "only while taut (its nonlinear damping table is a function of strain rate, not strain), so it "
+          "cannot be made to follow aquasim's (the paper's) choice; with the damping removed from both "
+          "(rows 9-10, where the two conventions coincide) the snatch peaks are no longer periodic (see the "
+          f"[min–max] per-cycle ranges) and the codes differ by {u9[0]:+.1f} % (fairlead) / {u9[1]:+.1f} % "
+          f"(anchor) with the drags as shipped and {u9[2]:+.1f} % / {u9[3]:+.1f} % with MoorDyn's drag in "
+          "aquasim, i.e. the undamped snatch is too erratic for a clean comparison. Node count: as shipped, aquasim's periodic peak moves by "
+          f"{d100:+.1f} % from 50 to 100 segments (row 7), MoorDyn's by {m100:+.1f} %; with MoorDyn's "
+          f"conventions aquasim moves by {a100:+.1f} %: in this slack-snatch regime neither code is "
+          "node-converged at 50 segments (by about the same amount), so the node count does not explain the "
+          "gap. aquasim as shipped also scatters from cycle to cycle (per-cycle range "
+          f"{spread(LA['base']):.1f} % of the mean at 50 segments, {spread(LA['n100']):.1f} % at 100) where "
+          f"MoorDyn ({spread(LM['secant'], 'Tb_nodrag'):.1f} %, {spread(LM['n100'], 'Tb_nodrag'):.1f} %) and "
+          f"aquasim with damping on slack segments ({spread(LA['damp_drag']):.1f} %, "
+          f"{spread(LA['n100_damp_drag']):.1f} %) repeat: undamped slack segments make the snatch erratic. "
+          f"The start-up snatch (cycle 1, the run maximum) agrees within {snatch:+.1f} % and the periodic "
+          f"anchor peak within {anc[1]:+.1f} % even as shipped: the taut-only damping shows mainly in the "
+          "fairlead snatch.\n")
+
+    P(f"## Self-convergence: {stop:g} s of fairlead heave, A = {A_HEAVE:g} m, T = {T_HEAVE:g} s, still water (models as shipped)\n")
+    P("Errors of each code against **its own** converged reference: MoorDyn at dtM = "
+      f"{md_ref_dt:g} s (RK2), aquasim rk45 rtol {aq_ref_case[1]:g}. 'peak err' = |peak tension − reference "
+      "peak| / reference peak; 'series err' = max over samples |T − T_ref| / reference peak; for the anchor "
+      "(the issue's quantity) and the fairlead. The run maximum is the start-up snatch of cycle 1. Wall time "
+      "includes set-up (MoorDyn Create + Init IC relaxation; aquasim initialize with static solve), listed "
+      "separately; CPU = process time of the same interval (less sensitive to the machine load). MoorDyn "
+      "fairlead = coupled-point force.\n")
+    P("| code | setting | wall [s] | CPU [s] | of which set-up [s] | peak anchor T [N] | anchor peak err | anchor series err | peak fairlead T [N] | fairlead peak err | fairlead series err |")
+    P("|---|---|---|---|---|---|---|---|---|---|---|")
     rows = []
     for dt in md_dts + [md_ref_dt]:
         r = md[dt]
         if r is None:
-            P(f"| MoorDyn | RK2 dtM {dt:g} | – | – | unstable/failed | | | |")
+            P(f"| MoorDyn | RK2 dtM {dt:g} | – | – | – | unstable/failed | | | | | |")
             continue
-        pk, ts = err(r, mref)
-        rows.append(("MoorDyn", dt, r["wall"], ts))
-        P(f"| MoorDyn | RK2 dtM {dt:g}{' (ref)' if dt == md_ref_dt else ''} | {r['wall']:.2f} | {r['t_init']:.2f} | "
-          f"{r['Tb'].max():.3f} | {r['Ta'].max():.3f} | {pk:.2e} | {ts:.2e} |")
+        pka, tsa = err(r, mref, "Ta")
+        pk, ts = err(r, mref, "Tb")
+        rows.append(("MoorDyn", dt, r["wall"], tsa))
+        P(f"| MoorDyn | RK2 dtM {dt:g}{' (ref)' if dt == md_ref_dt else ''} | {r['wall']:.2f} | {r['cpu']:.2f} | {r['t_init']:.2f} | "
+          f"{r['Ta'].max():.2f} | {pka:.2e} | {tsa:.2e} | {r['Tb'].max():.2f} | {pk:.2e} | {ts:.2e} |")
     for c in aq_cases + [aq_ref_case]:
         r = aq[c]
         if r is None:
-            P(f"| aquasim | {c[0]} rtol {c[1]:g} | – | – | failed | | | |")
+            P(f"| aquasim | {c[0]} rtol {c[1]:g} | – | – | – | failed | | | | | |")
             continue
-        pk, ts = err(r, aref)
-        rows.append(("aquasim", c, r["wall"], ts))
-        P(f"| aquasim | {c[0]} rtol {c[1]:g}{' (ref)' if c == aq_ref_case else ''} | {r['wall']:.2f} | {r['t_init']:.2f} | "
-          f"{r['Tb'].max():.3f} | {r['Ta'].max():.3f} | {pk:.2e} | {ts:.2e} |")
+        pka, tsa = err(r, aref, "Ta")
+        pk, ts = err(r, aref, "Tb")
+        P(f"| aquasim | {c[0]} rtol {c[1]:g}{' (ref)' if c == aq_ref_case else ''} | {r['wall']:.2f} | {r['cpu']:.2f} | {r['t_init']:.2f} | "
+          f"{r['Ta'].max():.2f} | {pka:.2e} | {tsa:.2e} | {r['Tb'].max():.2f} | {pk:.2e} | {ts:.2e} |")
     P("")
-    # ratio at matched error: for each aquasim setting, the cheapest MoorDyn run at least as accurate
-    P("## Wall-time ratio at matched error (series err, each against its own reference)\n")
-    P("For each aquasim setting (not the reference), the cheapest MoorDyn run whose series error is ≤ "
-      "aquasim's; ratio = aquasim wall / MoorDyn wall (> 1: MoorDyn faster).\n")
-    P("| aquasim setting | series err | MoorDyn match | its err | wall aquasim / MoorDyn | dynamic-only (wall − set-up) ratio |")
-    P("|---|---|---|---|---|---|")
-    mdr = [x for x in rows if x[0] == "MoorDyn" and x[1] != md_ref_dt]
+    if mref is not None and aref is not None:
+        fm, fa = cycle_peaks(mref["Tb_nodrag"]), cycle_peaks(aref["Tb"])
+        am, aa = cycle_peaks(mref["Ta"]), cycle_peaks(aref["Ta"])
+        P(f"Between the two references (models as shipped): periodic fairlead peak MoorDyn {fm[0]:.1f} N "
+          f"(end-segment measure) vs aquasim {fa[0]:.1f} N ({100*(fa[0]-fm[0])/fm[0]:+.1f} %), periodic anchor "
+          f"peak {am[0]:.1f} vs {aa[0]:.1f} N ({100*(aa[0]-am[0])/am[0]:+.1f} %); start-up snatch (run maximum) "
+          f"fairlead {mref['Tb'].max():.1f} vs {aref['Tb'].max():.1f} N, anchor {mref['Ta'].max():.1f} vs "
+          f"{aref['Ta'].max():.1f} N. This offset is the damping/drag convention explained above.\n")
+
+    P("## Wall-time ratio at matched error on anchor tension\n")
+    P("For each aquasim setting (not the reference), the cheapest MoorDyn run whose anchor-tension series "
+      "error (against its own reference) is ≤ aquasim's; ratio = aquasim time / MoorDyn time (> 1: MoorDyn "
+      f"faster). Machine: nproc = {os.cpu_count()}, load average {load0[0]:.2f} at the start and {load[0]:.2f} "
+      "at the end (other jobs running), so wall times carry load noise; the CPU ratio is the steadier "
+      "number.\n")
+    P("| aquasim setting | anchor series err | MoorDyn match | its err | wall aquasim / MoorDyn | CPU aquasim / MoorDyn | dynamic-only (wall − set-up) ratio |")
+    P("|---|---|---|---|---|---|---|")
+    mdr = [x for x in rows if x[1] != md_ref_dt]
     for c in aq_cases:
         r = aq[c]
         if r is None:
             continue
-        _, ts = err(r, aref)
+        _, ts = err(r, aref, "Ta")
         ok = [x for x in mdr if x[3] <= ts]
         if ok:
             best = min(ok, key=lambda x: x[2])
             mb = md[best[1]]
             P(f"| {c[0]} rtol {c[1]:g} | {ts:.2e} | dtM {best[1]:g} | {best[3]:.2e} | {r['wall']/best[2]:.1f} | "
-              f"{(r['wall']-r['t_init'])/(mb['wall']-mb['t_init']):.1f} |")
+              f"{r['cpu']/mb['cpu']:.1f} | {(r['wall']-r['t_init'])/(mb['wall']-mb['t_init']):.1f} |")
         else:
-            P(f"| {c[0]} rtol {c[1]:g} | {ts:.2e} | none as accurate among tested dtM | | |")
+            P(f"| {c[0]} rtol {c[1]:g} | {ts:.2e} | none as accurate among tested dtM | | | | |")
     P("")
     P("Caveat: 'matched error' is each code's discretisation/tolerance error against itself; the "
       "model difference between the two codes (above) is a separate, fixed offset. MoorDyn is "
@@ -338,6 +610,23 @@ def main() -> None:
     P(NOTES)
     RESULT.write_text("\n".join(lines))
     print("\n".join(lines))
+
+
+NOTES = """## Notes
+
+- aquasim: rk45 is faster than sdirk here at the same rtol; stiffness does not limit rk45 at these
+  tolerances.
+- MoorDyn set-up is its dynamic-relaxation IC (TmaxIC 200 s, threshIC 1e-6, run at dtM), so it grows
+  as 1/dtM; the last column of the ratio table leaves set-up out. With a looser IC (threshIC 1e-3,
+  TmaxIC 60) MoorDyn stopped after 0.3 s with anchor tension 20 % low, so the tight IC is needed.
+- Every dtM tested (2e-3 ... 5e-5, RK2) was stable. Current not compared (no WaterKin set-up): still
+  water with prescribed fairlead heave only.
+- The MoorDyn dtM grid is coarse at the matching point: dtM 1e-3 (anchor series err 7.9e-3) is
+  already more accurate than every aquasim setting and dtM 2e-3 (0.10) is less, so the ratios are
+  lower bounds on MoorDyn's advantage (by at most ~2x, its cost being ~1/dtM).
+- A gentler heave that keeps every segment taut would remove the damping-convention difference
+  altogether; the 2 m / 10 s case is kept because it is the one the issue specifies.
+"""
 
 
 if __name__ == "__main__":
