@@ -237,7 +237,10 @@ def test_sinusoidal_top_edge_reaction_follows_quasi_static_limit():
                      "twine": {"Cdn": 0.0, "Cdt": 0.0, "mass_per_length": 0.05},
                      "knot": {"Cd": 0.0},
                      "edge": {"top": {"support": "sinusoid", "amplitude": [0.0, 0.0, A],
-                                      "period": T, "phase": phase}}})
+                                      "period": T, "phase": phase}}},
+                # the solver's phase error must sit well below the 0.5 deg asserted: 0.54 deg at
+                # rtol 1e-5 (steps up to max_step), 0.04 deg at 1e-6
+                solver={"method": "sdirk", "rtol": 1e-6, "atol": 1e-8, "max_step": 0.05})
     sc = make(**over)
     sim = Simulator(sc)
     sim.initialize()

@@ -117,6 +117,34 @@ class DraggedPendulumChain:
         return np.concatenate([v, 400.0 * lap - 2.0 * np.abs(v) * v - np.sin(p) + np.cos(t)])
 
 
+class StiffRotor:
+    """A 1 kg mass on a stiff spring (k = 2e5 N/m, L0 = 1 m: axial omega 447 rad/s) anchored at
+    the origin, circling at w = 2 rad/s: exact uniform circular motion of radius
+    r = k L0 / (k - m w^2). The spring's stiffness k t t^T turns with it, which is what makes
+    a frozen-Jacobian Newton fail on the longline's main line."""
+    m, k, L0, w = 1.0, 2.0e5, 1.0, 2.0
+    n = 4
+    r = k * L0 / (k - m * w * w)
+
+    def fun(self, t, x):
+        p, v = x[:2], x[2:]
+        L = np.hypot(*p)
+        return np.r_[v, -self.k * (L - self.L0) * p / L / self.m]
+
+    def jac(self, t, x):
+        p = x[:2]
+        L = np.hypot(*p)
+        e = p / L
+        J = np.zeros((4, 4))
+        J[:2, 2:] = np.eye(2)
+        J[2:, :2] = -self.k / self.m * ((1 - self.L0 / L) * np.eye(2) + self.L0 / L * np.outer(e, e))
+        return J
+
+    def exact(self, t):
+        r, w = self.r, self.w
+        return np.array([r * np.cos(w * t), r * np.sin(w * t), -r * w * np.sin(w * t), r * w * np.cos(w * t)])
+
+
 def x0_pendulum():
     return np.concatenate([np.linspace(0, 1, 20), np.zeros(20)])
 
@@ -445,3 +473,41 @@ def test_make_solver_refuses_unknown_names_and_options():
         make_solver("rk45", Decay(), 0.0, [1.0, 1.0], fixed_step=0.1)
     with pytest.raises(SceneError, match="solver.rtol"):
         make_solver("sdirk", Decay(), 0.0, [1.0, 1.0], rtol=-1.0)
+
+
+@pytest.mark.parametrize("h", [0.01, 0.05])
+def test_newton_refresh_takes_the_step_on_a_rotating_stiff_spring(h):
+    """One fixed step h [s] of the stiff rotor: with the Jacobian refreshed inside Newton the step
+    is taken in one or two steps, within the method's local error of the exact circle
+    (|dv| ~ (w h)^4 v up to a constant); with the frozen Jacobian Newton fails and the step is
+    split many times."""
+    P = StiffRotor()
+    x0 = P.exact(0.0)
+    runs = {}
+    for refresh in (0, 3):
+        s = make_solver("sdirk", P, 0.0, x0, fixed_step=h, newton_refresh=refresh, rtol=1e-8, atol=1e-10)
+        s.advance(h)
+        runs[refresh] = s
+        err = np.abs(s.x - P.exact(h))
+        assert err[:2].max() < 1e-6 and err[2:].max() < 1e3 * (P.w * h) ** 4 * P.r * P.w
+    assert runs[0].nnewton_fail > 0 and runs[0].naccepted > 1      # frozen J: split steps
+    assert runs[3].naccepted <= 2 and runs[3].nrefresh >= 1
+    assert runs[3].naccepted * 5 <= runs[0].naccepted
+    assert runs[3].nfev < runs[0].nfev / 3
+
+
+def test_newton_refresh_over_two_periods_of_the_stiff_rotor():
+    """Two periods at h = 0.1 s (the segment turns 0.2 rad per step): the orbit stays on the
+    exact circle (radius within 1e-7 m: the 2e-5 m stretch carries the centripetal force) and in
+    phase within 1e-3 m."""
+    P = StiffRotor()
+    T = 2 * 2 * np.pi / P.w
+    s = make_solver("sdirk", P, 0.0, P.exact(0.0), fixed_step=0.1, newton_refresh=3, rtol=1e-8, atol=1e-10)
+    s.advance(T)
+    assert abs(np.hypot(*s.x[:2]) - P.r) < 1e-7
+    assert np.abs(s.x[:2] - P.exact(T)[:2]).max() < 1e-3
+
+
+def test_newton_refresh_option_is_checked():
+    with pytest.raises(SceneError, match="newton_refresh"):
+        make_solver("sdirk", Decay(), 0.0, np.ones(2), newton_refresh=-1)

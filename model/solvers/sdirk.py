@@ -17,13 +17,16 @@ point masses and block sliders hanging off them) M is factored by :class:`BlockT
 (leaves eliminated in batch, banded LAPACK on the chain: ~2x faster factorization and solve
 than SuperLU on the Cascapedia line), otherwise by SuperLU.
 
-Step-size limit on very stiff lines (measured, benchmarks/README.md): simplified Newton with J
+Stale Jacobian on very stiff lines (measured, benchmarks/README.md): simplified Newton with J
 frozen at the step start contracts only while (h gamma)^2 (k/m) (v h / L) < ~1, k/m the axial
 stiffness over the node mass, v h / L the rotation of a segment over the step (the axial
-stiffness k t t^T turns with the segment). On the Cascapedia-like line (E = 1 GPa on 19 mm,
-1.9 m segments: k/m ~ 2e5 s^-2) steps settle at ~5-20 ms with many Newton rejections,
-whatever the tolerance; full Newton (J at every iterate, predictor x_n) converges in ~6
-iterations at h = 0.2 s.
+stiffness k t t^T turns with the segment). On the Cascapedia line (E = 1 GPa on 19 mm: k/m ~
+2e5 s^-2) that alone held steps at ~5-20 ms with one rejection per accepted step. So when a
+stage's Newton diverges or converges too slowly, J is re-evaluated at the last iterate and M
+refactored, up to ``newton_refresh`` times per step (default 3), before the step is rejected
+and h halved. Measured on Cascapedia in waves (20 s, rtol 1e-3): 523 steps and 112
+rejections instead of 1249 and 1125, 1.5x less CPU, same accuracy (tests/test_solvers.py
+StiffRotor shows the mechanism against a closed form).
 
 Error control: the embedded difference is filtered with M^{-1} (Shampine; Hairer & Wanner,
 Solving ODEs II, sec. IV.8), which leaves non-stiff components unchanged and damps stiff ones,
@@ -72,20 +75,24 @@ class SDIRK(Solver):
     increment; default max(10 eps/rtol, min(0.03, sqrt(rtol))) as scipy's Radau),
     ``max_newton`` (iterations per stage, default 7), ``jac_rate`` (default 0.5),
     ``jac_h_ratio`` (default 10), ``linear_solver`` ("auto": :class:`BlockTreeLU` when the
-    problem has a ``linear_layout`` and its Jacobian fits it, else SuperLU; "superlu").
+    problem has a ``linear_layout`` and its Jacobian fits it, else SuperLU; "superlu"),
+    ``newton_refresh`` (Jacobians re-evaluated inside Newton per step before a rejection,
+    default 3; 0 = plain simplified Newton).
     """
 
     name = "sdirk"
     tableau = ESDIRK32
     error_order = 2
-    options = ("fixed_step", "newton_tol", "max_newton", "jac_rate", "jac_h_ratio", "linear_solver")
+    options = ("fixed_step", "newton_tol", "max_newton", "jac_rate", "jac_h_ratio", "linear_solver",
+               "newton_refresh")
     SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 5.0
     KEEP_H = (1.0, 1.2)     # growth inside this band is skipped: the LU stays valid
     NONFINITE_FACTOR = 0.25
 
     def __init__(self, problem, t0: float, x0: np.ndarray, *, fixed_step: float | None = None,
                  newton_tol: float | None = None, max_newton: int = 7, jac_rate: float = 0.5,
-                 jac_h_ratio: float = 10.0, linear_solver: str = "auto", **kw: Any) -> None:
+                 jac_h_ratio: float = 10.0, linear_solver: str = "auto", newton_refresh: int = 3,
+                 **kw: Any) -> None:
         if fixed_step is not None and not (np.isfinite(fixed_step) and fixed_step > 0):
             raise SceneError("solver.fixed_step", fixed_step, "None or a finite float > 0 [s]")
         if fixed_step is not None:
@@ -101,6 +108,10 @@ class SDIRK(Solver):
         if int(max_newton) < 1:
             raise SceneError("solver.max_newton", max_newton, "an integer >= 1")
         self.max_newton, self.jac_rate, self.jac_h_ratio = int(max_newton), jac_rate, jac_h_ratio
+        if not (isinstance(newton_refresh, (int, np.integer)) and newton_refresh >= 0):
+            raise SceneError("solver.newton_refresh", newton_refresh, "an integer >= 0")
+        self.newton_refresh = int(newton_refresh)
+        self.nrefresh = 0           # Jacobians re-evaluated inside Newton (diagnostic)
         self.gamma = float(self.tableau.A[-1, -1])
         self.err_norm = 0.0         # last filtered error norm (diagnostic in fixed-step mode)
         self.nnewton_fail = 0
@@ -151,6 +162,14 @@ class SDIRK(Solver):
         self._jac_current, self._need_jac = True, False
         self._lu, self._h_lu = None, np.nan
 
+    def _refresh_jacobian(self, t: float, Y: np.ndarray, h: float) -> None:
+        """J at an inner iterate (t [s], Y) and M factored again for the same h [s]."""
+        self._J = self._jac_source(t, Y, None)
+        self.njev += 1
+        self.nrefresh += 1
+        self._jac_current = False       # J no longer belongs to the step start
+        self._factor(h)
+
     def _factor(self, h: float) -> None:
         self.nlu += 1
         self._h_lu = h
@@ -189,11 +208,12 @@ class SDIRK(Solver):
             # (relative test: equal fixed steps from remaining / n differ in the last bits)
             if self._lu is None or not abs(self._h_lu - h) <= 1e-12 * h:
                 self._factor(h)
+            fresh = self._jac_current          # J belongs to this step's start
             ok, K, rate = self._stages(t, x, h)
             if not ok:
                 self.nrejected += 1
                 self.nnewton_fail += 1
-                if not self._jac_current:
+                if not fresh:
                     self._need_jac = True   # retry the same h with a fresh Jacobian
                 else:
                     h_abs, rejected = 0.5 * h, True
@@ -245,11 +265,12 @@ class SDIRK(Solver):
         K[0] = self.f
         eta = max(self._eta, EPS) ** 0.8
         rate_max = 0.0
+        refreshes = self.newton_refresh
         for i in range(1, tab.stages):
             base = x + h * (tab.A[i, :i] @ K[:i])
             Y = base + hg * K[i - 1]        # predictor: previous stage slope
-            dn_old, converged = np.inf, False
-            for k in range(self.max_newton):
+            dn_old, converged, k = np.inf, False, 0
+            while k < self.max_newton:
                 F = self.fun(t + tab.c[i] * h, Y)
                 dY = self._lu.solve(base + hg * F - Y)
                 bad = first_nonfinite(dY)
@@ -257,6 +278,7 @@ class SDIRK(Solver):
                     self._worst, self._why = bad, "non-finite Newton iterate"
                     return False, K, rate_max
                 dn = rms_norm(dY / scale)
+                failing = False
                 if k > 0:
                     rate = dn / dn_old
                     if rate >= 1 and dn < tol:     # round-off floor, not divergence
@@ -265,16 +287,27 @@ class SDIRK(Solver):
                         break
                     rate_max = max(rate_max, rate)
                     # diverging, or too slow to reach tol within max_newton iterations
-                    if rate >= 1 or rate ** (self.max_newton - k) / (1 - rate) * dn > tol:
-                        self._worst = int(np.argmax(np.abs(dY) / scale))
-                        self._why = f"Newton not converging (rate {rate:.2f})"
-                        return False, K, rate_max
-                    eta = rate / (1 - rate)
+                    failing = rate >= 1 or rate ** (self.max_newton - k) / (1 - rate) * dn > tol
+                    if not failing:
+                        eta = rate / (1 - rate)
+                if failing or (k == self.max_newton - 1 and not eta * dn < tol):
+                    if refreshes > 0 and first_nonfinite(Y) < 0:
+                        # the Jacobian went stale inside the step (stiff segments rotate):
+                        # take it at the last iterate and restart this stage's Newton there
+                        refreshes -= 1
+                        self._refresh_jacobian(t + tab.c[i] * h, Y, h)
+                        dn_old, k, eta = np.inf, 0, 1.0
+                        continue
+                    self._worst = int(np.argmax(np.abs(dY) / scale))
+                    self._why = (f"Newton not converging (rate {rate:.2f})" if failing
+                                 else "Newton max iter")
+                    return False, K, rate_max
                 Y = Y + dY
                 if dn == 0 or eta * dn < tol:
                     converged = True
                     break
                 dn_old = dn
+                k += 1
             if not converged:
                 self._worst, self._why = int(np.argmax(np.abs(dY) / scale)), "Newton max iter"
                 return False, K, rate_max
