@@ -481,3 +481,112 @@ def test_state_round_trip_is_bitwise():
     sim.advance(0.5, 0.5)
     assert sim.outputs() == ref[0]
     np.testing.assert_array_equal(sim.x, ref[1])
+
+
+def _dense_jacobian(s: NetSystem, t: float, x: np.ndarray) -> np.ndarray:
+    """df/dx assembled densely, segment by segment and knot by knot, from the force functions'
+    blocks (Morison) or central differences of the panel forces in the knot velocities (screen):
+    the obvious assembly the cached-pattern ``NetJacobian`` must reproduce."""
+    from model.forces.drag import cylinder_drag_jacobian
+    from model.forces.springs import axial_springs, axial_springs_jacobian
+    N, sg = s.N, s.asm.seg
+    n3 = 3 * N
+    pos, vel = x[:n3].reshape(N, 3), x[n3:].reshape(N, 3)
+    Ps, Vs = s.supports(t)
+    P, V = np.vstack([pos, Ps]), np.vstack([vel, Vs])
+    sp = axial_springs(P[sg.a], P[sg.b], V[sg.a], V[sg.b], sg.L0, sg.k, sg.c)
+    Kp, Kv = axial_springs_jacobian(sp, sg.k, sg.c)
+    K, C = np.zeros((n3, n3)), np.zeros((n3, n3))
+
+    def add(M, i, j, B):
+        if i < N and j < N:
+            M[3 * i:3 * i + 3, 3 * j:3 * j + 3] += B
+
+    for e, (a, b) in enumerate(zip(sg.a, sg.b)):
+        for i, j, sgn in ((a, a, -1), (a, b, 1), (b, a, 1), (b, b, -1)):
+            add(K, i, j, sgn * Kp[e]); add(C, i, j, sgn * Kv[e])
+    if s.screen:
+        uf = s.fluid(P, t)[0]
+        for j in range(n3):       # the panel force is quadratic in u: central differences
+            h = 1e-6
+            Vp, Vm = V.copy(), V.copy()
+            Vp[j // 3, j % 3] += h; Vm[j // 3, j % 3] -= h
+            C[:, j] += (s._screen(P, Vp, uf) - s._screen(P, Vm, uf)).ravel() / (2 * h)
+    else:
+        u = s.fluid(pos, t)[0] - vel
+        for e, (a, b) in enumerate(zip(sg.a, sg.b)):
+            for k in (a, b):
+                if k >= N:
+                    continue
+                tt, L = sp.tangent[e], sp.length[e]
+                dFdu, dFdt, FL = (m[0] for m in cylinder_drag_jacobian(
+                    u[k][None], tt[None], np.array([L]), sg.diameter[e:e + 1], sg.Cdt[e:e + 1],
+                    sg.Cdn[e:e + 1], s.rho, 0.25))
+                dF_dpb = dFdt @ (np.eye(3) - np.outer(tt, tt)) / L + np.outer(FL, tt)
+                add(K, k, b, dF_dpb); add(K, k, a, -dF_dpb); add(C, k, k, -dFdu)
+        c = 0.5 * s.rho * s.scene.net.knot.Cd * math.pi * s.asm.knot_drag_diameter ** 2 / 4
+        for k in range(N):
+            m = np.linalg.norm(u[k])
+            add(C, k, k, -c * (m * np.eye(3) + np.outer(u[k], u[k]) / m))
+    minv = np.repeat(1.0 / (s.asm.node_mass + s.asm.node_added), 3)[:, None]
+    J = np.zeros((2 * n3, 2 * n3))
+    J[:n3, n3:] = np.eye(n3)
+    J[n3:, :n3], J[n3:, n3:] = minv * K, minv * C
+    return J
+
+
+@pytest.mark.parametrize("case", ["current, frame", "waves, driven + sinusoid + free",
+                                  "screen, waves, free sides"])
+def test_cached_pattern_jacobian_equals_dense_assembly(case):
+    """The fixed-pattern assembly (one bincount, CSR filled in place) against the dense
+    reference, at states with slack and taut segments; its structure is the same at every
+    state and inside ``jac_sparsity``; ``acceleration`` is its lower half."""
+    waves = {"theory": "airy", "height": 1.0, "period": 4.0}
+    edges = {"current, frame": FRAME,
+             "waves, driven + sinusoid + free": {
+                 "top": {"support": "driven"}, "bottom": {"support": "free"},
+                 "left": {"support": "sinusoid", "amplitude": [0.1, 0.0, 0.05], "period": 3.0},
+                 "right": {"support": "fixed"}},
+             "screen, waves, free sides": {"top": {"support": "fixed"}, "bottom": {"support": "fixed"},
+                                           "left": {"support": "free"}, "right": {"support": "free"}}}[case]
+    net = {"edge": edges, "hydrodynamics": "screen" if case.startswith("screen") else "morison"}
+    s = NetSystem(make(current={"speed": 1.0, "direction": 20.0}, net=net,
+                       wave=waves if "waves" in case else {"theory": "none"}))
+    s.anchor_pos[0] = [0.05, -0.02, 0.03]          # the driven top edge (ignored elsewhere)
+    s.anchor_vel[0] = [0.2, 0.1, -0.1]
+    rng = np.random.default_rng(7)
+    n = s.n // 2
+    structure = None
+    for t in (0.7, 1.9):
+        x = s.asm.initial_state()
+        x[:n] += 0.01 * rng.standard_normal(n)
+        x[n:] = 0.1 * rng.standard_normal(n)
+        L = s.evaluate(t, x).springs
+        assert 0 < L.taut.sum() < len(L.taut)            # both branches of tension-only springs
+        J = s.jacobian(t, x)
+        assert J.format == "csr" and J.has_sorted_indices
+        Jref = _dense_jacobian(s, t, x)
+        tol = 1e-7 if s.screen else 1e-13               # screen: central differences
+        assert np.abs(J.toarray() - Jref).max() <= tol * np.abs(Jref).max()
+        Aq, Au, _ = s.jacobian.acceleration(t, x)
+        np.testing.assert_array_equal(Aq.toarray(), J.toarray()[n:, :n])
+        np.testing.assert_array_equal(Au.toarray(), J.toarray()[n:, n:])
+        if structure is None:
+            structure = (J.indices.copy(), J.indptr.copy())
+        np.testing.assert_array_equal(J.indices, structure[0])
+        np.testing.assert_array_equal(J.indptr, structure[1])
+    assert np.all(s.jac_sparsity.toarray()[J.toarray() != 0] != 0)
+
+
+def test_fixed_supports_are_computed_once_driven_ones_every_call():
+    s = NetSystem(make(net={"edge": FRAME}))
+    P1, _ = s.supports(0.0)
+    assert s.supports(5.0)[0] is P1 and not P1.flags.writeable
+    sd = NetSystem(make(net={"edge": {**FRAME, "bottom": {"support": "driven"}}}))
+    sd.anchor_pos[1] = [0.3, 0.0, 0.0]
+    P, _ = sd.supports(0.0)
+    j = sd.asm.anchors[1].points - sd.N
+    np.testing.assert_allclose(P[j] - sd.asm.anchors[1].home, [[0.3, 0.0, 0.0]] * len(j))
+    sd.anchor_pos[1] = [0.0, 0.0, 0.1]
+    P, _ = sd.supports(0.0)
+    np.testing.assert_allclose(P[j] - sd.asm.anchors[1].home, [[0.0, 0.0, 0.1]] * len(j))

@@ -46,13 +46,20 @@ class NetEvaluation:
     P: np.ndarray                # (P, 3) point positions [m]
     V: np.ndarray                # (P, 3) point velocities [m/s]
     hydro: np.ndarray            # (N, 3) drag (+ lift) applied to each knot [N]
+    uf: np.ndarray               # fluid velocity [m/s]: (N, 3) at the knots (Morison) or
+                                 # (P, 3) at every point (screen)
 
 
-def _scatter(idx: np.ndarray, F: np.ndarray, n: int) -> np.ndarray:
-    out = np.empty((n, 3))
-    for i in range(3):   # three bincounts beat np.add.at by far
-        out[:, i] = np.bincount(idx, F[:, i], n)
-    return out
+def _flat3(idx: np.ndarray) -> np.ndarray:
+    """Indices of the x, y, z entries of points ``idx`` in a raveled (n, 3) array."""
+    return (3 * np.asarray(idx, np.int64)[:, None] + np.arange(3)).ravel()
+
+
+def _scatter(idx3: np.ndarray, F: np.ndarray, n: int) -> np.ndarray:
+    """Sum of the rows of F (m, 3) at the points whose ``_flat3`` indices are idx3: (n, 3).
+    One bincount over the raveled rows (each bin adds its rows in the same order as three
+    per-component bincounts would: the same sums, bit for bit, a third of the calls)."""
+    return np.bincount(idx3, F.ravel(), 3 * n).reshape(n, 3)
 
 
 class NetSystem(FluidEnvironment):
@@ -82,6 +89,9 @@ class NetSystem(FluidEnvironment):
         on_a, on_b = sg.a < N, sg.b < N
         self._end_seg = np.concatenate([np.nonzero(on_a)[0], np.nonzero(on_b)[0]])
         self._end_knot = np.concatenate([sg.a[on_a], sg.b[on_b]])
+        e = self._end_seg     # per-end constants, gathered once
+        self._end_const = (sg.diameter[e], sg.Cdt[e], sg.Cdn[e])
+        self._a3, self._b3, self._end_knot3 = _flat3(sg.a), _flat3(sg.b), _flat3(self._end_knot)
         self._knot_d = np.full(N, asm.knot_drag_diameter)
         self._knot_cd = np.full(N, net.knot.Cd)
         self._has_knot_drag = asm.knot_drag_diameter > 0 and net.knot.Cd > 0
@@ -92,6 +102,10 @@ class NetSystem(FluidEnvironment):
         on = corner < N
         self._cell_corner_knot = corner[on]
         self._cell_corner_cell = np.tile(np.arange(cells.shape[1]), 4)[on]
+        self._cell_corner_knot3 = _flat3(self._cell_corner_knot)
+        # supports that never move (fixed, free): their positions are computed once
+        self._static_supports = all(e.support in ("fixed", "free") for e in self._edge_motion)
+        self._support_cache: tuple[np.ndarray, np.ndarray] | None = None
         self.jac_sparsity = net_sparsity(self)
         self._colored = None
         from model.net.jacobian import NetJacobian
@@ -120,10 +134,17 @@ class NetSystem(FluidEnvironment):
             # driven: rows written by the host (Simulator inputs)
 
     def supports(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """Positions and velocities (S, 3) of all support points at time t."""
+        """Positions [m] and velocities [m/s] (S, 3) of all support points at time t."""
+        if self._support_cache is not None:
+            return self._support_cache
         self.edge_offsets(t)
         e = self.asm.support_edge
-        return self.asm.support_home + self.anchor_pos[e], self.anchor_vel[e]
+        out = self.asm.support_home + self.anchor_pos[e], self.anchor_vel[e]
+        if self._static_supports:
+            for a in out:
+                a.setflags(write=False)     # shared by every later call
+            self._support_cache = out
+        return out
 
     # ------------------------------------------------------------------ right-hand side
     def fun(self, t: float, x: np.ndarray) -> np.ndarray:
@@ -140,7 +161,7 @@ class NetSystem(FluidEnvironment):
         sp = axial_springs(P[sg.a], P[sg.b], V[sg.a], V[sg.b], sg.L0, sg.k, sg.c)
         f_a = sp.tension[:, None] * sp.tangent
         npt = asm.n_points
-        Fp = _scatter(sg.a, f_a, npt) - _scatter(sg.b, f_a, npt)
+        Fp = _scatter(self._a3, f_a, npt) - _scatter(self._b3, f_a, npt)
         # ---- fluid: at the knots (Morison) or at every point (screen panels)
         if self.screen:
             uf_all, af_all = self.fluid(P, t)
@@ -148,6 +169,7 @@ class NetSystem(FluidEnvironment):
             hydro = self._screen(P, V, uf_all)
         else:
             uf, af = self.fluid(pos, t)
+            uf_all = uf
             hydro = self._morison(sp, uf, vel)
         Fn = Fp[:N] + hydro
         Fn[:, 2] += self.node_weight
@@ -155,16 +177,14 @@ class NetSystem(FluidEnvironment):
         dx = np.empty_like(x)
         dx[asm.s_pos] = vel.ravel()
         dx[asm.s_vel] = (Fn / self.node_mass_eff[:, None]).ravel()
-        return NetEvaluation(t, dx, sp, Fp, P, V, hydro)
+        return NetEvaluation(t, dx, sp, Fp, P, V, hydro, uf_all)
 
     def _morison(self, sp: SpringState, uf: np.ndarray, vel: np.ndarray) -> np.ndarray:
         """Half-segment drag at both knot ends (fraction 1/4, eq 11-13) and knot sphere drag."""
-        sg, N = self.asm.seg, self.N
-        s, kn = self._end_seg, self._end_knot
+        N, s, kn = self.N, self._end_seg, self._end_knot
         u = uf - vel
-        F = cylinder_drag(u[kn], sp.tangent[s], sp.length[s], sg.diameter[s], sg.Cdt[s], sg.Cdn[s],
-                          self.rho, 0.25)
-        out = _scatter(kn, F, N)
+        F = cylinder_drag(u[kn], sp.tangent[s], sp.length[s], *self._end_const, self.rho, 0.25)
+        out = _scatter(self._end_knot3, F, N)
         if self._has_knot_drag:
             out += sphere_drag(u, self._knot_d, self._knot_cd, self.rho)
         return out
@@ -180,7 +200,7 @@ class NetSystem(FluidEnvironment):
         urel = uf_all - V
         u = 0.25 * (urel[c[0]] + urel[c[1]] + urel[c[2]] + urel[c[3]])
         F = screen_force(u, nhat, 0.5 * two_area, self.solidity, self.rho)
-        return _scatter(self._cell_corner_knot, 0.25 * F[self._cell_corner_cell], self.N)
+        return _scatter(self._cell_corner_knot3, 0.25 * F[self._cell_corner_cell], self.N)
 
     # ------------------------------------------------------------------ solver protocol
     def jac(self, t: float, x: np.ndarray) -> sps.csc_matrix:
