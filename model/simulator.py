@@ -193,8 +193,10 @@ class Simulator:
     def _make_solver(self, x: np.ndarray) -> None:
         s = self.scene.solver
         opts: dict[str, Any] = dict(rtol=s.rtol, atol=s.atol, max_step=s.max_step)
-        if s.method == "sdirk" and s.fixed_step > 0:
-            opts["fixed_step"] = s.fixed_step
+        if s.method == "sdirk":
+            opts["newton_refresh"] = s.newton_refresh
+            if s.fixed_step > 0:
+                opts["fixed_step"] = s.fixed_step
         self.solver = make_solver(s.method, self.system, self.t, x, **opts)
 
     def advance(self, t: float, dt: float) -> None:

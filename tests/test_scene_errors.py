@@ -100,6 +100,7 @@ CASES = [
     ("environment_not_table", _set(("environment",), 10.0), "environment", "10.0"),
     ("solver_method", _set(("solver", "method"), "euler"), "solver.method", "'euler'"),
     ("rtol_zero", _set(("solver", "rtol"), 0.0), "solver.rtol", "0.0"),
+    ("newton_refresh_negative", _set(("solver", "newton_refresh"), -1), "solver.newton_refresh", "-1"),
     ("wave_theory", _set(("wave", "theory"), "cnoidal"), "wave.theory", "'cnoidal'"),
     # names and node selections
     ("unknown_anchor", _set(("mainline", "start"), "middle"), "mainline.start", "'middle'"),

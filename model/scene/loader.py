@@ -249,7 +249,8 @@ def _block(t: Table, n_nodes: int) -> BlockGroup:
 def _solver(t: Table) -> SolverSpec:
     s = SolverSpec(method=t.string("method", "sdirk", choices=("sdirk", "rk45")),
                    rtol=t.real("rtol", 1e-4, lo=1e-12, hi=0.1), atol=t.real("atol", 1e-6, lo=1e-14, hi=1.0),
-                   max_step=t.positive("max_step", 1.0), fixed_step=t.real("fixed_step", 0.0, lo=0.0, hi=100.0))
+                   max_step=t.positive("max_step", 1.0), fixed_step=t.real("fixed_step", 0.0, lo=0.0, hi=100.0),
+                   newton_refresh=t.integer("newton_refresh", 3, lo=0))
     t.close()
     return s
 

@@ -127,6 +127,7 @@ class SolverSpec:
     atol: float = 1e-6
     max_step: float = 1.0              # [s]
     fixed_step: float = 0.0            # [s]; 0 = adaptive
+    newton_refresh: int = 3            # sdirk: Jacobians re-evaluated inside Newton per step
 
 
 @dataclass(frozen=True)
