@@ -169,7 +169,10 @@ def case_cascapedia(rows, quick):
     rows.append({"problem": name, "fidelity": "rigid", "solver": "sdirk", "setting": "rtol 1e-05 (reference)",
                  "comm": 0.1, "cpu": ref["cpu"], "rtf": ref["rtf"], "init": ref["cpu_init"], "n": ref["n"],
                  "counters": ref["counters"], "linsolve": ref["linear_solver"], "peak": 0.0, "rms": 0.0, "pos": 0.0})
-    for fid, method, opts, comm in [("rigid", "sdirk", {"rtol": 1e-3, "atol": 1e-5}, 0.1),
+    for fid, method, opts, comm in [("rigid", "sdirk", {"rtol": 1e-2, "atol": 1e-3}, 0.1),
+                                    ("rigid", "sdirk", {"rtol": 1e-2, "atol": 1e-3}, 1.0),
+                                    ("rigid", "sdirk", {"rtol": 1e-3, "atol": 1e-5, "newton_refresh": 0}, 0.1),
+                                    ("rigid", "sdirk", {"rtol": 1e-3, "atol": 1e-5}, 0.1),
                                     ("rigid", "sdirk", {"rtol": 1e-4, "atol": 1e-6}, 0.1),
                                     ("rigid", "sdirk", {"rtol": 1e-3, "atol": 1e-3}, 1.0),
                                     ("point", "sdirk", {"rtol": 1e-4, "atol": 1e-6}, 0.1),
