@@ -25,6 +25,8 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(PY) -m pip install -q -e '.[bench]'
 	$(PY) benchmarks/run_all.py
+	$(PY) benchmarks/scaling.py
+	$(PY) benchmarks/jacobian_cost.py
 	$(PY) benchmarks/fmu_overhead.py
 	$(PY) benchmarks/moordyn_compare.py
 

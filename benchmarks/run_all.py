@@ -227,33 +227,6 @@ def case_net(rows, quick):
             add(rows, name, b, "-", method, opts, comm, T, ref, budget=2000)
 
 
-def case_scaling(rows, quick):
-    """Cost per simulated second of a single line in waves, N segments from 10 to 1000."""
-    base = raw_scene("single_line")
-    base["wave"] = {"theory": "airy", "height": 2.0, "period": 8.0}
-    base["current"] = {"speed": 0.3, "direction": 90.0}
-    T = 5.0
-    pts = []
-    for N in (10, 30, 100, 300, 1000):
-        d = copy.deepcopy(base)
-        d["mainline"]["section"][0]["segments"] = N
-        # keep the axial frequency of a node independent of N: EA/L0/m_node ~ EA N^2 / (m L^2)
-        try:
-            r = run(d, T, 0.1, {"method": "sdirk", "rtol": 1e-4, "atol": 1e-6}, budget=2000)
-            pts.append((N, r["cpu"] / T, r["counters"]))
-            print("scaling", N, r["cpu"] / T, r["counters"], flush=True)
-        except Exception as exc:
-            print("scaling", N, exc)
-    if len(pts) >= 3:
-        N, c = np.array([p[0] for p in pts], float), np.array([p[1] for p in pts])
-        k = np.polyfit(np.log(N), np.log(c), 1)[0]
-        k_hi = np.polyfit(np.log(N[-3:]), np.log(c[-3:]), 1)[0]
-        nf = np.array([p[2]["nfev"] for p in pts], float)
-        rows.append({"scaling": [(int(a), float(b), p[2]) for a, b, p in zip(N, c, pts)],
-                     "exponent": float(k), "exponent_100_1000": float(k_hi),
-                     "exponent_per_feval": float(np.polyfit(np.log(N), np.log(c / nf), 1)[0])})
-
-
 def case_fmu_overhead(rows, quick):
     """Simulator.advance (what the FMU's doStep calls) vs the bare solver, 0.1 s steps."""
     base = raw_scene("test_problem")
@@ -276,7 +249,7 @@ def case_fmu_overhead(rows, quick):
     print(rows[-1], flush=True)
 
 
-CASES = {"test_problem": case_test_problem, "static": static_check, "scaling": case_scaling,
+CASES = {"test_problem": case_test_problem, "static": static_check,
          "fmu": case_fmu_overhead, "net": case_net, "cascapedia": case_cascapedia}
 
 
@@ -316,18 +289,14 @@ def write_report(rows: list, started: str, total_cpu: float) -> None:
             for fid, s in r["static"].items():
                 lines.append(f"| {fid} | {s['static_cpu']:.2f} | {s['iterations']} | {s['converged']} | {s.get('slipped', '-')} | {s['T_static']:.2f} | "
                              f"{s['T_dynamic']:.2f} | {s['rel_diff'] * 100:.4f} % | {s['dyn_cpu']:.1f} ({s['dyn_steps']}) |")
-        if "scaling" in r:
-            lines += ["", "## Cost per simulated second against the number of nodes (single line in waves, sdirk rtol 1e-4)", "",
-                      "| segments | CPU per simulated s | steps | f evals |", "|---|---|---|---|"]
-            for N, c, cnt in r["scaling"]:
-                lines.append(f"| {N} | {c:.3f} | {cnt['naccepted']} | {cnt['nfev']} |")
-            lines.append(f"\nFitted exponent (10-1000): **{r['exponent']:.2f}**; 100-1000: {r['exponent_100_1000']:.2f}; "
-                         f"per f evaluation: {r['exponent_per_feval']:.2f}.")
         if "fmu_overhead" in r:
             o = r["fmu_overhead"]
             lines += ["", "## Host overhead", "", f"Simulator.advance with outputs, 0.1 s steps, test problem in waves: "
                       f"{o['simulator_cpu']:.2f} s vs bare solver {o['bare_cpu']:.2f} s: ratio **{o['ratio']:.2f}** ({o['note']})."]
-    lines += ["", f"Total benchmark CPU: {total_cpu:.0f} s.", "", "See benchmarks/README.md for the analysis."]
+    lines += ["", "Cost against the number of nodes: `scaling.md` (benchmarks/scaling.py); Jacobian "
+              "assembly cost: `jacobian_cost.md`; FMU overhead through fmpy: `fmu_overhead.md`; "
+              "MoorDyn side by side: `moordyn.md`.", "",
+              f"Total benchmark CPU: {total_cpu:.0f} s.", "", "See benchmarks/README.md for the analysis."]
     (OUT / "speed_vs_error.md").write_text("\n".join(lines) + "\n")
     js = json.loads(json.dumps(rows, default=lambda o: o.tolist() if hasattr(o, "tolist") else str(o)))
     (OUT / "results.json").write_text(json.dumps(js, indent=1))
