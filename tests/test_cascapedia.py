@@ -296,3 +296,29 @@ def test_example_writes_the_figures(tmp_path):
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     data = np.loadtxt(tmp_path / "cascapedia_wave.csv", delimiter=",", skiprows=1)
     assert data.shape[1] == 9 and np.isfinite(data).all()
+
+
+@pytest.fixture(scope="module")
+def weak_current_statics():
+    """init.static at weak currents along y (the range where the static solve used to stop with
+    block lines at the slack/taut kink): speed [m/s] -> Simulator after initialize."""
+    out = {}
+    for v in (0.0, 0.03, 0.05, 0.08):
+        sim = Simulator(load_scene("cascapedia"))
+        sim.set("current.speed", v)
+        sim.initialize()
+        out[v] = sim
+    return out
+
+
+def test_static_solve_converges_at_weak_currents(weak_current_statics):
+    """Converged at every weak current; the anchor load grows with the current (drag ~ v^2 on the
+    line, socks and buoys along y); in still water the two anchors pull equally (the scene is
+    mirror-symmetric about the line's midpoint)."""
+    T = {v: np.linalg.norm(_anchor(s.outputs(), 1)) for v, s in weak_current_statics.items()}
+    for s in weak_current_statics.values():
+        assert s.static_result is not None and s.static_result.converged
+    speeds = sorted(T)
+    assert all(T[a] < T[b] for a, b in zip(speeds, speeds[1:]))
+    o0 = weak_current_statics[0.0].outputs()
+    assert np.linalg.norm(_anchor(o0, 2)) == pytest.approx(T[0.0], rel=1e-6)
