@@ -238,9 +238,10 @@ def test_sinusoidal_top_edge_reaction_follows_quasi_static_limit():
                      "knot": {"Cd": 0.0},
                      "edge": {"top": {"support": "sinusoid", "amplitude": [0.0, 0.0, A],
                                       "period": T, "phase": phase}}},
-                # the solver's phase error must sit well below the 0.5 deg asserted: 0.54 deg at
-                # rtol 1e-5 (steps up to max_step), 0.04 deg at 1e-6
-                solver={"method": "sdirk", "rtol": 1e-6, "atol": 1e-8, "max_step": 0.05})
+                # the solver's error must sit well below what is asserted: at rtol 1e-5 the phase
+                # lag is 0.54 deg; at 1e-6 0.04-0.1 deg and the amplitude 1.2e-3 to 2.1e-3 off
+                # depending on the step sequence; at 1e-7 0.006 deg and 9e-5
+                solver={"method": "sdirk", "rtol": 1e-7, "atol": 1e-9, "max_step": 0.05})
     sc = make(**over)
     sim = Simulator(sc)
     sim.initialize()

@@ -511,3 +511,52 @@ def test_newton_refresh_over_two_periods_of_the_stiff_rotor():
 def test_newton_refresh_option_is_checked():
     with pytest.raises(SceneError, match="newton_refresh"):
         make_solver("sdirk", Decay(), 0.0, np.ones(2), newton_refresh=-1)
+
+
+# ---- second-order linear solver ---------------------------------------------------------------
+class SecondOrderChain(Chain):
+    """The stiff chain telling the solver that its state is (q, v) with dq/dt = v."""
+
+    def second_order_layout(self):
+        return {"q": np.arange(self.N), "v": np.arange(self.N, 2 * self.N)}
+
+
+def test_second_order_lu_solves_i_minus_a_j_against_dense():
+    from model.solvers.second_order import SecondOrderLU
+    rng = np.random.default_rng(3)
+    m = 30
+    Aq = sp.random(m, m, density=0.2, random_state=rng) * 1e4 - 3e4 * sp.identity(m)
+    Av = sp.random(m, m, density=0.2, random_state=rng) * 10.0
+    J = sp.bmat([[None, sp.identity(m)], [Aq, Av]]).tocsr()
+    # states interleaved, to check the index maps: q at even, v at odd positions
+    perm = np.r_[np.arange(0, 2 * m, 2), np.arange(1, 2 * m, 2)]
+    P = sp.csr_matrix((np.ones(2 * m), (perm, np.arange(2 * m))), shape=(2 * m, 2 * m))
+    Jp = P @ J @ P.T
+    lu = SecondOrderLU({"q": perm[:m], "v": perm[m:]}, 2 * m)
+    lu.set_jacobian(Jp)
+    a = 0.02
+    lu.factor(a)
+    r = rng.standard_normal(2 * m)
+    expected = np.linalg.solve(np.eye(2 * m) - a * Jp.toarray(), r)
+    np.testing.assert_allclose(lu.solve(r), expected, rtol=1e-10, atol=1e-12)
+
+
+def test_second_order_lu_refuses_rows_that_are_not_kinematic():
+    from model.solvers.blocktree import NotStructured
+    from model.solvers.second_order import SecondOrderLU
+    J = Chain().A.tolil()
+    J[0, 1] = 5.0                          # dq_0/dt depends on q_1: not dq/dt = v
+    lu = SecondOrderLU({"q": np.arange(50), "v": np.arange(50, 100)}, 100)
+    with pytest.raises(NotStructured):
+        lu.set_jacobian(J.tocsr())
+    with pytest.raises(NotStructured):
+        SecondOrderLU({"q": np.arange(50), "v": np.arange(40, 90)}, 100)
+
+
+@pytest.mark.parametrize("jac_kind", ["analytic", "sparsity"])
+def test_sdirk_with_the_second_order_solver_follows_the_closed_form(jac_kind):
+    s, err = run_chain("sdirk", SecondOrderChain(jac_kind))
+    ref, _ = run_chain("sdirk", SecondOrderChain(jac_kind), linear_solver="superlu")
+    assert s.linear_solver == "second-order" and ref.linear_solver == "superlu"
+    assert err < 1e-3                              # relative to the tip amplitude, rtol 1e-4
+    np.testing.assert_allclose(s.x, ref.x, rtol=1e-8, atol=1e-10 * np.abs(ref.x).max())

@@ -219,6 +219,11 @@ class NetSystem(FluidEnvironment):
             self._colored = ColoredJacobian(self.fun, self.jac_sparsity)
         return self._colored(t, x)
 
+    def second_order_layout(self) -> dict:
+        """Knot positions and velocities (dq/dt = v) for ``model.solvers.second_order``."""
+        return {"q": np.arange(self.asm.s_pos.start, self.asm.s_pos.stop),
+                "v": np.arange(self.asm.s_vel.start, self.asm.s_vel.stop)}
+
     def after_step(self, t: float, x: np.ndarray) -> bool:
         return False
 

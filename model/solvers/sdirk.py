@@ -15,7 +15,9 @@ failure J is re-evaluated at the step start, then h is halved. When the problem 
 Jacobian as a chain with leaves (``linear_layout``: a longline's main-line nodes with bodies,
 point masses and block sliders hanging off them) M is factored by :class:`BlockTreeLU`
 (leaves eliminated in batch, banded LAPACK on the chain: ~2x faster factorization and solve
-than SuperLU on the Cascapedia line), otherwise by SuperLU.
+than SuperLU on the Cascapedia line); when it describes its state as positions and velocities
+(``second_order_layout``, a net's knots) by :class:`SecondOrderLU` on the velocity half
+(6x cheaper factorization on the 20x20 net); otherwise by SuperLU.
 
 Stale Jacobian on very stiff lines (measured, benchmarks/README.md): simplified Newton with J
 frozen at the step start contracts only while (h gamma)^2 (k/m) (v h / L) < ~1, k/m the axial
@@ -52,6 +54,7 @@ from model.solvers.base import EPS, Solver, as_csr, first_nonfinite, rms_norm
 from model.solvers.blocktree import BlockTreeLU, NotStructured
 from model.solvers.jacobian import ColoredJacobian
 from model.solvers.rk45 import ButcherTableau
+from model.solvers.second_order import SecondOrderLU
 
 _G = "1767732205903/4055673282236"
 ESDIRK32 = ButcherTableau.from_fractions(
@@ -75,7 +78,8 @@ class SDIRK(Solver):
     increment; default max(10 eps/rtol, min(0.03, sqrt(rtol))) as scipy's Radau),
     ``max_newton`` (iterations per stage, default 7), ``jac_rate`` (default 0.5),
     ``jac_h_ratio`` (default 10), ``linear_solver`` ("auto": :class:`BlockTreeLU` when the
-    problem has a ``linear_layout`` and its Jacobian fits it, else SuperLU; "superlu"),
+    problem has a ``linear_layout`` and its Jacobian fits it, else :class:`SecondOrderLU` when
+    it has a ``second_order_layout``, else SuperLU; "superlu"),
     ``newton_refresh`` (Jacobians re-evaluated inside Newton per step before a rejection,
     default 3; 0 = plain simplified Newton).
     """
@@ -133,6 +137,14 @@ class SDIRK(Solver):
                     self._tree, self.linear_solver = BlockTreeLU(lay, self.n), "block-tree"
                 except NotStructured:
                     pass
+        second = getattr(problem, "second_order_layout", None)
+        if self._tree is None and callable(second) and linear_solver != "superlu":
+            lay = second()
+            if lay is not None:
+                try:
+                    self._tree, self.linear_solver = SecondOrderLU(lay, self.n), "second-order"
+                except NotStructured:
+                    pass
         self._setup_jacobian(problem)
         if not self._need_jac:
             self._h_jac = self.h_abs
@@ -180,7 +192,7 @@ class SDIRK(Solver):
                     self._tree_J = self._J
                 self._lu = self._tree.factor(h * self.gamma)
                 return
-            except (NotStructured, np.linalg.LinAlgError):
+            except (NotStructured, np.linalg.LinAlgError, RuntimeError):
                 self._tree, self.linear_solver = None, "superlu"
         M = sp.identity(self.n, format="csc") - (h * self.gamma) * self._J.tocsc()
         self._lu = splu(sp.csc_matrix(M))
