@@ -6,35 +6,43 @@ import numpy as np
 from model.system import Evaluation, LonglineSystem
 
 
-def body_frames(system: LonglineSystem, x: np.ndarray, ev: Evaluation) -> dict[tuple[str, int], tuple]:
-    """(kind, node number k) -> (centre (3,), axis (3,), bottom height above seabed) for every body.
-
-    ``axis`` points from the attachment end toward the free end (down for a hanging sock).
-    """
+def body_arrays(system: LonglineSystem, x: np.ndarray, ev: Evaluation):
+    """Every body (rigid first, then point-mass / lumped) as arrays: kinds (B,), node numbers
+    k (B,), centres (B, 3) [m], unit axes (B, 3) from the attachment end toward the free end
+    (down for a hanging sock) and bottom heights above the seabed (B,) [m]."""
     asm = system.asm
-    out = {}
-    b = asm.bodies
+    b, nb = asm.bodies, asm.nodal
+    kinds, ks, cs, axs, cl = [], [], [], [], []
     if b.n:
         rb = x[asm.s_rb].reshape(-1, 3)
-        axis = ev.R[:, :, 2]
         bottom = rb + np.einsum("bij,bj->bi", ev.R, b.bottom)
-        for j in range(b.n):
-            out[(b.kind[j], int(b.node[j]) + 1)] = (rb[j], axis[j], bottom[j, 2] + system.depth)
-    nb = asm.nodal
-    pos = x[asm.s_pos].reshape(-1, 3)
-    for j in range(len(nb.node)):
-        k = int(nb.parent[j])
-        down = -1.0 if nb.kind[j] == "sock" else 1.0
-        half = 0.5 * nb.length[j]
-        if nb.point[j]:
-            c = pos[nb.node[j]]
-            ax = c - pos[k]
-            ax = ax / max(np.linalg.norm(ax), 1e-12)
-        else:   # lumped: hangs straight from its node
-            ax = np.array([0.0, 0.0, down])
-            c = pos[k] + ax * (nb.line_length[j] + half)
-        out[(nb.kind[j], k + 1)] = (c, ax, c[2] + half * ax[2] + system.depth)
-    return out
+        kinds.append(np.asarray(b.kind)); ks.append(np.asarray(b.node) + 1)
+        cs.append(rb); axs.append(ev.R[:, :, 2]); cl.append(bottom[:, 2] + system.depth)
+    if len(nb.node):
+        pos = x[asm.s_pos].reshape(-1, 3)
+        parent = np.asarray(nb.parent)
+        half = 0.5 * np.asarray(nb.length)
+        point = np.asarray(nb.point)
+        down = np.where(np.asarray(nb.kind) == "sock", -1.0, 1.0)
+        d = pos[nb.node] - pos[parent]
+        ax = np.where(point[:, None], d / np.maximum(np.linalg.norm(d, axis=1), 1e-12)[:, None],
+                      np.column_stack([np.zeros_like(down), np.zeros_like(down), down]))
+        # point mass: at its own node; lumped: hangs straight from its node
+        c = np.where(point[:, None], pos[nb.node],
+                     pos[parent] + ax * (np.asarray(nb.line_length) + half)[:, None])
+        kinds.append(np.asarray(nb.kind)); ks.append(parent + 1)
+        cs.append(c); axs.append(ax); cl.append(c[:, 2] + half * ax[:, 2] + system.depth)
+    if not kinds:
+        return np.zeros(0, str), np.zeros(0, int), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0)
+    return (np.concatenate(kinds), np.concatenate(ks).astype(int), np.vstack(cs), np.vstack(axs),
+            np.concatenate(cl))
+
+
+def body_frames(system: LonglineSystem, x: np.ndarray, ev: Evaluation) -> dict[tuple[str, int], tuple]:
+    """(kind, node number k) -> (centre (3,), axis (3,), bottom height above seabed) for every body
+    (see :func:`body_arrays`)."""
+    kinds, ks, cs, axs, cl = body_arrays(system, x, ev)
+    return {(str(kinds[j]), int(ks[j])): (cs[j], axs[j], float(cl[j])) for j in range(len(ks))}
 
 
 def support_half_weights(system: LonglineSystem, x: np.ndarray) -> np.ndarray:
@@ -77,19 +85,13 @@ def compute_outputs(system: LonglineSystem, x: np.ndarray, t: float) -> dict[str
                 out[f"anchor[{i_anchor}].force[{c + 1}]"] = float(F[c])
             out[f"anchor[{i_anchor}].tension"] = float(np.linalg.norm(F))
     out["mainline.tension_max"] = float(ev.springs.tension[:asm.n_mainline_segments].max())
-    pos = x[asm.s_pos].reshape(-1, 3)
-    for k in range(asm.n_main):
-        for c in range(3):
-            out[f"node[{k + 1}].position[{c + 1}]"] = float(pos[k, c])
-    for (kind, k), (centre, axis, clearance) in body_frames(system, x, ev).items():
-        if kind == "buoy":
-            for c in range(3):
-                out[f"buoy[{k}].position[{c + 1}]"] = float(centre[c])
-        else:
-            for c in range(3):
-                out[f"sock[{k}].axis[{c + 1}]"] = float(axis[c])
-            out[f"sock[{k}].clearance"] = float(clearance)
-            out[f"sock[{k}].tilt"] = float(np.degrees(np.arccos(np.clip(-axis[2], -1.0, 1.0))))
+    names, gather = _output_layout(system, x, ev)
+    kinds, ks, cs, axs, cl = body_arrays(system, x, ev)
+    tilt = np.degrees(np.arccos(np.clip(-axs[:, 2], -1.0, 1.0)))
+    pos = x[asm.s_pos].reshape(-1, 3)[:asm.n_main]
+    rows = np.column_stack([cs, axs, cl, tilt])          # (B, 8) per body
+    values = np.concatenate([pos.ravel(), rows.ravel()[gather]])
+    out.update(zip(names, values.tolist()))
     blk = asm.blocks
     if len(blk.node):
         moved = np.zeros(len(blk.node), bool)
@@ -100,3 +102,25 @@ def compute_outputs(system: LonglineSystem, x: np.ndarray, t: float) -> dict[str
         for j in range(len(blk.node)):
             out[f"block[{int(blk.node[j]) + 1}].slipped"] = bool(slipped[j])
     return out
+
+
+def _output_layout(system: LonglineSystem, x: np.ndarray, ev: Evaluation):
+    """Names of the node, buoy and sock outputs in output order, and where each body value sits
+    in the (B, 8) rows [centre, axis, clearance, tilt] of :func:`body_arrays`; built once per
+    system (its bodies do not change)."""
+    cache = getattr(system, "_output_layout_cache", None)
+    if cache is None:
+        kinds, ks, *_ = body_arrays(system, x, ev)
+        names = [f"node[{k + 1}].position[{c + 1}]" for k in range(system.asm.n_main) for c in range(3)]
+        gather: list[int] = []
+        for j, (kind, k) in enumerate(zip(kinds, ks)):
+            if kind == "buoy":
+                names += [f"buoy[{k}].position[{c + 1}]" for c in range(3)]
+                gather += [8 * j + c for c in range(3)]
+            else:
+                names += [f"sock[{k}].axis[{c + 1}]" for c in range(3)]
+                names += [f"sock[{k}].clearance", f"sock[{k}].tilt"]
+                gather += [8 * j + 3, 8 * j + 4, 8 * j + 5, 8 * j + 6, 8 * j + 7]
+        cache = (names, np.array(gather, dtype=np.int64))
+        system._output_layout_cache = cache
+    return cache
