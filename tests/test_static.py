@@ -100,3 +100,34 @@ def test_warm_start_after_block_slip_finds_the_cold_start_equilibrium():
     assert cold.converged
     n = 3 * s.asm.n_nodes
     assert np.abs(cold.x[:n] - x_warm[:n]).max() < 1e-6      # [m]
+
+
+def _taut_line(X0: float) -> tuple[LonglineSystem, np.ndarray]:
+    """A nearly neutral (1.29 kg/m, 40 mm) 100 m line of EA 1 GN between supports 100.0001 m
+    apart at z = -20 m, the whole scene shifted X0 [m] along x; static node positions relative
+    to the first support."""
+    d = tomllib.loads(load_scene("single_line").source)
+    d["anchor"][0]["position"] = [X0, 0.0, -20.0]
+    d["anchor"][1]["position"] = [X0 + 100.0 * (1 + 1e-6), 0.0, -20.0]
+    d["mainline"]["section"][0].update(segments=100, length=100.0, EA=1e9, mass_per_length=1.29)
+    s = LonglineSystem(scene_from_dict(d))
+    static._LAST.clear()            # no warm start from another test's solve
+    with s.steady():
+        res = StaticSolver(s).solve(s.asm.initial_state())
+    assert res.converged
+    p = res.x[s.asm.s_pos].reshape(-1, 3).copy()
+    p[:, 0] -= X0
+    return s, p
+
+
+@pytest.mark.parametrize("X0", [1e5, 1e6])
+def test_far_from_the_origin_the_sag_of_a_taut_line_is_converged(X0):
+    """The axial round-off of a taut line (eps |p| EA / L0 per node, large at large |p|) must
+    not end the solve while its transverse rows are still out of balance: the sag of the same
+    line solved at the origin (~21 mm; its own transverse residual below tol) is reproduced
+    within 0.1 mm (a shared per-node floor stopped at 4.5 mm sag at X0 = 1e6 m)."""
+    _, p0 = _taut_line(0.0)
+    _, p = _taut_line(X0)
+    sag0 = -20.0 - p0[:, 2].min()
+    assert 0.015 < sag0 < 0.03
+    assert np.abs(p[:, 2] - p0[:, 2]).max() < 1e-4

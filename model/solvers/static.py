@@ -172,8 +172,10 @@ class StaticSolver:
 
         Positions are absolute coordinates known to eps |p| [m] (a segment's length, hence its
         tension, carries that error), rotations are known to eps [rad] (unit quaternions), so
-        the accelerations are uncertain by eps sum_j |J_ij| |q_j|. A block's three rows share
-        their largest value: a tension error is along its segment, whatever the axis.
+        the accelerations are uncertain by eps sum_j |J_ij| |q_j|, row by row (sharing a
+        node's largest row would lend the axial round-off of a taut line to its transverse
+        rows and stop far from equilibrium at large coordinates: a 100 m line 1e6 m from the
+        origin stopped with its sag 79 % off).
         """
         asm = self.sys.asm
         parts = [np.abs(x[asm.s_pos]).reshape(-1, 3).max(axis=1)]
@@ -181,7 +183,7 @@ class StaticSolver:
             parts += [np.abs(x[asm.s_rb]).reshape(-1, 3).max(axis=1), np.ones(self.B)]
         q = np.repeat(np.concatenate(parts), 3)
         f = abs(J) @ q
-        return _EPS * np.repeat(f.reshape(-1, 3).max(axis=1), 3)
+        return _EPS * f
 
     def _converged(self, r: np.ndarray, floor: np.ndarray, stalled: bool) -> bool:
         """Below tol, or stalled (the last step did not halve the merit) at round-off."""
