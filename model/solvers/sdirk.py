@@ -25,8 +25,8 @@ stiffness over the node mass, v h / L the rotation of a segment over the step (t
 stiffness k t t^T turns with the segment). On the Cascapedia line (E = 1 GPa on 19 mm: k/m ~
 2e5 s^-2) that alone held steps at ~5-20 ms with one rejection per accepted step. So when a
 stage's Newton diverges or converges too slowly, J is re-evaluated at the last iterate and M
-refactored, up to ``newton_refresh`` times per step (default 3), before the step is rejected
-and h halved. Measured on Cascapedia in waves (20 s, rtol 1e-3): 523 steps and 112
+refactored, up to ``newton_refresh`` times per step attempt (default 3), before the attempt is
+rejected and h halved (the retry starts from a Jacobian at the step start). Measured on Cascapedia in waves (20 s, rtol 1e-3): 523 steps and 112
 rejections instead of 1249 and 1125, 1.5x less CPU, same accuracy (tests/test_solvers.py
 StiffRotor shows the mechanism against a closed form).
 
@@ -80,7 +80,7 @@ class SDIRK(Solver):
     ``jac_h_ratio`` (default 10), ``linear_solver`` ("auto": :class:`BlockTreeLU` when the
     problem has a ``linear_layout`` and its Jacobian fits it, else :class:`SecondOrderLU` when
     it has a ``second_order_layout``, else SuperLU; "superlu"),
-    ``newton_refresh`` (Jacobians re-evaluated inside Newton per step before a rejection,
+    ``newton_refresh`` (Jacobians re-evaluated inside Newton per step attempt before a rejection,
     default 3; 0 = plain simplified Newton).
     """
 
@@ -174,13 +174,22 @@ class SDIRK(Solver):
         self._jac_current, self._need_jac = True, False
         self._lu, self._h_lu = None, np.nan
 
-    def _refresh_jacobian(self, t: float, Y: np.ndarray, h: float) -> None:
-        """J at an inner iterate (t [s], Y) and M factored again for the same h [s]."""
-        self._J = self._jac_source(t, Y, None)
+    def _refresh_jacobian(self, t: float, Y: np.ndarray, h: float) -> bool:
+        """J at an inner iterate (t [s], Y) and M factored again for the same h [s]; False if
+        J is not finite there or M is singular (the caller then rejects the attempt)."""
+        J = self._jac_source(t, Y, None)
         self.njev += 1
         self.nrefresh += 1
         self._jac_current = False       # J no longer belongs to the step start
-        self._factor(h)
+        if not np.all(np.isfinite(J.data)):
+            return False
+        self._J = J
+        try:
+            self._factor(h)
+        except (RuntimeError, np.linalg.LinAlgError):
+            self._lu, self._h_lu = None, np.nan
+            return False
+        return True
 
     def _factor(self, h: float) -> None:
         self.nlu += 1
@@ -192,8 +201,10 @@ class SDIRK(Solver):
                     self._tree_J = self._J
                 self._lu = self._tree.factor(h * self.gamma)
                 return
-            except (NotStructured, np.linalg.LinAlgError, RuntimeError):
+            except NotStructured:       # the structure does not fit: SuperLU from now on
                 self._tree, self.linear_solver = None, "superlu"
+            except (np.linalg.LinAlgError, RuntimeError):
+                pass                    # singular leaf or band at this matrix: SuperLU this once
         M = sp.identity(self.n, format="csc") - (h * self.gamma) * self._J.tocsc()
         self._lu = splu(sp.csc_matrix(M))
 
@@ -219,12 +230,23 @@ class SDIRK(Solver):
                 self._h_jac = h
             # (relative test: equal fixed steps from remaining / n differ in the last bits)
             if self._lu is None or not abs(self._h_lu - h) <= 1e-12 * h:
-                self._factor(h)
+                try:
+                    self._factor(h)
+                except (RuntimeError, np.linalg.LinAlgError):      # I - h gamma J singular
+                    self._lu, self._h_lu = None, np.nan
+                    self.nrejected += 1
+                    self._worst, self._why = 0, "singular iteration matrix"
+                    h_abs, rejected = 0.5 * h, True
+                    continue
             fresh = self._jac_current          # J belongs to this step's start
+            refreshed = self.nrefresh
             ok, K, rate = self._stages(t, x, h)
             if not ok:
                 self.nrejected += 1
                 self.nnewton_fail += 1
+                if self.nrefresh > refreshed:
+                    # J was taken at an iterate of the failed attempt: the retry starts fresh
+                    self._need_jac = True
                 if not fresh:
                     self._need_jac = True   # retry the same h with a fresh Jacobian
                 else:
@@ -307,7 +329,9 @@ class SDIRK(Solver):
                         # the Jacobian went stale inside the step (stiff segments rotate):
                         # take it at the last iterate and restart this stage's Newton there
                         refreshes -= 1
-                        self._refresh_jacobian(t + tab.c[i] * h, Y, h)
+                        if not self._refresh_jacobian(t + tab.c[i] * h, Y, h):
+                            self._worst, self._why = 0, "Jacobian singular or not finite at an iterate"
+                            return False, K, rate_max
                         dn_old, k, eta = np.inf, 0, 1.0
                         continue
                     self._worst = int(np.argmax(np.abs(dY) / scale))
@@ -341,12 +365,13 @@ class SDIRK(Solver):
                 "need_jac": float(self._need_jac), "has_jac": float(self._J is not None),
                 "jac_data": J.data.copy(), "jac_indices": J.indices.copy(),
                 "jac_indptr": J.indptr.copy(), "err_norm": self.err_norm,
-                "nnewton_fail": float(self.nnewton_fail)}
+                "nnewton_fail": float(self.nnewton_fail), "nrefresh": float(self.nrefresh)}
 
     def _set_extra(self, s: dict[str, Any]) -> None:
         self._eta, self._h_jac = float(s["eta"]), float(s["h_jac"])
         self._jac_current, self._need_jac = bool(s["jac_current"]), bool(s["need_jac"])
         self.err_norm, self.nnewton_fail = float(s["err_norm"]), int(s["nnewton_fail"])
+        self.nrefresh = int(s.get("nrefresh", 0))      # (absent from older saved states)
         self._J = sp.csr_matrix((np.array(s["jac_data"], dtype=float),
                                  np.array(s["jac_indices"]), np.array(s["jac_indptr"])),
                                 shape=(self.n, self.n)) if s["has_jac"] else None
