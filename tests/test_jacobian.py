@@ -23,7 +23,7 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
 from model.scene import load_scene, scene_from_dict
-from model.jacobian import _qrate_jac as qrate_jac, _xi as xi
+from model.jacobian_blocks import _qrate_jac as qrate_jac, _xi as xi
 from model.rigid import skew
 from model.solvers.jacobian import ColoredJacobian
 from model.solvers.blocktree import BlockTreeLU
