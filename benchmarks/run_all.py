@@ -140,8 +140,9 @@ def case_test_problem(rows, quick):
         add(rows, name, base, fid, method, opts, comm, T, ref, rigid_pos=True)
 
 
-def add(rows, name, base, fid, method, opts, comm, T, ref, rigid_pos=True, budget=600.0):
+def add(rows, name, base, fid, method, opts, comm, T, ref, rigid_pos=True, budget=600.0, label=None):
     raw = with_fidelity(base, fid) if fid != "rigid" else base
+    fid = label or fid
     label = ", ".join(f"{k} {v:g}" for k, v in opts.items() if k != "atol")
     try:
         r = run(raw, T, comm, {"method": method, **opts}, budget=budget)
@@ -179,6 +180,16 @@ def case_cascapedia(rows, quick):
                                     ("lumped", "sdirk", {"rtol": 1e-4, "atol": 1e-6}, 0.1),
                                     ("lumped", "sdirk", {"rtol": 1e-3, "atol": 1e-5}, 0.1)]:
         add(rows, name, base, fid, method, opts, comm, T, ref, budget=3000)
+    # block models (errors = model difference from the paper's rule, not numerical error)
+    coulomb = copy.deepcopy(base)
+    for g in coulomb["block"]:
+        g["model"] = "coulomb"
+    add(rows, name, coulomb, "rigid", "sdirk", {"rtol": 1e-2, "atol": 1e-3}, 0.1, T, ref, budget=3000,
+        label="rigid, Coulomb blocks")
+    no_blocks = copy.deepcopy(base)
+    no_blocks.pop("block")
+    add(rows, name, no_blocks, "rigid", "sdirk", {"rtol": 1e-2, "atol": 1e-3}, 0.1, T, ref, budget=3000,
+        label="rigid, no blocks")
     # explicit baseline: stability-limited, a short sample gives its real-time factor
     add(rows, name, base, "rigid", "rk45", {"rtol": 1e-4, "atol": 1e-6}, 0.05, 0.2, ref, budget=600)
 
