@@ -28,7 +28,8 @@ import scipy.sparse as sps
 
 from model.forces.drag import cylinder_drag_jacobian
 from model.forces.springs import axial_springs_jacobian
-from model.jacobian_blocks import _MAX_PATTERNS, C_, K_, Blocks, Pattern, _csr, _qrate_jac, _xi
+from model.jacobian_blocks import (_MAX_PATTERNS, C_, K_, Blocks, Pattern, _qrate_jac, _xi,
+                                    csr_from_structure)
 from model.rigid import skew
 
 
@@ -282,7 +283,8 @@ class LonglineJacobian:
         """(dQ/dq, dQ/du): generalised-force Jacobians (nr x nr, CSR) in reduced coordinates."""
         pat, Kb, Cb, ev = self._sums(t, x, ev)
         st = pat.reduced_csr(self)
-        return _csr(st, Kb.ravel()[st[2]]), _csr(st, Cb.ravel()[st[2]]), ev
+        return (csr_from_structure(st, Kb.ravel()[st[2]]), csr_from_structure(st, Cb.ravel()[st[2]]),
+                ev)
 
     def _accelerations(self, t: float, x: np.ndarray):
         """(pattern, dacc/dq_red and dacc/du per component pair (U,6,6), evaluation) with
@@ -317,7 +319,8 @@ class LonglineJacobian:
         """(dacc/dq_red, dacc/du) (nr x nr, CSR) with acc = M^-1 Q and the evaluation."""
         pat, Aq, Au, ev = self._accelerations(t, x)
         st = pat.reduced_csr(self)
-        return _csr(st, Aq.ravel()[st[2]]), _csr(st, Au.ravel()[st[2]]), ev
+        return (csr_from_structure(st, Aq.ravel()[st[2]]), csr_from_structure(st, Au.ravel()[st[2]]),
+                ev)
 
     def __call__(self, t: float, x: np.ndarray) -> sps.csr_matrix:
         """Jacobian of f in the solver's state (quaternions), CSR (n x n)."""
@@ -333,4 +336,4 @@ class LonglineJacobian:
         else:
             parts.append(Au.ravel())
         parts.append(np.ones(1))
-        return _csr(pat.csr, np.concatenate(parts)[pat.csr[2]])
+        return csr_from_structure(pat.csr, np.concatenate(parts)[pat.csr[2]])

@@ -149,7 +149,7 @@ class Pattern:
             S.append(np.full(a.stop - a.start, o))
         I, J, S = np.concatenate(I), np.concatenate(J), np.concatenate(S)
         ok = (I >= 0) & (J >= 0)                                     # node padding slots
-        self.csr = _csr_structure(I[ok], J[ok], S[ok], asm.n, asm.n)
+        self.csr = csr_structure(I[ok], J[ok], S[ok], asm.n, asm.n)
 
     def reduced_csr(self, jac: "LonglineJacobian") -> tuple:
         """CSR (nr x nr) structure of the reduced matrices; sources in a (U,6,6) array."""
@@ -158,22 +158,24 @@ class Pattern:
             p, r, c = _grid(self.U, 6, 6)
             I, J = d[self.ci[p], r], d[self.cj[p], c]
             ok = (I >= 0) & (J >= 0)
-            self._reduced = _csr_structure(I[ok], J[ok], ((p * 6 + r) * 6 + c)[ok], jac.nr, jac.nr)
+            self._reduced = csr_structure(I[ok], J[ok], ((p * 6 + r) * 6 + c)[ok], jac.nr, jac.nr)
         return self._reduced
 
 
-def _csr_structure(I: np.ndarray, J: np.ndarray, S: np.ndarray, n: int, m: int) -> tuple:
-    """(indices, indptr, source of each entry, shape) in CSR order; entries must be unique."""
+def csr_structure(I: np.ndarray, J: np.ndarray, S: np.ndarray, n: int, m: int | None = None) -> tuple:
+    """(indices, indptr, source of each entry, shape (n, m or n)) in CSR order; entries must be
+    unique. Shared by the longline's and the net's Jacobians."""
     order = np.lexsort((J, I))
     I, J = I[order], J[order]
     if np.any((I[1:] == I[:-1]) & (J[1:] == J[:-1])):
         raise RuntimeError("duplicate Jacobian entries")
     indptr = np.zeros(n + 1, np.int32)
     np.cumsum(np.bincount(I, minlength=n), out=indptr[1:])
-    return J.astype(np.int32), indptr, S[order], (n, m)
+    return J.astype(np.int32), indptr, S[order], (n, n if m is None else m)
 
 
-def _csr(structure: tuple, data: np.ndarray) -> sps.csr_matrix:
+def csr_from_structure(structure: tuple, data: np.ndarray) -> sps.csr_matrix:
+    """The CSR matrix of a :func:`csr_structure` with its values ``data`` (in CSR order)."""
     indices, indptr, _, shape = structure
     # copies: callers may change a matrix's structure in place (eliminate_zeros, sort ...)
     return sps.csr_matrix((data, indices.copy(), indptr.copy()), shape=shape)

@@ -25,27 +25,8 @@ import scipy.sparse as sps
 
 from model.forces.drag import cylinder_drag_jacobian
 from model.forces.springs import axial_springs_jacobian
+from model.jacobian_blocks import C_, K_, csr_from_structure, csr_structure
 from model.net.screen import loland_drag_poly, loland_lift_poly
-
-K_, C_ = 0, 1          # block kinds: dF/dq (stiffness) and dF/du (damping)
-
-
-def _csr_structure(I: np.ndarray, J: np.ndarray, S: np.ndarray, n: int) -> tuple:
-    """(indices, indptr, value source per entry, shape) in CSR order; entries must be unique."""
-    order = np.lexsort((J, I))
-    I, J = I[order], J[order]
-    if np.any((I[1:] == I[:-1]) & (J[1:] == J[:-1])):
-        raise RuntimeError("duplicate Jacobian entries")
-    indptr = np.zeros(n + 1, np.int32)
-    np.cumsum(np.bincount(I, minlength=n), out=indptr[1:])
-    return J.astype(np.int32), indptr, S[order], (n, n)
-
-
-def _csr(structure: tuple, data: np.ndarray) -> sps.csr_matrix:
-    indices, indptr, _, shape = structure
-    # index copies: callers may change a matrix's structure in place (eliminate_zeros, ...)
-    return sps.csr_matrix((data, indices.copy(), indptr.copy()), shape=shape)
-
 
 class NetJacobian:
     """``acceleration(t, x) -> (dacc/dq, dacc/du, ev)`` (3N x 3N CSR) and ``__call__``
@@ -103,12 +84,12 @@ class NetJacobian:
         # ---- CSR structures: reduced (3N x 3N) and the state's (6N x 6N)
         p, r, c_ = (g.ravel() for g in np.indices((U, 3, 3)))
         Ir, Jr, Sr = 3 * self.ci[p] + r, 3 * self.cj[p] + c_, (p * 3 + r) * 3 + c_
-        self._reduced = _csr_structure(Ir, Jr, Sr, self.nr)
+        self._reduced = csr_structure(Ir, Jr, Sr, self.nr)
         n3 = self.nr
         I = np.concatenate([np.arange(n3), n3 + Ir, n3 + Ir])
         J = np.concatenate([n3 + np.arange(n3), Jr, n3 + Jr])
         Ssrc = np.concatenate([np.full(n3, 2 * U * 9), Sr, U * 9 + Sr])   # last source: the 1
-        self._state = _csr_structure(I, J, Ssrc, 2 * n3)
+        self._state = csr_structure(I, J, Ssrc, 2 * n3)
 
     def _couplings(self) -> list[tuple[np.ndarray, np.ndarray]]:
         """Point pairs whose knots' forces depend on each other: segment ends (screen: every
@@ -190,9 +171,10 @@ class NetJacobian:
         """(dacc/dq [1/s^2], dacc/du [1/s], ev): 3N x 3N CSR each, sharing one structure."""
         KC, ev = self._sums(t, x)
         src = self._reduced[2]
-        return _csr(self._reduced, KC[0].ravel()[src]), _csr(self._reduced, KC[1].ravel()[src]), ev
+        return (csr_from_structure(self._reduced, KC[0].ravel()[src]),
+                csr_from_structure(self._reduced, KC[1].ravel()[src]), ev)
 
     def __call__(self, t: float, x: np.ndarray) -> sps.csr_matrix:
         """df/dx (6N x 6N, CSR): [[0, I], [dacc/dq, dacc/du]]."""
         KC, _ = self._sums(t, x)
-        return _csr(self._state, np.append(KC.ravel(), 1.0)[self._state[2]])
+        return csr_from_structure(self._state, np.append(KC.ravel(), 1.0)[self._state[2]])

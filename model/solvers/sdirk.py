@@ -127,22 +127,16 @@ class SDIRK(Solver):
         self._need_jac = True
         self._h_jac = np.nan
         self._worst, self._why = 0, "no step taken"
-        # linear solver: the problem's block-tree layout when it has one, else SuperLU
-        layout = getattr(problem, "linear_layout", None)
+        # linear solver: the first layout the problem describes and its Jacobian fits, else SuperLU
         self._tree, self._tree_J, self.linear_solver = None, None, "superlu"
-        if callable(layout) and linear_solver != "superlu":
-            lay = layout()
+        for attr, cls, label in (("linear_layout", BlockTreeLU, "block-tree"),
+                                 ("second_order_layout", SecondOrderLU, "second-order")):
+            layout = getattr(problem, attr, None)
+            lay = layout() if callable(layout) and linear_solver != "superlu" else None
             if lay is not None:
                 try:
-                    self._tree, self.linear_solver = BlockTreeLU(lay, self.n), "block-tree"
-                except NotStructured:
-                    pass
-        second = getattr(problem, "second_order_layout", None)
-        if self._tree is None and callable(second) and linear_solver != "superlu":
-            lay = second()
-            if lay is not None:
-                try:
-                    self._tree, self.linear_solver = SecondOrderLU(lay, self.n), "second-order"
+                    self._tree, self.linear_solver = cls(lay, self.n), label
+                    break
                 except NotStructured:
                     pass
         self._setup_jacobian(problem)

@@ -37,9 +37,10 @@ class SecondOrderLU:
         J = sp.csr_matrix(J)
         # the kinematic rows are dq/dt = v by the layout's promise; a Jacobian that says
         # otherwise (beyond finite-difference round-off) does not belong to this layout
-        top = J[self.q].tolil()
-        top[np.arange(self.q.size), self.v] = top[np.arange(self.q.size), self.v].toarray() - 1.0
-        if top.nnz and abs(top.tocsr()).max() > 1e-6:
+        m = self.q.size
+        kin = sp.csr_matrix((np.ones(m), (np.arange(m), self.v)), shape=(m, self.n))
+        off = J[self.q] - kin
+        if off.nnz and abs(off).max() > 1e-6:
             raise NotStructured("position rows are not dq/dt = v")
         low = J[self.v]
         self._Aq, self._Av = low[:, self.q].tocsr(), low[:, self.v].tocsr()
