@@ -22,13 +22,8 @@ loaded as modules beside the current ones and run on the same system and state.
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import os
-import platform
-import subprocess
 import sys
-import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
@@ -41,30 +36,10 @@ from model.simulator import Simulator  # noqa: E402
 from model.solvers.base import as_csr  # noqa: E402
 from model.solvers.blocktree import BlockTreeLU  # noqa: E402
 
+sys.path.insert(0, str(REPO / "benchmarks"))
+from common import best_ms, machine, module_at  # noqa: E402
+
 T = 1.0       # [s] evaluation time
-
-
-def _module_at(rev: str, path: str, name: str):
-    """``path`` at git revision ``rev`` as a module named ``name``."""
-    src = subprocess.run(["git", "-C", str(REPO), "show", f"{rev}:{path}"], check=True,
-                         capture_output=True, text=True).stdout
-    tmp = Path(tempfile.mkdtemp()) / f"{name}.py"
-    tmp.write_text(src)
-    spec = importlib.util.spec_from_file_location(name, tmp)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-def best_ms(f, repeats: int) -> float:
-    """Best of ``repeats`` process-CPU timings of f() [ms], after one warm-up call."""
-    f()
-    b = np.inf
-    for _ in range(repeats):
-        t0 = time.process_time()
-        f()
-        b = min(b, time.process_time() - t0)
-    return 1e3 * b
 
 
 def measure(jac, tree_cls, s, x, repeats: int) -> dict[str, float]:
@@ -96,8 +71,8 @@ def main() -> None:
     s = sim.system
     x = sim.solver.x.copy()
     x[s.asm.n_q:s.asm.s_z.start] += 0.05 * np.random.default_rng(1).standard_normal(s.asm.s_z.start - s.asm.n_q)
-    old_jac = _module_at(args.baseline, "model/jacobian.py", "jacobian_before")
-    old_tree = _module_at(args.baseline, "model/solvers/blocktree.py", "blocktree_before")
+    old_jac = module_at(args.baseline, "model/jacobian.py", "jacobian_before")
+    old_tree = module_at(args.baseline, "model/solvers/blocktree.py", "blocktree_before")
     J_new, J_old = s.jac(T, x), old_jac.LonglineJacobian(s)(T, x)
     diff = abs(J_new - J_old).max() / abs(J_old).max()
 
@@ -114,16 +89,10 @@ def main() -> None:
     keys = ["f", "jac", "acceleration", "as_csr", "set_jacobian", "factor", "solve"]
     b, a = rows["before"], rows["after"]
     tot = {k: v["jac"] + v["as_csr"] + v["set_jacobian"] for k, v in rows.items()}
-    cpu = platform.processor() or platform.machine()
-    if Path("/proc/cpuinfo").exists():
-        names = [ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text().splitlines()
-                 if ln.startswith("model name")]
-        cpu = names[0] if names else cpu
     lines = [
         "# Cost of the analytic Jacobian on the Cascapedia scene",
         "",
-        f"Machine: {os.cpu_count()} cores (nproc), {cpu}, {platform.system()} {platform.release()}, "
-        f"Python {platform.python_version()}, numpy {np.__version__}; 1/5/15-min load average "
+        f"Machine: {machine()}; 1/5/15-min load average "
         f"{load0[0]:.2f}/{load0[1]:.2f}/{load0[2]:.2f} before and {load1[0]:.2f}/{load1[1]:.2f}/"
         f"{load1[2]:.2f} after the timings (shared machine).",
         "",

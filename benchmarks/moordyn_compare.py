@@ -203,15 +203,12 @@ def heave_scene(sc, tmp: Path):
 # ---------------------------------------------------------------- MoorDyn's conventions inside aquasim
 def _springs_damped_always(pa, pb, va, vb, L0, k, c):
     """MoorDyn's segment force: elastic part only while taut, damping c*dl/dt on every segment."""
-    from model.forces.springs import SpringState
-    d = pb - pa
-    length = np.sqrt(np.einsum("ij,ij->i", d, d))
-    tangent = d / np.maximum(length, 1e-12)[:, None]
-    dv = vb - va
-    rate = np.einsum("ij,ij->i", tangent, dv)
-    taut = length > L0
-    tension = np.where(taut, k * (length - L0), 0.0) + c * rate
-    return SpringState(length, tangent, taut, tension, dv)
+    import dataclasses
+
+    from model.forces.springs import axial_springs
+    s = axial_springs(pa, pb, va, vb, L0, k, c)
+    rate = np.einsum("ij,ij->i", s.tangent, s.rel_vel)
+    return dataclasses.replace(s, tension=np.where(s.taut, k * (s.length - L0), 0.0) + c * rate)
 
 
 def _drag_node_tangent(self, Fn, sp, uf, vel):
@@ -551,25 +548,27 @@ def main() -> None:
     P("| code | setting | wall [s] | CPU [s] | of which set-up [s] | peak anchor T [N] | anchor peak err | anchor series err | peak fairlead T [N] | fairlead peak err | fairlead series err |")
     P("|---|---|---|---|---|---|---|---|---|---|---|")
     rows = []
+
+    def row(code: str, setting: str, r: dict, ref: dict) -> float:
+        pka, tsa = err(r, ref, "Ta")
+        pk, ts = err(r, ref, "Tb")
+        P(f"| {code} | {setting} | {r['wall']:.2f} | {r['cpu']:.2f} | {r['t_init']:.2f} | "
+          f"{r['Ta'].max():.2f} | {pka:.2e} | {tsa:.2e} | {r['Tb'].max():.2f} | {pk:.2e} | {ts:.2e} |")
+        return tsa
+
     for dt in md_dts + [md_ref_dt]:
         r = md[dt]
         if r is None:
             P(f"| MoorDyn | RK2 dtM {dt:g} | – | – | – | unstable/failed | | | | | |")
             continue
-        pka, tsa = err(r, mref, "Ta")
-        pk, ts = err(r, mref, "Tb")
+        tsa = row("MoorDyn", f"RK2 dtM {dt:g}{' (ref)' if dt == md_ref_dt else ''}", r, mref)
         rows.append(("MoorDyn", dt, r["wall"], tsa))
-        P(f"| MoorDyn | RK2 dtM {dt:g}{' (ref)' if dt == md_ref_dt else ''} | {r['wall']:.2f} | {r['cpu']:.2f} | {r['t_init']:.2f} | "
-          f"{r['Ta'].max():.2f} | {pka:.2e} | {tsa:.2e} | {r['Tb'].max():.2f} | {pk:.2e} | {ts:.2e} |")
     for c in aq_cases + [aq_ref_case]:
         r = aq[c]
         if r is None:
             P(f"| aquasim | {c[0]} rtol {c[1]:g} | – | – | – | failed | | | | | |")
             continue
-        pka, tsa = err(r, aref, "Ta")
-        pk, ts = err(r, aref, "Tb")
-        P(f"| aquasim | {c[0]} rtol {c[1]:g}{' (ref)' if c == aq_ref_case else ''} | {r['wall']:.2f} | {r['cpu']:.2f} | {r['t_init']:.2f} | "
-          f"{r['Ta'].max():.2f} | {pka:.2e} | {tsa:.2e} | {r['Tb'].max():.2f} | {pk:.2e} | {ts:.2e} |")
+        row("aquasim", f"{c[0]} rtol {c[1]:g}{' (ref)' if c == aq_ref_case else ''}", r, aref)
     P("")
     if mref is not None and aref is not None:
         fm, fa = cycle_peaks(mref["Tb_nodrag"]), cycle_peaks(aref["Tb"])

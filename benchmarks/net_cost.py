@@ -35,18 +35,14 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import importlib.util
 import os
-import platform
 import re
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
-import scipy
 import scipy.sparse as sps
 from scipy.sparse.linalg import splu
 
@@ -57,6 +53,9 @@ import model.net.kind as net_kind  # noqa: E402
 from model.scene import load_scene  # noqa: E402
 from model.simulator import Simulator  # noqa: E402
 from model.solvers.base import as_csr  # noqa: E402
+
+sys.path.insert(0, str(REPO / "benchmarks"))
+from common import best_ms, machine, module_at  # noqa: E402
 
 SCENE = REPO / "model" / "scenes" / "net_20x20.toml"
 T_RUN = 10.0      # [s] simulated per run
@@ -82,23 +81,10 @@ NOTES = """## Reading the numbers
 """
 
 
-def _module_at(rev: str, path: str, name: str):
-    """``path`` at git revision ``rev`` as a module named ``name``."""
-    src = subprocess.run(["git", "-C", str(REPO), "show", f"{rev}:{path}"], check=True,
-                         capture_output=True, text=True).stdout
-    tmp = Path(tempfile.mkdtemp()) / f"{name}.py"
-    tmp.write_text(src)
-    spec = importlib.util.spec_from_file_location(name, tmp)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[name] = mod           # dataclasses look their module up
-    spec.loader.exec_module(mod)
-    return mod
-
-
 def before_kind(rev: str):
     """The net kind with the system and Jacobian of revision ``rev``."""
-    sysmod = _module_at(rev, "model/net/system.py", "net_system_before")
-    jacmod = _module_at(rev, "model/net/jacobian.py", "net_jacobian_before")
+    sysmod = module_at(rev, "model/net/system.py", "net_system_before")
+    jacmod = module_at(rev, "model/net/jacobian.py", "net_jacobian_before")
 
     def system(scene):
         s = sysmod.NetSystem(scene)
@@ -112,17 +98,6 @@ def scene_text(waves: bool, solver: dict[str, str] | None = None) -> str:
     for k, v in (solver or {}).items():
         text = re.sub(rf"^{k} = .*$", f"{k} = {v}", text, flags=re.M)
     return text if waves else text.replace('theory = "stokes2"', 'theory = "none"')
-
-
-def best_ms(f, repeats: int) -> float:
-    """Best of ``repeats`` process-CPU timings of f() [ms], after one warm-up call."""
-    f()
-    b = np.inf
-    for _ in range(repeats):
-        t0 = time.process_time()
-        f()
-        b = min(b, time.process_time() - t0)
-    return 1e3 * b
 
 
 def simulator(kind, waves: bool, solver: dict[str, str] | None = None) -> Simulator:
@@ -164,13 +139,6 @@ def run(kind, waves: bool, solver: dict[str, str] | None = None, dt: float | Non
     s = sim.solver
     return {"cpu": cpu, "rtf": T_RUN / cpu, "out": np.array(outs), "dt": dt,
             "counters": {c: int(getattr(s, c)) for c in ("naccepted", "nrejected", "nfev", "njev", "nlu")}}
-
-
-def machine() -> str:
-    cpu = next((ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text().splitlines()
-                if ln.startswith("model name")), platform.processor())
-    return (f"{os.cpu_count()} cores (nproc), {cpu}, Linux {platform.release()}, Python "
-            f"{platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}")
 
 
 def main() -> None:

@@ -18,7 +18,6 @@ import copy
 import json
 import math
 import os
-import platform
 import subprocess
 import sys
 import time
@@ -35,6 +34,9 @@ from model.simulator import Simulator  # noqa: E402
 from model.solvers import make_solver  # noqa: E402
 from model.solvers.static import StaticSolver  # noqa: E402
 from model.system import LonglineSystem  # noqa: E402
+
+sys.path.insert(0, str(ROOT / "benchmarks"))
+import common  # noqa: E402
 
 OUT = ROOT / "benchmarks" / "results"
 CASC = ROOT / "benchmarks" / "scenes" / "casc_like.toml"
@@ -109,15 +111,8 @@ def errors(r: dict, ref: dict) -> dict:
 
 
 def machine() -> str:
-    try:
-        cpu = next(l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name"))
-    except Exception:
-        cpu = platform.processor()
-    load = os.getloadavg()
-    import numpy, scipy
-    return (f"{cpu}, {os.cpu_count()} cores, Linux {platform.release()}, Python {platform.python_version()}, "
-            f"numpy {numpy.__version__}, scipy {scipy.__version__}; load average at start "
-            f"{load[0]:.1f} (shared machine: times are process CPU seconds)")
+    return (f"{common.machine()}; load average at start {os.getloadavg()[0]:.1f} "
+            "(shared machine: times are process CPU seconds)")
 
 
 # --------------------------------------------------------------------------------------- cases

@@ -56,6 +56,15 @@ def _snapshot(inst: Instance) -> tuple:
     return tuple(reals), tuple(inst.fmu.getBoolean([inst.vr[n] for n in bools])) if bools else ()
 
 
+def _run(inst: Instance, steps: int) -> list[tuple]:
+    """Snapshots after each of ``steps`` communication steps."""
+    out = []
+    for _ in range(steps):
+        inst.step()
+        out.append(_snapshot(inst))
+    return out
+
+
 def _do_step(inst: Instance, t: float, dt: float) -> int:
     try:
         inst.fmu.doStep(t, dt)
@@ -169,26 +178,20 @@ def test_rollback_several_steps_back_with_wave_and_adaptive_history(fmu):
     inst = Instance(path, "wave").init(**_wave_params())
     inst.step(3)
     st, t1 = inst.fmu.getFMUstate(), inst.t
-    ref = []
-    for _ in range(5):
-        inst.step()
-        ref.append(_snapshot(inst))
+    ref = _run(inst, 5)
     later = inst.fmu.getFMUstate()
     inst.step(3)
     inst.fmu.setFMUstate(st)
     inst.t = t1
-    replay = []
-    for _ in range(5):
-        inst.step()
-        replay.append(_snapshot(inst))
+    replay = _run(inst, 5)
     assert replay == ref
     # forward again to the later state: the same as continuing from it
     inst.fmu.setFMUstate(later)
     inst.t = t1 + 5 * inst.dt
-    a = [_snapshot(inst.step() or inst) for _ in range(2)]
+    a = _run(inst, 2)
     inst.fmu.setFMUstate(later)
     inst.t = t1 + 5 * inst.dt
-    b = [_snapshot(inst.step() or inst) for _ in range(2)]
+    b = _run(inst, 2)
     assert a == b
     assert len({r[0] for r in ref}) == 5                  # it does move (the wave drives it)
     for s in (st, later):
@@ -211,19 +214,13 @@ def test_serialized_state_carries_parameters_into_another_instance(fmu, same_par
     blob = bytes(a.fmu.serializeFMUstate(st))
     a.fmu.freeFMUstate(st)
     t = a.t
-    expected = []
-    for _ in range(4):
-        a.step()
-        expected.append(_snapshot(a))
+    expected = _run(a, 4)
     a.free()
     b = Instance(path, "b").init(**(params if same_params else {}))
     s = b.fmu.deSerializeFMUstate(blob)
     b.fmu.setFMUstate(s)
     b.fmu.freeFMUstate(s)
     b.t = t
-    got = []
-    for _ in range(4):
-        b.step()
-        got.append(_snapshot(b))
+    got = _run(b, 4)
     assert got == expected
     b.free()
