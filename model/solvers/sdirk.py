@@ -26,9 +26,10 @@ stiffness k t t^T turns with the segment). On the Cascapedia line (E = 1 GPa on 
 2e5 s^-2) that alone held steps at ~5-20 ms with one rejection per accepted step. So when a
 stage's Newton diverges or converges too slowly, J is re-evaluated at the last iterate and M
 refactored, up to ``newton_refresh`` times per step attempt (default 3), before the attempt is
-rejected and h halved (the retry starts from a Jacobian at the step start). Measured on Cascapedia in waves (20 s, rtol 1e-3): 523 steps and 112
-rejections instead of 1249 and 1125, 1.5x less CPU, same accuracy (tests/test_solvers.py
-StiffRotor shows the mechanism against a closed form).
+rejected and h halved (the retry starts from a Jacobian at the step start). Measured on
+Cascapedia in waves (20 s, rtol 1e-3): 537 steps and 119 rejections instead of 1249 and 1125,
+1.6x less CPU, same accuracy (tests/test_solvers.py StiffRotor shows the mechanism against a
+closed form).
 
 Error control: the embedded difference is filtered with M^{-1} (Shampine; Hairer & Wanner,
 Solving ODEs II, sec. IV.8), which leaves non-stiff components unchanged and damps stiff ones,
