@@ -228,7 +228,9 @@ def case_net(rows, quick):
         name = f"net 20x20, {'waves H 2 m T 6 s + ' if wave['theory'] != 'none' else ''}current, {T:g} s"
         ref = run(b, T, 0.1, {**sol0, "rtol": 1e-6, "atol": 1e-8, "max_step": 0.05}, budget=3000)
         for opts, comm in (({**sol0}, 0.1), ({**sol0, "rtol": 1e-3, "atol": 1e-5}, 0.1),
-                           ({**sol0, "max_step": 1.0}, 0.1), ({**sol0, "max_step": 1.0}, 1.0)):
+                           ({**sol0, "max_step": 1.0}, 0.1), ({**sol0, "max_step": 1.0}, 1.0),
+                           ({**sol0, "rtol": 1e-2, "atol": 1e-4, "max_step": 1.0}, 0.1),
+                           ({**sol0, "rtol": 1e-2, "atol": 1e-4, "max_step": 1.0}, 1.0)):
             method = opts.pop("method", "sdirk")
             add(rows, name, b, "-", method, opts, comm, T, ref, budget=2000)
 
