@@ -83,6 +83,7 @@ class Blocks:
     weight: np.ndarray       # submerged weight [N]
     friction: np.ndarray
     coulomb: np.ndarray      # bool: Coulomb slip/stick model, else the paper's rule
+    lift: np.ndarray         # bool: paper's rule, and once slipped the block can lift off
     group: list[str]
 
 
@@ -252,6 +253,7 @@ class Assembly:
                       point=self.P_block + np.arange(K), home=home, weight=np.array(w),
                       friction=np.array([g.friction for g, _ in rows]),
                       coulomb=np.array([g.model == "coulomb" for g, _ in rows], bool),
+                      lift=np.array([g.model == "lift" for g, _ in rows], bool),
                       group=[g.name for g, _ in rows])
 
     # ------------------------------------------------------------------ layout

@@ -101,6 +101,10 @@ def compute_outputs(system: LonglineSystem, x: np.ndarray, t: float) -> dict[str
         slipped = system.slipped | moved
         for j in range(len(blk.node)):
             out[f"block[{int(blk.node[j]) + 1}].slipped"] = bool(slipped[j])
+        capped = ev.springs.capped
+        for j in np.flatnonzero(blk.lift):      # off the seabed: its line is held at W
+            out[f"block[{int(blk.node[j]) + 1}].lifted"] = bool(
+                system.slipped[j] and capped is not None and capped[blk.segment[j]])
     return out
 
 

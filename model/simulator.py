@@ -175,20 +175,32 @@ class Simulator:
         self.t = t0
         x = self.system.asm.initial_state()
         if self.scene.init_static:
-            res = StaticSolver(self.system).solve(x)
-            if not res.converged:
-                raise StepFailure(t0, "static solve", f"residual {res.residual:.3g} after {res.iterations} iterations")
-            x = res.x
-            self.static_result = res
-            # a block whose static load meets eq 14 starts slipped
-            while self.system.after_step(t0, x):
-                res = StaticSolver(self.system).solve(x)
-                if not res.converged:
-                    raise StepFailure(t0, "static solve after block slip",
-                                      f"residual {res.residual:.3g} after {res.iterations} iterations")
-                x = res.x
+            x = self._static(t0, x)
         self._make_solver(x)
         self._outputs = self.kind.compute_outputs(self.system, self.solver.x, self.t)
+
+    def _static(self, t0: float, x: np.ndarray) -> np.ndarray:
+        """Static equilibrium in the current, blocks slipping by eq 14 as they are loaded."""
+        sysm = self.system
+        lift = bool(np.any(getattr(getattr(sysm.asm, "blocks", None), "lift", ())))
+        # the lift-off cap removes a line's stiffness at a kink, where Newton cycles: find the
+        # paper-rule equilibrium first, and apply the cap only if a block would lift there
+        sysm.lift_enabled = not lift
+        res, where = StaticSolver(sysm).solve(x), "static solve"
+        self.static_result = res
+        while True:
+            if not res.converged:
+                raise StepFailure(t0, where, f"residual {res.residual:.3g} after {res.iterations} iterations")
+            x, where = res.x, "static solve after block slip"
+            if sysm.after_step(t0, x):          # a block whose static load meets eq 14 slips
+                res = StaticSolver(sysm).solve(x)
+                continue
+            if lift and not sysm.lift_enabled:
+                sysm.lift_enabled = True
+                if sysm.evaluate(t0, x).springs.capped is not None:     # a block lifts
+                    res = StaticSolver(sysm).solve(x)
+                    continue
+            return x
 
     def _make_solver(self, x: np.ndarray) -> None:
         s = self.scene.solver

@@ -15,7 +15,7 @@ import numpy as np
 from model.assembly import Assembly
 from model.environment import FluidEnvironment
 from model.forces.drag import drag_from_coefficients
-from model.forces.springs import SpringState, axial_springs
+from model.forces.springs import SpringState, axial_springs, cap_tension
 from model.rigid import cross, matTvec, matvec, norm_rows, quaternion_rate, rotation_matrices
 from model.scene.types import Scene
 
@@ -42,6 +42,9 @@ class LonglineSystem(FluidEnvironment):
         self.n = asm.n
         # discrete state: block slipped flags (paper rule), kept outside x
         self.slipped = np.zeros(len(asm.blocks.node), bool)
+        # lift-off of slipped "lift" blocks (a force law; off only while the static solve
+        # finds the paper-rule equilibrium first, see Simulator.initialize)
+        self.lift_enabled = True
         # support-point motion: driven values come from inputs, prescribed from the scene
         self.anchor_pos = np.array([a.position for a in asm.anchors], float)
         self.anchor_vel = np.zeros_like(self.anchor_pos)
@@ -165,6 +168,11 @@ class LonglineSystem(FluidEnvironment):
         uf, af = self._fluid(fp, t)
         # ---- axial springs on every segment (eq 7-10)
         sp = axial_springs(P[sg.a], P[sg.b], V[sg.a], V[sg.b], sg.L0, sg.k, sg.c)
+        lifting = self.slipped & asm.blocks.lift
+        if self.lift_enabled and lifting.any():
+            # a slipped block's vertical line cannot hold its node down harder than the block's
+            # submerged weight: beyond it the block leaves the seabed (quasi-static lift-off)
+            cap_tension(sp, asm.blocks.segment[lifting], asm.blocks.weight[lifting])
         f_a = sp.tension[:, None] * sp.tangent
         Fp = np.bincount(self._sc_idx, np.concatenate([f_a.ravel(), -f_a.ravel()]),
                          self._sc_n).reshape(-1, 3)

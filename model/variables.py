@@ -167,4 +167,7 @@ def output_specs(scene: Scene) -> list[VariableSpec]:
         out.append(o(f"sock[{k}].tilt", "deg", f"angle of sock Y_{k} from the downward vertical"))
     for k in sorted(n for g in scene.blocks for n in g.nodes):
         out.append(o(f"block[{k}].slipped", "", f"block at A_{k} has slipped", "Boolean"))
+    for k in sorted(n for g in scene.blocks if g.model == "lift" for n in g.nodes):
+        out.append(o(f"block[{k}].lifted", "", f"block at A_{k} is off the seabed (its line "
+                     "pulls up with its submerged weight)", "Boolean"))
     return out

@@ -120,6 +120,74 @@ def test_block_slips_high_current():
     assert o["node[1].position[1]"] > pos_held[0, 0]
 
 
+# ---------------------------------------------------------------------- lift-off (model "lift")
+# Block lines 3.5 m under nodes 4 m above the seabed pull the nodes down. Closed forms: the
+# structure's vertical balance, F_z(anchor) = F + half_lift - T_V(block line) per half (still
+# water, symmetric), and a lifted block's line holds its node with exactly its submerged weight
+# W = m (1 - rho/rho_b) g. A 5 kg block (W = 28.1 N) is lifted (the paper's rule holds the node
+# with 39 N); a 20 kg block (W = 112 N) is not, and then the option is the paper's rule exactly.
+HALF_LIFT = (RHO * math.pi * 0.02 ** 2 / 4 - 0.25) * G * (10.0 / 3) / 2
+
+
+def _short_block_line(model: str, mass: float) -> dict:
+    d = _block_scene(0.0)
+    d["block"][0].update(model=model, mass=mass)
+    d["block"][0]["line"]["length"] = 3.5
+    return d
+
+
+def _static_outputs(d: dict) -> tuple[dict, np.ndarray]:
+    sim = Simulator(scene_from_dict(d))
+    sim.initialize()
+    assert sim.static_result.converged
+    TH, TV = sim.system.block_loads(sim.system.evaluate(sim.t, sim.x).springs)
+    return sim.outputs(), TV
+
+
+def test_lifted_block_holds_its_node_with_its_submerged_weight():
+    F = paper.test_problem_statics().F
+    m = 5.0
+    W = m * (1 - RHO / RHO_BLOCK) * G
+    o_lift, TV_lift = _static_outputs(_short_block_line("lift", m))
+    o_paper, TV_paper = _static_outputs(_short_block_line("paper", m))
+    for k in (1, 2):
+        assert o_lift[f"block[{k}].slipped"] is True and o_lift[f"block[{k}].lifted"] is True
+        assert o_lift[f"anchor[{k}].force[3]"] == pytest.approx(F + HALF_LIFT - W, rel=1e-6)
+        # the paper's rule holds the node down harder than the block weighs, lower
+        assert o_paper[f"anchor[{k}].force[3]"] == pytest.approx(F + HALF_LIFT - TV_paper[k - 1], rel=1e-6)
+        assert TV_paper[k - 1] > 1.3 * W
+        assert o_lift[f"node[{k}].position[3]"] > o_paper[f"node[{k}].position[3]"] + 0.1
+    np.testing.assert_allclose(TV_lift, W, rtol=1e-12)
+
+
+def test_lift_option_is_the_paper_rule_below_the_block_weight():
+    o_lift, _ = _static_outputs(_short_block_line("lift", 20.0))
+    o_paper, _ = _static_outputs(_short_block_line("paper", 20.0))
+    assert o_lift.pop("block[1].lifted") is False and o_lift.pop("block[2].lifted") is False
+    assert o_lift.keys() == o_paper.keys()
+    for key in o_paper:
+        assert o_lift[key] == o_paper[key], key
+
+
+def test_lifted_blocks_in_waves_stay_bounded():
+    """The cap switches on and off with the heave; the run stays on the closed-form bounds."""
+    m = 5.0
+    W = m * (1 - RHO / RHO_BLOCK) * G
+    d = _short_block_line("lift", m)
+    d["wave"] = {"theory": "airy", "height": 1.0, "period": 5.0}
+    sim = Simulator(scene_from_dict(d))
+    sim.initialize()
+    TVmax, lifted = 0.0, set()
+    for i in range(40):
+        sim.advance(0.25 * i, 0.25)
+        TH, TV = sim.system.block_loads(sim.system.evaluate(sim.t, sim.x).springs)
+        TVmax = max(TVmax, float(TV.max()))
+        lifted.add(sim.outputs()["block[1].lifted"])
+    assert lifted == {True, False}          # the block lands and lifts again with the waves
+    assert TVmax <= W * (1 + 1e-12)
+    assert sim.solver.nrejected < sim.solver.naccepted
+
+
 # ---------------------------------------------------------------------- sock touchdown
 SOCK_LINE, SOCK_LEN, K_E = 2.4, 1.0, 1.0e5
 W_Y = (1500.0 - RHO) * math.pi * 0.1 ** 2 * SOCK_LEN * G

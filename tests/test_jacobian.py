@@ -68,12 +68,17 @@ def _scene(case: str) -> tuple[dict, bool]:
             _blocks(d, coulomb="paper" not in mods)
         elif m == "slipped":
             slipped = True
+        elif m == "lift":       # a light block on a short line: slipped, its line held at W
+            d["block"][0].update(model="lift", mass=5.0)
+            d["block"][0]["line"]["length"] = 3.5
     return d, slipped
 
 
 def _state(case: str, seed: int = 0):
     d, slipped = _scene(case)
     s = LonglineSystem(scene_from_dict(d))
+    if "lift" in case:      # equilibrium with the block lifted (its line stretched past the cap)
+        s.slipped[:] = True
     with s.steady():
         x = StaticSolver(s).solve(s.asm.initial_state()).x
     if slipped:
@@ -86,6 +91,10 @@ def _state(case: str, seed: int = 0):
     assert gap.min() > 1e-5, "a segment sits on its slack/taut kink"
     pen = -s.depth - x[s.asm.s_pos].reshape(-1, 3)[s.asm.seabed_nodes, 2]
     assert np.all(np.abs(pen) > 5e-5), "a node sits on the seabed's contact kink"
+    if "lift" in case:      # the capped line is well past its cap (FD does not cross it)
+        seg = s.asm.blocks.segment[s.asm.blocks.lift]
+        stretch = s.asm.seg.k[seg] * (ev.springs.length[seg] - s.asm.seg.L0[seg])
+        assert ev.springs.capped[seg].all() and np.all(stretch > 1.5 * s.asm.blocks.weight[s.asm.blocks.lift])
     return s, x
 
 
@@ -117,7 +126,7 @@ SMALL = ["test_problem", "test_problem+current", "test_problem+current+blocks+pa
          "test_problem+current+blocks+paper+slipped", "single_line", "single_line+waves",
          "vessel_line", "test_problem+current+waves", "test_problem+current+point",
          "test_problem+current+lumped", "test_problem+current+blocks",
-         "test_problem+waves+blocks+slipped"]
+         "test_problem+waves+blocks+slipped", "test_problem+current+blocks+paper+lift+slipped"]
 
 
 def _param(case):

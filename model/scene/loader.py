@@ -235,7 +235,7 @@ def _block(t: Table, n_nodes: int) -> BlockGroup:
     nodes = node_selection(t.key("nodes"), t.raw("nodes"), n_nodes)
     mass, density = t.positive("mass"), t.positive("density")
     friction = t.real("friction", 0.3, lo=0.0, hi=5.0)
-    model = t.string("model", "paper", choices=("paper", "coulomb"))
+    model = t.string("model", "paper", choices=("paper", "lift", "coulomb"))
     lt = t.table("line")
     ll = lt.raw("length", "initial")
     line_length = None if ll == "initial" else lt.positive("length")

@@ -117,7 +117,8 @@ class BlockGroup:
     friction: float                    # mu_s [-]
     line: LineProps
     line_length: float | None          # None: the initial node-to-block distance [m]
-    model: str = "paper"               # "paper" (eq 14, then vertical) | "coulomb" (slip/stick)
+    model: str = "paper"               # "paper" (eq 14, then vertical) | "lift" (paper + lift-off)
+                                       # | "coulomb" (slip/stick)
 
 
 @dataclass(frozen=True)
