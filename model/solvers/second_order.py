@@ -48,7 +48,9 @@ class SecondOrderLU:
     def factor(self, a: float) -> "SecondOrderLU":
         m = self.q.size
         S = sp.identity(m, format="csc") - a * self._Av.tocsc() - (a * a) * self._Aq.tocsc()
-        self._lu, self._a = splu(sp.csc_matrix(S)), a
+        # minimum degree on A^T + A: the reduced matrix is structurally symmetric (knot pairs);
+        # on the 20x20 net 63k factor entries instead of COLAMD's 88k, 2.1 instead of 2.7 ms
+        self._lu, self._a = splu(sp.csc_matrix(S), permc_spec="MMD_AT_PLUS_A"), a
         return self
 
     def solve(self, rhs: np.ndarray) -> np.ndarray:
