@@ -224,3 +224,30 @@ def test_serialized_state_carries_parameters_into_another_instance(fmu, same_par
     got = _run(b, 4)
     assert got == expected
     b.free()
+
+
+def test_lift_off_block_through_the_fmu(fmu):
+    """sliding_block with a 60 kg lift-off block (W = 338 N, less than the float's pull): the
+    FMU validates, reports the block slipped and lifted, and steps to the in-process result."""
+    import tomllib
+
+    from fmpy.validation import validate_fmu
+
+    from model.scene import scene_from_dict
+    from model.simulator import Simulator
+
+    text = (HERE / "sliding_block.toml").read_text().replace('model = "coulomb"', 'model = "lift"') \
+        .replace("mass = 600.0", "mass = 60.0")
+    path = fmu("lift_block.toml", text)
+    assert validate_fmu(str(path)) == []
+    inst = Instance(path, "lift").init()
+    inst.dt = 0.5
+    inst.step(4)
+    flags = inst.fmu.getBoolean([inst.vr["block[2].slipped"], inst.vr["block[2].lifted"]])
+    assert list(flags) == [True, True]
+    sim = Simulator(scene_from_dict(tomllib.loads(text)))
+    sim.initialize(0.0)
+    for i in range(4):
+        sim.advance(0.5 * i, 0.5)
+    got = inst.fmu.getReal([inst.vr["anchor[1].tension"]])[0]
+    assert got == pytest.approx(sim.outputs()["anchor[1].tension"], rel=1e-12)
