@@ -185,6 +185,23 @@ def case_cascapedia(rows, quick):
     no_blocks.pop("block")
     add(rows, name, no_blocks, "rigid", "sdirk", {"rtol": 1e-2, "atol": 1e-3}, 0.1, T, ref, budget=3000,
         label="rigid, no blocks")
+    # blocks that lift off once slipped (model "lift"): numerical errors against their own
+    # tight reference; the reference's difference from the paper's rule is a model difference
+    lift = copy.deepcopy(base)
+    for g in lift["block"]:
+        g["model"] = "lift"
+    name_l = name.replace(", waves", ", lift-off blocks, waves")
+    ref_l = run(lift, T, 0.1, {"method": "sdirk", "rtol": 1e-5, "atol": 1e-7}, budget=5000)
+    rows.append({"problem": name_l, "fidelity": "rigid", "solver": "sdirk", "setting": "rtol 1e-05 (reference)",
+                 "comm": 0.1, "cpu": ref_l["cpu"], "rtf": ref_l["rtf"], "init": ref_l["cpu_init"], "n": ref_l["n"],
+                 "counters": ref_l["counters"], "linsolve": ref_l["linear_solver"], "peak": 0.0, "rms": 0.0, "pos": 0.0})
+    e = errors(ref_l, ref)
+    rows.append({"problem": name_l, "fidelity": "rigid, lift-off vs paper rule", "solver": "sdirk",
+                 "setting": "rtol 1e-05 (model difference)", "comm": 0.1, "cpu": ref_l["cpu"], "rtf": ref_l["rtf"],
+                 "init": ref_l["cpu_init"], "n": ref_l["n"], "counters": ref_l["counters"],
+                 "linsolve": ref_l["linear_solver"], **e})
+    for opts in ({"rtol": 1e-2, "atol": 1e-3}, {"rtol": 1e-3, "atol": 1e-5}):
+        add(rows, name_l, lift, "rigid", "sdirk", opts, 0.1, T, ref_l, budget=3000)
     # explicit baseline: stability-limited, a short sample gives its real-time factor
     add(rows, name, base, "rigid", "rk45", {"rtol": 1e-4, "atol": 1e-6}, 0.05, 0.2, ref, budget=600)
 
