@@ -8,7 +8,7 @@ force of a point force F is G^T F (for a body: F and s x R^T F), so the stiffnes
 G^T (dF/dp) G plus the geometric term of the rotating arm. The result is expressed in the
 solver's state (quaternions) through dtheta = 2 vec(q* ⊗ dq).
 
-Exact for springs (a lift-off block's line on its cap: the turning term only), damping, seabed
+Exact for springs (a lift-off block's line on its cap: no stiffness along it), damping, seabed
 contact, drag of the line and of the bodies in a uniform current, gravity and the bodies'
 rotating mass matrix. Neglected (they only slow Newton's
 convergence, never change the solution): spatial gradients of the wave kinematics and of a

@@ -186,21 +186,40 @@ class Simulator:
         # the lift-off cap removes a line's stiffness at a kink, where Newton cycles: find the
         # paper-rule equilibrium first, and apply the cap only if a block would lift there
         sysm.lift_enabled = not lift
-        res, where = StaticSolver(sysm).solve(x), "static solve"
-        self.static_result = res
-        while True:
-            if not res.converged:
-                raise StepFailure(t0, where, f"residual {res.residual:.3g} after {res.iterations} iterations")
-            x, where = res.x, "static solve after block slip"
-            if sysm.after_step(t0, x):          # a block whose static load meets eq 14 slips
-                res = StaticSolver(sysm).solve(x)
-                continue
-            if lift and not sysm.lift_enabled:
-                sysm.lift_enabled = True
-                if sysm.evaluate(t0, x).springs.capped is not None:     # a block lifts
-                    res = StaticSolver(sysm).solve(x)
+        try:
+            res, where = StaticSolver(sysm).solve(x), "static solve"
+            self.static_result = res
+            while True:
+                if not res.converged:
+                    raise StepFailure(t0, where, f"residual {res.residual:.3g} after {res.iterations} iterations")
+                x = res.x
+                if sysm.after_step(t0, x):          # a block whose static load meets eq 14 slips
+                    res, where = StaticSolver(sysm).solve(x), "static solve after block slip"
                     continue
-            return x
+                if lift and not sysm.lift_enabled:
+                    sysm.lift_enabled = True
+                    if sysm.evaluate(t0, x).springs.capped is not None:     # a block lifts
+                        res, where = StaticSolver(sysm).solve(x), "static solve with lifted blocks"
+                        if not res.converged:
+                            res = StaticSolver(sysm).solve(self._relaxed(t0, x))
+                        continue
+                return x
+        finally:
+            sysm.lift_enabled = True
+
+    def _relaxed(self, t0: float, x: np.ndarray, settle: float = 600.0) -> np.ndarray:
+        """The state after the damped dynamics in the steady current came to rest (at most
+        ``settle`` [s] simulated): a start for Newton where it cannot land on its own. A
+        lift-off block line's elastic range is EA/L0 / W wide (1 mm in the tests, 4 cm on
+        Cascapedia) between two flat branches, which Newton steps over; the dynamics do not."""
+        sysm = self.system
+        sol = make_solver("sdirk", sysm, t0, x, rtol=1e-4, atol=1e-6, max_step=5.0)
+        with sysm.steady():
+            for k in range(1, int(settle / 10.0) + 1):
+                sol.advance(t0 + 10.0 * k)
+                if np.abs(sol.x[sysm.asm.n_q:]).max(initial=0.0) < 1e-6:
+                    break
+        return sol.x
 
     def _make_solver(self, x: np.ndarray) -> None:
         s = self.scene.solver

@@ -160,13 +160,39 @@ def test_lifted_block_holds_its_node_with_its_submerged_weight():
     np.testing.assert_allclose(TV_lift, W, rtol=1e-12)
 
 
-def test_lift_option_is_the_paper_rule_below_the_block_weight():
-    o_lift, _ = _static_outputs(_short_block_line("lift", 20.0))
-    o_paper, _ = _static_outputs(_short_block_line("paper", 20.0))
+@pytest.mark.parametrize("mass, slipped", [(8.0, True), (20.0, False)])
+def test_lift_option_is_the_paper_rule_below_the_block_weight(mass, slipped):
+    """8 kg: slipped (eq 14) with its line below W (T_V = 0.87 W); 20 kg: held."""
+    o_lift, TV = _static_outputs(_short_block_line("lift", mass))
+    o_paper, _ = _static_outputs(_short_block_line("paper", mass))
+    assert o_lift["block[1].slipped"] is slipped and o_paper["block[1].slipped"] is slipped
+    assert np.all(TV < mass * (1 - RHO / RHO_BLOCK) * G)
     assert o_lift.pop("block[1].lifted") is False and o_lift.pop("block[2].lifted") is False
     assert o_lift.keys() == o_paper.keys()
     for key in o_paper:
         assert o_lift[key] == o_paper[key], key
+
+
+def test_static_with_a_block_on_its_cap_is_a_rest_state_of_the_dynamics():
+    """2 kg blocks in 0.8 m/s: the downstream one lifts, the upstream line sits inside its 1 mm
+    elastic range below the cap, where Newton from the paper-rule equilibrium does not land
+    (the simulator then relaxes the dynamics first). The static state must be at rest: 30 s
+    of dynamics from it move no node by more than 1e-6 m."""
+    m = 2.0
+    W = m * (1 - RHO / RHO_BLOCK) * G
+    d = _short_block_line("lift", m)
+    d["current"] = {"speed": 0.8, "direction": 0.0}
+    sim = Simulator(scene_from_dict(d))
+    sim.initialize()
+    o = sim.outputs()
+    assert (o["block[1].lifted"], o["block[2].lifted"]) == (False, True)
+    TH, TV = sim.system.block_loads(sim.system.evaluate(sim.t, sim.x).springs)
+    assert TV[1] == pytest.approx(W, rel=1e-12) and 0.05 * W < TV[0] < 0.95 * W
+    nq = sim.system.asm.n_q
+    x0 = sim.x[:nq].copy()
+    for i in range(6):
+        sim.advance(5.0 * i, 5.0)
+    assert np.abs(sim.x[:nq] - x0).max() < 1e-6
 
 
 def test_lifted_blocks_in_waves_stay_bounded():

@@ -8,7 +8,8 @@ segment push for an instant, as in the paper; a slack segment carries nothing.
 
 ``cap_tension`` saturates chosen segments at a tension limit (a block that lifts off the seabed,
 ``model.system``): a capped segment transmits its limit whatever its stretch, so its Jacobian
-keeps only the geometric (turning) term.
+keeps only the geometric (turning) term (zero for a lift-off block's vertical line, whose lower
+end follows its node horizontally).
 """
 from __future__ import annotations
 
