@@ -541,6 +541,26 @@ def test_second_order_lu_solves_i_minus_a_j_against_dense():
     np.testing.assert_allclose(lu.solve(r), expected, rtol=1e-10, atol=1e-12)
 
 
+def test_second_order_lu_follows_a_change_of_sparsity_pattern():
+    """The index maps are cached per pattern: a Jacobian with another pattern (and new values)
+    must give the dense solve of its own matrix, and the first pattern again its own."""
+    from model.solvers.second_order import SecondOrderLU
+    rng = np.random.default_rng(5)
+    m = 20
+    mats = []
+    for density in (0.15, 0.3):
+        Aq = sp.random(m, m, density=density, random_state=rng) * 1e4 - 3e4 * sp.identity(m)
+        Av = sp.random(m, m, density=density, random_state=rng) * 10.0
+        mats.append(sp.bmat([[None, sp.identity(m)], [Aq, Av]]).tocsr())
+    lu = SecondOrderLU({"q": np.arange(m), "v": np.arange(m, 2 * m)}, 2 * m)
+    r = rng.standard_normal(2 * m)
+    for J in (mats[0], mats[1], mats[0]):
+        lu.set_jacobian(J)
+        lu.factor(0.03)
+        expected = np.linalg.solve(np.eye(2 * m) - 0.03 * J.toarray(), r)
+        np.testing.assert_allclose(lu.solve(r), expected, rtol=1e-10, atol=1e-12)
+
+
 def test_second_order_lu_refuses_rows_that_are_not_kinematic():
     from model.solvers.blocktree import NotStructured
     from model.solvers.second_order import SecondOrderLU
@@ -549,6 +569,10 @@ def test_second_order_lu_refuses_rows_that_are_not_kinematic():
     lu = SecondOrderLU({"q": np.arange(50), "v": np.arange(50, 100)}, 100)
     with pytest.raises(NotStructured):
         lu.set_jacobian(J.tocsr())
+    J = Chain().A.tolil()
+    J[3, 53] = 0.0                         # dq_3/dt does not depend on v_3 (entry absent)
+    with pytest.raises(NotStructured):
+        SecondOrderLU({"q": np.arange(50), "v": np.arange(50, 100)}, 100).set_jacobian(J.tocsr())
     with pytest.raises(NotStructured):
         SecondOrderLU({"q": np.arange(50), "v": np.arange(40, 90)}, 100)
 

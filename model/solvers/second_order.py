@@ -7,8 +7,13 @@ Jacobian is J = [[0, I], [A_q, A_v]] and
                                              dq = r_q + a dv.
 
 The reduced matrix has a quarter of the entries and far less fill: on the 20x20 net (2400
-states) SuperLU's factors hold 88k entries instead of 411k, a factorization costs 4.7 ms
-instead of 28 ms and a solve 0.20 ms instead of 0.54 ms (idle machine).
+states) SuperLU's factors hold 63k entries instead of 411k, a factorization costs ~2 ms
+instead of 28 ms and a solve 0.11 ms instead of 0.54 ms (idle machine).
+
+The Jacobian's sparsity pattern rarely changes (a net's never does): where each entry of A_q,
+A_v, of the kinematic rows and of the reduced matrix sits in ``J.data`` is worked out once per
+pattern, so ``set_jacobian`` and ``factor`` are gathers into fixed arrays, not sparse slicing
+and sparse sums.
 """
 from __future__ import annotations
 
@@ -19,10 +24,19 @@ from scipy.sparse.linalg import splu
 from model.solvers.blocktree import NotStructured
 
 
+def _index(idx: np.ndarray) -> np.ndarray | slice:
+    """A contiguous ascending index array as a slice (a view instead of a gather)."""
+    if idx.size and np.array_equal(idx, np.arange(idx[0], idx[0] + idx.size)):
+        return slice(int(idx[0]), int(idx[0]) + idx.size)
+    return idx
+
+
 class SecondOrderLU:
     """``layout``: dict with ``q`` and ``v`` (index arrays of equal length m, together a
     partition of the n states) such that d(q)/dt = v. ``set_jacobian(J)`` checks the kinematic
     rows (raises :class:`NotStructured` otherwise), ``factor(a)`` [s], ``solve(rhs)``."""
+
+    KIN_TOL = 1e-6      # finite-difference round-off allowed on the kinematic rows
 
     def __init__(self, layout: dict, n: int) -> None:
         q = np.asarray(layout["q"], dtype=np.int64)
@@ -31,32 +45,70 @@ class SecondOrderLU:
                 not np.array_equal(np.sort(np.r_[q, v]), np.arange(n)):
             raise NotStructured("q and v do not partition the state")
         self.q, self.v, self.n = q, v, n
-        self._Aq = self._Av = None
+        self._qs, self._vs = _index(q), _index(v)
+        self._pattern: tuple[np.ndarray, np.ndarray] | None = None
+
+    # ---- pattern maps (once per sparsity pattern) -----------------------------------------
+    def _build_maps(self, J: sp.csr_matrix) -> None:
+        m = self.q.size
+        # J with each entry's position in J.data (+1, so that none is an implicit zero)
+        P = sp.csr_matrix((np.arange(1, J.nnz + 1, dtype=float), J.indices, J.indptr), shape=J.shape)
+        kin = P[self.q].tocoo()
+        self._kin_pos = kin.data.astype(np.int64) - 1
+        self._kin_expected = (kin.col == self.v[kin.row]).astype(float)
+        if np.count_nonzero(self._kin_expected) != m:     # some dq_i/dt lacks its v_i entry
+            raise NotStructured("position rows are not dq/dt = v")
+        low = P[self.v]
+        Aq, Av = low[:, self.q].tocsr(), low[:, self.v].tocsr()
+        self._aq_pos = Aq.data.astype(np.int64) - 1
+        self._av_pos = Av.data.astype(np.int64) - 1
+        self._Aq = sp.csr_matrix((np.zeros(Aq.nnz), Aq.indices, Aq.indptr), shape=(m, m))
+        # reduced matrix S = I - a A_v - a^2 A_q on the union pattern, CSC for SuperLU
+        aq, av = Aq.tocoo(), Av.tocoo()
+        diag = np.arange(m)
+        rows = np.concatenate([diag, aq.row, av.row])
+        cols = np.concatenate([diag, aq.col, av.col])
+        S = sp.csc_matrix((np.ones(rows.size), (rows, cols)), shape=(m, m))
+        S.sum_duplicates()
+        S.sort_indices()
+        key = np.repeat(np.arange(m, dtype=np.int64), np.diff(S.indptr)) * m + S.indices
+        where = lambda r, c: np.searchsorted(key, c.astype(np.int64) * m + r)   # noqa: E731
+        # gathers below follow aq/av's COO order, which matches Aq.data / Av.data (CSR order)
+        self._s_diag, self._s_aq, self._s_av = where(diag, diag), where(aq.row, aq.col), where(av.row, av.col)
+        self._S = S
+        self._pattern = (J.indptr.copy(), J.indices.copy())
 
     def set_jacobian(self, J) -> None:
         J = sp.csr_matrix(J)
+        if not J.has_canonical_format:
+            J = J.copy()
+            J.sum_duplicates()
+        p = self._pattern
+        if p is None or not (np.array_equal(p[0], J.indptr) and np.array_equal(p[1], J.indices)):
+            self._build_maps(J)
+        d = J.data
         # the kinematic rows are dq/dt = v by the layout's promise; a Jacobian that says
         # otherwise (beyond finite-difference round-off) does not belong to this layout
-        m = self.q.size
-        kin = sp.csr_matrix((np.ones(m), (np.arange(m), self.v)), shape=(m, self.n))
-        off = J[self.q] - kin
-        if off.nnz and abs(off).max() > 1e-6:
+        if self._kin_pos.size and np.abs(d[self._kin_pos] - self._kin_expected).max() > self.KIN_TOL:
             raise NotStructured("position rows are not dq/dt = v")
-        low = J[self.v]
-        self._Aq, self._Av = low[:, self.q].tocsr(), low[:, self.v].tocsr()
+        self._aq_vals, self._av_vals = d[self._aq_pos], d[self._av_pos]
+        self._Aq.data[:] = self._aq_vals
 
     def factor(self, a: float) -> "SecondOrderLU":
-        m = self.q.size
-        S = sp.identity(m, format="csc") - a * self._Av.tocsc() - (a * a) * self._Aq.tocsc()
+        S = self._S
+        S.data[:] = 0.0
+        S.data[self._s_diag] = 1.0
+        S.data[self._s_av] -= a * self._av_vals        # each index once per array: no np.add.at
+        S.data[self._s_aq] -= (a * a) * self._aq_vals
         # minimum degree on A^T + A: the reduced matrix is structurally symmetric (knot pairs);
         # on the 20x20 net 63k factor entries instead of COLAMD's 88k, 2.1 instead of 2.7 ms
-        self._lu, self._a = splu(sp.csc_matrix(S), permc_spec="MMD_AT_PLUS_A"), a
+        self._lu, self._a = splu(S, permc_spec="MMD_AT_PLUS_A"), a
         return self
 
     def solve(self, rhs: np.ndarray) -> np.ndarray:
-        rq, rv = rhs[self.q], rhs[self.v]
+        rq, rv = rhs[self._qs], rhs[self._vs]
         dv = self._lu.solve(rv + self._a * (self._Aq @ rq))
         out = np.empty(self.n)
-        out[self.q] = rq + self._a * dv
-        out[self.v] = dv
+        out[self._qs] = rq + self._a * dv
+        out[self._vs] = dv
         return out
