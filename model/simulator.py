@@ -210,7 +210,7 @@ class Simulator:
     def _relaxed(self, t0: float, x: np.ndarray, settle: float = 600.0) -> np.ndarray:
         """The state after the damped dynamics in the steady current came to rest (at most
         ``settle`` [s] simulated): a start for Newton where it cannot land on its own. A
-        lift-off block line's elastic range is EA/L0 / W wide (1 mm in the tests, 4 cm on
+        lift-off block line's elastic range is W L0/EA wide (1 mm in the tests, 4 cm on
         Cascapedia) between two flat branches, which Newton steps over; the dynamics do not."""
         sysm = self.system
         sol = make_solver("sdirk", sysm, t0, x, rtol=1e-4, atol=1e-6, max_step=5.0)
