@@ -49,3 +49,20 @@ def module_at(rev: str, path: str, name: str):
     sys.modules[name] = mod           # dataclasses look their module up
     spec.loader.exec_module(mod)
     return mod
+
+
+def timed_run(sim, t_end: float, step: float, keys: tuple[str, ...]) -> dict:
+    """Advance an initialised Simulator to ``t_end`` [s] in communication steps ``step`` [s],
+    timing only ``advance`` (process CPU); the outputs ``keys`` after each step and the solver's
+    counters."""
+    n = int(round(t_end / step))
+    outs, cpu, t = [], 0.0, 0.0
+    for i in range(n):
+        c0 = time.process_time()
+        sim.advance(t, step)
+        cpu += time.process_time() - c0
+        t = (i + 1) * step
+        outs.append([sim.get(k) for k in keys])
+    s = sim.solver
+    return {"cpu": cpu, "out": np.array(outs),
+            "counters": {c: int(getattr(s, c)) for c in ("naccepted", "nrejected", "nfev", "njev", "nlu")}}

@@ -39,7 +39,6 @@ import os
 import re
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -55,7 +54,7 @@ from model.simulator import Simulator  # noqa: E402
 from model.solvers.base import as_csr  # noqa: E402
 
 sys.path.insert(0, str(REPO / "benchmarks"))
-from common import best_ms, machine, module_at  # noqa: E402
+from common import best_ms, machine, module_at, timed_run  # noqa: E402
 
 SCENE = REPO / "model" / "scenes" / "net_20x20.toml"
 T_RUN = 10.0      # [s] simulated per run
@@ -128,17 +127,8 @@ def micro(kind, waves: bool, x1: np.ndarray, repeats: int) -> dict[str, float]:
 def run(kind, waves: bool, solver: dict[str, str] | None = None, dt: float | None = None) -> dict:
     sim = simulator(kind, waves, solver)
     dt = dt or sim.scene.experiment.step
-    n = int(round(T_RUN / dt))
-    outs, cpu, t = [], 0.0, 0.0
-    for i in range(n):
-        c0 = time.process_time()
-        sim.advance(t, dt)
-        cpu += time.process_time() - c0
-        t = (i + 1) * dt
-        outs.append([sim.get("net.force[1]"), sim.get("net.tension_max")])
-    s = sim.solver
-    return {"cpu": cpu, "rtf": T_RUN / cpu, "out": np.array(outs), "dt": dt,
-            "counters": {c: int(getattr(s, c)) for c in ("naccepted", "nrejected", "nfev", "njev", "nlu")}}
+    r = timed_run(sim, T_RUN, dt, ("net.force[1]", "net.tension_max"))
+    return {**r, "rtf": T_RUN / r["cpu"], "dt": dt}
 
 
 def main() -> None:

@@ -40,7 +40,6 @@ import os
 import subprocess
 import sys
 import tempfile
-import time
 import tomllib
 from pathlib import Path
 
@@ -59,7 +58,7 @@ from model.scene import load_scene, scene_from_dict  # noqa: E402
 from model.simulator import Simulator  # noqa: E402
 
 sys.path.insert(0, str(REPO / "benchmarks"))
-from common import best_ms, machine  # noqa: E402
+from common import best_ms, machine, timed_run  # noqa: E402
 
 # ------------------------------------------------------------------------------- the kernels
 _PI = np.pi
@@ -412,17 +411,7 @@ def row_scale(s: NetSystem, t: float, x: np.ndarray) -> np.ndarray:
 def run(kernels: str, case: str) -> dict:
     wave, solver, step = CASES[case]
     sim = simulator(kernels, scene_from_dict(scene_dict(wave, solver, step)))
-    n = int(round(T_RUN / step))
-    outs, cpu, t = [], 0.0, 0.0
-    for i in range(n):
-        c0 = time.process_time()
-        sim.advance(t, step)
-        cpu += time.process_time() - c0
-        t = (i + 1) * step
-        outs.append([sim.get("net.tension_max"), sim.get("net.force[1]")])
-    s = sim.solver
-    return {"cpu": cpu, "out": np.array(outs),
-            "counters": {c: int(getattr(s, c)) for c in ("naccepted", "nrejected", "nfev", "njev", "nlu")}}
+    return timed_run(sim, T_RUN, step, ("net.tension_max", "net.force[1]"))
 
 
 def end_to_end(rounds: int) -> dict:
