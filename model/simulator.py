@@ -182,10 +182,11 @@ class Simulator:
     def _static(self, t0: float, x: np.ndarray) -> np.ndarray:
         """Static equilibrium in the current, blocks slipping by eq 14 as they are loaded."""
         sysm = self.system
-        lift = bool(np.any(getattr(getattr(sysm.asm, "blocks", None), "lift", ())))
+        lift = bool(sysm.asm.blocks.lift.any())
         # the lift-off cap removes a line's stiffness at a kink, where Newton cycles: find the
         # paper-rule equilibrium first, and apply the cap only if a block would lift there
-        sysm.lift_enabled = not lift
+        if lift:
+            sysm.lift_enabled = False
         try:
             res, where = StaticSolver(sysm).solve(x), "static solve"
             self.static_result = res
@@ -205,7 +206,8 @@ class Simulator:
                         continue
                 return x
         finally:
-            sysm.lift_enabled = True
+            if lift:
+                sysm.lift_enabled = True
 
     def _relaxed(self, t0: float, x: np.ndarray, settle: float = 600.0) -> np.ndarray:
         """The state after the damped dynamics in the steady current came to rest (at most
@@ -217,7 +219,8 @@ class Simulator:
         with sysm.steady():
             for k in range(1, int(settle / 10.0) + 1):
                 sol.advance(t0 + 10.0 * k)
-                if np.abs(sol.x[sysm.asm.n_q:]).max(initial=0.0) < 1e-6:
+                # velocities only (a Coulomb block's slider positions follow them in x)
+                if np.abs(sol.x[sysm.asm.n_q:sysm.asm.s_z.start]).max(initial=0.0) < 1e-6:
                     break
         return sol.x
 

@@ -176,7 +176,7 @@ class NetLayout:
         # ---- what the longline's static solver / simulator look for
         self.bodies = _NoBodies()
         self.nodal = _Empty(node=np.zeros(0, int), parent=np.zeros(0, int))
-        self.blocks = _Empty(node=np.zeros(0, int), coulomb=np.zeros(0, bool))
+        self.blocks = _Empty(node=np.zeros(0, int), coulomb=np.zeros(0, bool), lift=np.zeros(0, bool))
         self.n_main = N
         self._layout()
 
