@@ -3,14 +3,20 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
+KERNELS := $(wildcard model/compiled/*.pyx)
 
-.PHONY: demo test test-fast figures bench fmus clean
+.PHONY: demo test test-fast figures bench fmus clean kernels
 
-$(STAMP): pyproject.toml
+# the install builds the compiled kernels (model/compiled/*.pyx, Cython + gcc) in place
+$(STAMP): pyproject.toml setup.py $(KERNELS)
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q -e '.[test]'
 	touch $(STAMP)
+
+# rebuild only the compiled kernels after editing a .pyx (seconds; the install does it too)
+kernels: $(STAMP)
+	$(PY) setup.py -q build_ext --inplace
 
 fmus: $(STAMP)
 	mkdir -p build
@@ -51,4 +57,4 @@ bench: $(STAMP)
 	$(PY) benchmarks/moordyn_compare.py
 
 clean:
-	rm -rf build $(VENV) .pytest_cache
+	rm -rf build $(VENV) .pytest_cache model/compiled/*.c model/compiled/*.so

@@ -99,7 +99,9 @@ def vendor_package(src: Path, dest_parent: Path, new_name: str) -> Path:
     dest = Path(dest_parent) / new_name
     if dest.exists():
         shutil.rmtree(dest)
-    shutil.copytree(src, dest, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.pyo", ".*"))
+    # compiled kernels travel as built extensions (*.so); their generated C stays behind
+    shutil.copytree(src, dest, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.pyo", ".*", "*.c",
+                                                             "*.html"))
     for f in sorted(dest.rglob("*.py")):
         text = f.read_text(encoding="utf-8")
         f.write_text(rewrite_source(text, old, new_name, str(f.relative_to(dest_parent))), encoding="utf-8")

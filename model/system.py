@@ -30,6 +30,7 @@ from typing import Any, Callable
 import numpy as np
 import scipy.sparse as sps
 
+from model import compiled
 from model.components.base import ElementGroup, Evaluation
 from model.components.block_lift import LiftBlocks
 from model.components.blocks import BlockSet
@@ -83,6 +84,12 @@ class System(FluidEnvironment, OdeProblem):
         self.supports, self.rigid, self.springs = st.supports, st.rigid, st.springs
         self.groups: list[ElementGroup] = [st.springs] + st.groups
         self._others = st.groups
+        #: "compiled" (the kernels of ``model.compiled``, where a group has them) or "numpy"
+        self.backend = scene.solver.backend
+        if self.backend == "compiled":
+            compiled.require()
+        for g in self.groups:
+            g.use_compiled(self.backend == "compiled")
         self.surface = st.surface
         self.line_added = st.line_added
         self._lift = [g for g in st.groups if isinstance(g, LiftBlocks)]

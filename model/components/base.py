@@ -71,6 +71,14 @@ class ElementGroup:
     analytic_jacobian = True
     #: whether the group needs the fluid at every point, not only at nodes and body centres
     fluid_at_points = False
+    #: whether the group has compiled kernels (``model.compiled``) for its force and Jacobian
+    has_compiled = False
+    #: whether it uses them: set by the System from ``solver.backend`` (:meth:`use_compiled`)
+    compiled = False
+
+    def use_compiled(self, on: bool) -> None:
+        """Select the compiled kernels (True, where the group has them) or the numpy reference."""
+        self.compiled = bool(on) and self.has_compiled
 
     def place_points(self, ev: Evaluation) -> None:
         """Write the positions [m] and velocities [m/s] of the points this group owns."""

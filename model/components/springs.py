@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Protocol
 import numpy as np
 
 from model.components.base import ElementGroup, Evaluation
+from model.compiled import springs as kernels
 from model.jacobian_blocks import C_, K_
 
 if TYPE_CHECKING:
@@ -105,6 +106,7 @@ class AxialSprings(ElementGroup):
     """Tension-only springs on every segment; the segment forces on all points (eq 7-10)."""
 
     name = "springs"
+    has_compiled = True
 
     def __init__(self, seg: Segments, n_points: int, caps: tuple[TensionCap, ...] = ()) -> None:
         self.seg, self.n_points, self.caps = seg, n_points, caps
@@ -115,11 +117,22 @@ class AxialSprings(ElementGroup):
 
     def add_forces(self, ev: Evaluation) -> None:
         sg, P, V = self.seg, ev.P, ev.V
-        springs = axial_springs(P[sg.a], P[sg.b], V[sg.a], V[sg.b], sg.L0, sg.k, sg.c)
+        if self.compiled:
+            S = len(sg.L0)
+            springs = SpringState(np.empty(S), np.empty((S, 3)), np.empty(S, bool), np.empty(S),
+                                  np.empty((S, 3)))
+            kernels.segment_state(P, V, sg.a, sg.b, sg.L0, sg.k, sg.c, springs.length, springs.tangent,
+                                  springs.taut.view(np.uint8), springs.tension, springs.rel_vel)
+        else:
+            springs = axial_springs(P[sg.a], P[sg.b], V[sg.a], V[sg.b], sg.L0, sg.k, sg.c)
         for law in self.caps:
             law.cap(springs)
-        f_a = springs.tension[:, None] * springs.tangent
         ev.springs = springs
+        if self.compiled:
+            ev.point_force = np.zeros((self.n_points, 3))
+            kernels.end_forces(springs.tension, springs.tangent, sg.a, sg.b, ev.point_force)
+            return
+        f_a = springs.tension[:, None] * springs.tangent
         ev.point_force = np.bincount(self._scatter, np.concatenate([f_a.ravel(), -f_a.ravel()]),
                                      3 * self.n_points).reshape(-1, 3)
 
@@ -127,7 +140,14 @@ class AxialSprings(ElementGroup):
         """dF_a/dp_a = -K, dF_a/dp_b = K, dF_b/dp_a = K, dF_b/dp_b = -K, through each end's
         point map (a plain end, node or fixed point, needs no product)."""
         sg, plain, owner, G, Gw, blk = self.seg, jc.plain, jc.owner, jc.G, jc.Gw, jc.blocks
-        Kp, Kv = axial_springs_jacobian(ev.springs, sg.k, sg.c)
+        if self.compiled:
+            s, S = ev.springs, len(sg.L0)
+            Kp, Kv = np.empty((S, 3, 3)), np.empty((S, 3, 3))
+            capped = s.capped.view(np.uint8) if s.capped is not None else np.empty(0, np.uint8)
+            kernels.spring_blocks(s.length, s.tangent, s.taut.view(np.uint8), s.tension, s.rel_vel,
+                                  sg.k, sg.c, capped, Kp, Kv)
+        else:
+            Kp, Kv = axial_springs_jacobian(ev.springs, sg.k, sg.c)
         pa, pb = plain[sg.a], plain[sg.b]
         for sel in (pa & pb, pa & ~pb, ~pa & pb, ~pa & ~pb):
             if not sel.any():

@@ -151,6 +151,7 @@ class SolverSpec:
     max_step: float = 1.0              # [s]
     fixed_step: float = 0.0            # [s]; 0 = adaptive
     newton_refresh: int = 3            # sdirk: Jacobians re-evaluated inside Newton per step
+    backend: str = "compiled"          # "compiled" | "numpy" (the reference)
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,93 @@
+"""Compiled kernels of ``model.components.springs`` (the numpy functions there are the reference).
+
+Same formulas, one loop over segments instead of a dozen array passes: tension-only axial
+springs with structural damping (paper eq 7-10) and their Jacobian blocks.
+"""
+from libc.math cimport sqrt
+
+
+def segment_state(const double[:, ::1] P, const double[:, ::1] V, const long[::1] a,
+                  const long[::1] b, const double[::1] L0, const double[::1] k,
+                  const double[::1] c, double[::1] length, double[:, ::1] tangent,
+                  unsigned char[::1] taut, double[::1] tension, double[:, ::1] rel_vel) -> None:
+    """Per segment s (ends a[s], b[s] in the point arrays P, V (P,3) [m], [m/s]): length [m],
+    unit tangent a -> b, taut flag, tension [N] and velocity of b relative to a [m/s], into the
+    output arrays (as ``model.components.springs.axial_springs``)."""
+    cdef Py_ssize_t s, S = a.shape[0], i, j
+    cdef double d0, d1, d2, L, inv, t0, t1, t2, v0, v1, v2, rate
+    with nogil:
+        for s in range(S):
+            i, j = a[s], b[s]
+            d0 = P[j, 0] - P[i, 0]
+            d1 = P[j, 1] - P[i, 1]
+            d2 = P[j, 2] - P[i, 2]
+            L = sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+            inv = 1.0 / (L if L > 1e-12 else 1e-12)
+            t0, t1, t2 = d0 * inv, d1 * inv, d2 * inv
+            v0 = V[j, 0] - V[i, 0]
+            v1 = V[j, 1] - V[i, 1]
+            v2 = V[j, 2] - V[i, 2]
+            length[s] = L
+            tangent[s, 0], tangent[s, 1], tangent[s, 2] = t0, t1, t2
+            rel_vel[s, 0], rel_vel[s, 1], rel_vel[s, 2] = v0, v1, v2
+            if L > L0[s]:
+                rate = t0 * v0 + t1 * v1 + t2 * v2
+                taut[s] = 1
+                tension[s] = k[s] * (L - L0[s]) + c[s] * rate
+            else:
+                taut[s] = 0
+                tension[s] = 0.0
+
+
+def end_forces(const double[::1] tension, const double[:, ::1] tangent, const long[::1] a,
+               const long[::1] b, double[:, ::1] point_force) -> None:
+    """Add each segment's end forces to ``point_force`` (P,3) [N]: ``T t`` on end a, ``-T t`` on
+    end b."""
+    cdef Py_ssize_t s, S = a.shape[0], i, j, m
+    cdef double f
+    with nogil:
+        for s in range(S):
+            i, j = a[s], b[s]
+            for m in range(3):
+                f = tension[s] * tangent[s, m]
+                point_force[i, m] += f
+                point_force[j, m] -= f
+
+
+def spring_blocks(const double[::1] length, const double[:, ::1] tangent,
+                  const unsigned char[::1] taut, const double[::1] tension,
+                  const double[:, ::1] rel_vel, const double[::1] k, const double[::1] c,
+                  const unsigned char[::1] capped, double[:, :, ::1] Kp,
+                  double[:, :, ::1] Kv) -> None:
+    """Blocks dF_a/dp_b and dF_a/dv_b (S,3,3) (``model.components.springs.axial_springs_jacobian``);
+    ``capped`` (S,) or empty: a capped segment keeps only its geometric term."""
+    cdef Py_ssize_t s, S = length.shape[0], r, q
+    cdef bint has_cap = capped.shape[0] > 0
+    cdef double L, ks, cs, TL, proj
+    cdef double dvP[3]
+    cdef double dT[3]
+    with nogil:
+        for s in range(S):
+            if not taut[s]:
+                for r in range(3):
+                    for q in range(3):
+                        Kp[s, r, q] = 0.0
+                        Kv[s, r, q] = 0.0
+                continue
+            ks, cs = k[s], c[s]
+            if has_cap and capped[s]:
+                ks, cs = 0.0, 0.0
+            L = length[s] if length[s] > 1e-12 else 1e-12
+            TL = tension[s] / L
+            for q in range(3):
+                dvP[q] = 0.0
+                for r in range(3):
+                    proj = (1.0 if r == q else 0.0) - tangent[s, r] * tangent[s, q]
+                    dvP[q] += rel_vel[s, r] * proj
+                dvP[q] /= L
+                dT[q] = ks * tangent[s, q] + cs * dvP[q]
+            for r in range(3):
+                for q in range(3):
+                    proj = (1.0 if r == q else 0.0) - tangent[s, r] * tangent[s, q]
+                    Kp[s, r, q] = tangent[s, r] * dT[q] + TL * proj
+                    Kv[s, r, q] = cs * tangent[s, r] * tangent[s, q]

@@ -1,0 +1,20 @@
+"""Build of the compiled kernels (``model/compiled/*.pyx``, Cython -> C -> one extension each).
+
+Everything else is declared in ``pyproject.toml``; ``pip install -e .`` (``make``) runs this and
+puts the extensions next to their sources. Plain ``-O2``-level C without fast-math: the compiled
+kernels must agree with the numpy reference to round-off (``tests/test_compiled.py``), and
+without ``-march=native`` an FMU built here runs on any x86-64 machine.
+"""
+from pathlib import Path
+
+from Cython.Build import cythonize
+from setuptools import Extension, setup
+
+HERE = Path(__file__).parent
+extensions = [
+    Extension(f"model.compiled.{p.stem}", [str(p.relative_to(HERE))], extra_compile_args=["-O3"])
+    for p in sorted((HERE / "model" / "compiled").glob("*.pyx"))
+]
+
+setup(ext_modules=cythonize(extensions, language_level=3, compiler_directives={
+    "boundscheck": False, "wraparound": False, "cdivision": True, "initializedcheck": False}))
