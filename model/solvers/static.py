@@ -27,6 +27,8 @@ import numpy as np
 import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 
+from model.solvers.blocktree import BlockTreeLU, NotStructured
+
 
 _EPS = float(np.finfo(float).eps)
 # the last equilibrium found for each system: a solve that starts there (Simulator.initialize
@@ -58,6 +60,7 @@ class StaticSolver:
         self.nr = 3 * self.Nn + 6 * self.B          # reduced unknowns
         self._blocks = self._dof_blocks()
         self._colors = self._color_blocks()
+        self._tree = self._block_tree()
         self.nfev = 0
         self.use_fd = False          # True: coloured finite differences instead of analytic
         self.weighted = True         # merit weighted by sqrt(mass) (see _merit_weights)
@@ -71,6 +74,44 @@ class StaticSolver:
         blocks += [np.concatenate([off + np.arange(3 * j, 3 * j + 3),
                                    off + 3 * self.B + np.arange(3 * j, 3 * j + 3)]) for j in range(self.B)]
         return blocks
+
+    def _block_tree(self) -> BlockTreeLU | None:
+        """The block-tree solver (``model.solvers.blocktree``) on the reduced unknowns, from the
+        System's chain-with-leaves layout of the state: main-line nodes form the chain (3 DOFs
+        each), bodies and point masses are leaves; None for a scene without a chain (a net),
+        where SuperLU factors mu I - J."""
+        layout = self.sys.linear_layout()
+        if layout is None:
+            return None
+        jac = self.sys.jacobian
+        rows, _, _ = jac.state_maps()
+        dof = jac.dof_table()
+        red = -np.ones(self.sys.n, np.int64)        # reduced DOF of each velocity state
+        ok = rows >= 0
+        red[rows[ok]] = dof[ok]
+        nm = self.sys.structure.chain
+        leaves = []
+        for idx, parent in layout["leaves"]:
+            r = red[np.asarray(idx)]
+            keep = np.all(r >= 0, axis=0)           # the velocity columns of the leaf's states
+            if keep.any():                          # (a Coulomb slider has none: not unknown)
+                leaves.append((r[:, keep], parent))
+        try:
+            return BlockTreeLU({"core": dof[:nm, :3], "core_bandwidth": 1, "leaves": leaves}, self.nr)
+        except NotStructured:
+            return None
+
+    def _step(self, J: sps.spmatrix, mu: float, r: np.ndarray) -> np.ndarray:
+        """dq solving (mu I - J) dq = r: the block tree as (I - J/mu) dq = r/mu where J fits it,
+        else SuperLU; RuntimeError / LinAlgError if the matrix is singular."""
+        if self._tree is not None:
+            try:
+                self._tree.set_jacobian(J)
+                return self._tree.factor(1.0 / mu).solve(r / mu)
+            except NotStructured:           # a coupling outside the layout: SuperLU from now on
+                self._tree = None
+        A = (sps.identity(self.nr, format="csc") * mu - J).tocsc()
+        return spla.splu(A).solve(r)
 
     def _block_graph(self) -> list[set[int]]:
         """Nodes and bodies coupled by a segment or another element (sliders left out: their
@@ -139,10 +180,10 @@ class StaticSolver:
                           shape=(self.nr, self.nr))
         return J
 
-    def _jac(self, x: np.ndarray, r: np.ndarray) -> sps.csc_matrix:
+    def _jac(self, x: np.ndarray, r: np.ndarray) -> sps.spmatrix:
         """Analytic reduced Jacobian, or the coloured FD one with ``use_fd``."""
         if not self.use_fd:
-            return self.sys.jacobian.acceleration(self.t, x)[0].tocsc()
+            return self.sys.jacobian.acceleration(self.t, x)[0]
         return self.jacobian(x, r)
 
     def _merit_weights(self) -> np.ndarray:
@@ -259,10 +300,9 @@ class StaticSolver:
                 break
             J = self._jac(x, r)
             floor = self._roundoff_floor(J, x)
-            A = (sps.identity(self.nr, format="csc") * mu - J).tocsc()
             try:
-                dq = spla.splu(A).solve(r)
-            except RuntimeError:          # singular: more pseudo-time damping
+                dq = self._step(J, mu, r)
+            except (RuntimeError, np.linalg.LinAlgError):    # singular: more pseudo-time damping
                 mu = max(10.0 * mu, 1e-6)
                 continue
             # limit the step: no point moves more than the trust radius, no body turns > 0.3 rad
