@@ -132,3 +132,21 @@ def test_far_from_the_origin_the_sag_of_a_taut_line_is_converged(X0):
     sag0 = -20.0 - p0[:, 2].min()
     assert 0.015 < sag0 < 0.03
     assert np.abs(p[:, 2] - p0[:, 2]).max() < 1e-4
+
+
+def test_block_tree_and_superlu_find_the_same_cascapedia_equilibrium():
+    """The static solver factors mu I - J with the block tree on the reduced unknowns where the
+    structure has a chain (main line, its buoys and socks as leaves); SuperLU on the same
+    iteration must land on the same equilibrium (to the solver's convergence, not bitwise)."""
+    sc = load_scene("cascapedia")
+    res = {}
+    for ls in ("auto", "superlu"):
+        s = make_system(sc)
+        solver = StaticSolver(s, linear_solver=ls)
+        assert (solver.tree is not None) == (ls == "auto")
+        res[ls] = solver.solve(s.initial_state())
+        assert res[ls].converged
+    n = 3 * s.layout.n_nodes + 3 * s.layout.n_bodies
+    assert np.abs(res["auto"].x[:n] - res["superlu"].x[:n]).max() < 1e-6      # [m]
+    with pytest.raises(ValueError, match="linear_solver"):
+        StaticSolver(s, linear_solver="dense")

@@ -49,8 +49,12 @@ class StaticResult:
 class StaticSolver:
     """Static equilibrium of a :class:`model.system.System`."""
 
-    def __init__(self, system, tol: float = 1e-8, max_iter: int = 300, t: float = 0.0) -> None:
-        # t [s]: the time of the equilibrium (the supports' positions at t; the waves are off)
+    def __init__(self, system, tol: float = 1e-8, max_iter: int = 300, t: float = 0.0,
+                 linear_solver: str = "auto") -> None:
+        # t [s]: the time of the equilibrium (the supports' positions at t; the waves are off);
+        # linear_solver: "auto" (the block tree where the structure has a chain) or "superlu"
+        if linear_solver not in ("auto", "superlu"):
+            raise ValueError(f"linear_solver = {linear_solver!r}: one of 'auto', 'superlu'")
         self.sys, self.tol, self.max_iter, self.t = system, tol, max_iter, float(t)
         # initial trust radius: a fraction of the shortest segment, so a slack line tightens
         # over a few steps instead of jumping past taut
@@ -60,7 +64,8 @@ class StaticSolver:
         self.nr = 3 * self.Nn + 6 * self.B          # reduced unknowns
         self._blocks = self._dof_blocks()
         self._colors = self._color_blocks()
-        self._tree = self._block_tree()
+        #: the block-tree solver of mu I - J (None: SuperLU)
+        self.tree = self._block_tree() if linear_solver == "auto" else None
         self.nfev = 0
         self.use_fd = False          # True: coloured finite differences instead of analytic
         self.weighted = True         # merit weighted by sqrt(mass) (see _merit_weights)
@@ -104,12 +109,12 @@ class StaticSolver:
     def _step(self, J: sps.spmatrix, mu: float, r: np.ndarray) -> np.ndarray:
         """dq solving (mu I - J) dq = r: the block tree as (I - J/mu) dq = r/mu where J fits it,
         else SuperLU; RuntimeError / LinAlgError if the matrix is singular."""
-        if self._tree is not None:
+        if self.tree is not None:
             try:
-                self._tree.set_jacobian(J)
-                return self._tree.factor(1.0 / mu).solve(r / mu)
+                self.tree.set_jacobian(J)
+                return self.tree.factor(1.0 / mu).solve(r / mu)
             except NotStructured:           # a coupling outside the layout: SuperLU from now on
-                self._tree = None
+                self.tree = None
         A = (sps.identity(self.nr, format="csc") * mu - J).tocsc()
         return spla.splu(A).solve(r)
 
