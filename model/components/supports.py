@@ -21,11 +21,14 @@ set of support points each, moving together). A set's points are at ``home + d(t
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.interpolate import CubicHermiteSpline, PchipInterpolator
 
 from model.components.base import ElementGroup, Evaluation
+
+if TYPE_CHECKING:
+    from scipy.interpolate import CubicHermiteSpline
 
 MOTIONS = ("fixed", "harmonic", "table", "driven")
 
@@ -49,10 +52,13 @@ class SupportSet:
         return self.motion == "driven"
 
 
-def table_spline(times, displacements) -> tuple[CubicHermiteSpline, float, float]:
+def table_spline(times, displacements) -> tuple["CubicHermiteSpline", float, float]:
     """(spline d(t) (3,) [m], first and last time [s]) of a time table: PCHIP slopes inside,
     zero slopes at the ends (see the module docstring)."""
     ts, D = np.asarray(times, float), np.asarray(displacements, float)
+    # imported here: scipy.interpolate (with scipy.optimize) takes ~0.4 s to import, which every
+    # freshly started FMU would pay although only tabled support motion needs it
+    from scipy.interpolate import CubicHermiteSpline, PchipInterpolator
     slopes = PchipInterpolator(ts, D, axis=0).derivative()(ts)
     slopes[0] = slopes[-1] = 0.0
     return CubicHermiteSpline(ts, D, slopes, axis=0), float(ts[0]), float(ts[-1])
