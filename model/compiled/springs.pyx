@@ -91,3 +91,45 @@ def spring_blocks(const double[::1] length, const double[:, ::1] tangent,
                     proj = (1.0 if r == q else 0.0) - tangent[s, r] * tangent[s, q]
                     Kp[s, r, q] = tangent[s, r] * dT[q] + TL * proj
                     Kv[s, r, q] = cs * tangent[s, r] * tangent[s, q]
+
+
+def end_blocks(const double[:, :, ::1] Kp, const double[:, :, ::1] Kv, const long[::1] a,
+               const long[::1] b, const double[:, :, ::1] G, const double[:, :, ::1] Gw,
+               const long[::1] sel, double[:, :, :, ::1] XK, double[:, :, :, ::1] XC) -> None:
+    """The four component blocks (end pairs aa, ab, ba, bb, signs -, +, +, -) of the segments
+    ``sel`` through their ends' point maps G, Gw (P,3,w): XK[q, m] = +-G_i^T (K G_j + C Gw_j),
+    XC[q, m] = +-G_i^T C G_j, (4, M, w, w) (the products of ``AxialSprings.add_jacobian``)."""
+    cdef Py_ssize_t m, M = sel.shape[0], w = G.shape[2], q, i, j, r, c, e, s
+    cdef long ends[2]
+    cdef double sgn, acc_k, acc_c, kg, cg
+    cdef double KG[3][6]
+    cdef double CG[3][6]
+    if w > 6:
+        raise ValueError(f"point maps of width {w}: at most 6")
+    with nogil:
+        for m in range(M):
+            s = sel[m]
+            ends[0], ends[1] = a[s], b[s]
+            for e in range(2):          # column end j: K G_j + C Gw_j and C G_j (3 x w)
+                j = ends[e]
+                for r in range(3):
+                    for c in range(w):
+                        kg = 0.0
+                        cg = 0.0
+                        for q in range(3):
+                            kg = kg + Kp[s, r, q] * G[j, q, c] + Kv[s, r, q] * Gw[j, q, c]
+                            cg = cg + Kv[s, r, q] * G[j, q, c]
+                        KG[r][c] = kg
+                        CG[r][c] = cg
+                for q in range(2):      # row end i: G_i^T (.) with the pair's sign
+                    i = ends[q]
+                    sgn = -1.0 if q == e else 1.0
+                    for r in range(w):
+                        for c in range(w):
+                            acc_k = 0.0
+                            acc_c = 0.0
+                            for e2 in range(3):
+                                acc_k = acc_k + G[i, e2, r] * KG[e2][c]
+                                acc_c = acc_c + G[i, e2, r] * CG[e2][c]
+                            XK[2 * q + e, m, r, c] = sgn * acc_k
+                            XC[2 * q + e, m, r, c] = sgn * acc_c

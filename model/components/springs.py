@@ -141,13 +141,9 @@ class AxialSprings(ElementGroup):
         point map (a plain end, node or fixed point, needs no product)."""
         sg, plain, owner, G, Gw, blk = self.seg, jc.plain, jc.owner, jc.G, jc.Gw, jc.blocks
         if self.compiled:
-            s, S = ev.springs, len(sg.L0)
-            Kp, Kv = np.empty((S, 3, 3)), np.empty((S, 3, 3))
-            capped = s.capped.view(np.uint8) if s.capped is not None else np.empty(0, np.uint8)
-            kernels.spring_blocks(s.length, s.tangent, s.taut.view(np.uint8), s.tension, s.rel_vel,
-                                  sg.k, sg.c, capped, Kp, Kv)
-        else:
-            Kp, Kv = axial_springs_jacobian(ev.springs, sg.k, sg.c)
+            self._compiled_jacobian(ev, jc)
+            return
+        Kp, Kv = axial_springs_jacobian(ev.springs, sg.k, sg.c)
         pa, pb = plain[sg.a], plain[sg.b]
         for sel in (pa & pb, pa & ~pb, ~pa & pb, ~pa & ~pb):
             if not sel.any():
@@ -164,3 +160,32 @@ class AxialSprings(ElementGroup):
                                                             (ends[1], ends[0], 1.0), (ends[1], ends[1], -1.0)):
                 blk.add(K_, oi, oj, XK if GiT is None else GiT @ XK, sgn)
                 blk.add(C_, oi, oj, XC if GiT is None else GiT @ XC, sgn)
+
+    def _compiled_jacobian(self, ev: Evaluation, jc: "JacobianContext") -> None:
+        """As the numpy path: segments with two plain ends add +-K directly, the others their
+        four end-pair blocks through the point maps, computed in one compiled loop."""
+        sg, plain, owner, blk = self.seg, jc.plain, jc.owner, jc.blocks
+        s, S = ev.springs, len(sg.L0)
+        Kp, Kv = np.empty((S, 3, 3)), np.empty((S, 3, 3))
+        capped = s.capped.view(np.uint8) if s.capped is not None else np.empty(0, np.uint8)
+        kernels.spring_blocks(s.length, s.tangent, s.taut.view(np.uint8), s.tension, s.rel_vel,
+                              sg.k, sg.c, capped, Kp, Kv)
+        both = plain[sg.a] & plain[sg.b]
+        if both.all():
+            sel_p, rest = None, np.empty(0, np.int64)
+        else:
+            sel_p, rest = np.flatnonzero(both), np.flatnonzero(~both)
+        if sel_p is None or len(sel_p):
+            K, C = (Kp, Kv) if sel_p is None else (Kp[sel_p], Kv[sel_p])
+            oa, ob = (owner[sg.a], owner[sg.b]) if sel_p is None else (owner[sg.a[sel_p]], owner[sg.b[sel_p]])
+            for oi, oj, sgn in ((oa, oa, -1.0), (oa, ob, 1.0), (ob, oa, 1.0), (ob, ob, -1.0)):
+                blk.add(K_, oi, oj, K, sgn)
+                blk.add(C_, oi, oj, C, sgn)
+        if len(rest):
+            w = jc.G.shape[2]
+            XK, XC = np.empty((4, len(rest), w, w)), np.empty((4, len(rest), w, w))
+            kernels.end_blocks(Kp, Kv, sg.a, sg.b, jc.G, jc.Gw, rest, XK, XC)
+            oa, ob = owner[sg.a[rest]], owner[sg.b[rest]]
+            for q, (oi, oj) in enumerate(((oa, oa), (oa, ob), (ob, oa), (ob, ob))):
+                blk.add(K_, oi, oj, XK[q])
+                blk.add(C_, oi, oj, XC[q])
