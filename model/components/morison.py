@@ -7,10 +7,16 @@ with the fluid velocity relative to the element ``u``:
 
 where ``u_t = (u.t) t`` and ``u_n = u - u_t``. ``fraction`` is 1/4 for the half-segment at a
 line node (eq 12: 1/2 rho C A over half the segment) and 1/2 for a whole body (eq 23).
+
+The numpy functions are the reference; ``compiled_*`` are their compiled counterparts
+(``model.compiled.drag``, same formulas in one loop) for the groups that run with the compiled
+backend.
 """
 from __future__ import annotations
 
 import numpy as np
+
+from model.compiled import drag as kernels
 
 
 def cylinder_drag(u: np.ndarray, t: np.ndarray, L: np.ndarray, d: np.ndarray, Cdt: np.ndarray,
@@ -62,3 +68,33 @@ def drag_from_coefficients(u: np.ndarray, t: np.ndarray, ct: np.ndarray,
     un = u - s[:, None] * t
     un_mag = np.sqrt(un[:, 0] * un[:, 0] + un[:, 1] * un[:, 1] + un[:, 2] * un[:, 2])
     return (ct * np.abs(s) * s)[:, None] * t + (cn * un_mag)[:, None] * un
+
+
+def compiled_drag_from_coefficients(u: np.ndarray, t: np.ndarray, ct: np.ndarray,
+                                    cn: np.ndarray) -> np.ndarray:
+    """:func:`drag_from_coefficients` by the compiled kernel: F (S, 3) [N]; ``u`` (S,3) [m/s],
+    ``t`` (S,3) unit axes (a strided view is accepted), ``ct``, ``cn`` (S,) [kg/m]."""
+    F = np.empty((len(u), 3))
+    kernels.drag_forces(u, t, np.ascontiguousarray(ct, float), np.ascontiguousarray(cn, float), F)
+    return F
+
+
+def compiled_cylinder_drag_jacobian(u: np.ndarray, t: np.ndarray, ct: np.ndarray, cn: np.ndarray,
+                                    L: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`cylinder_drag_jacobian` by the compiled kernel, with the element constants folded
+    as in :func:`drag_from_coefficients` (``ct = fraction rho Cdt pi d L``,
+    ``cn = fraction rho Cdn d L`` [kg/m], L (S,) [m] the lengths they include):
+    ``(dF/du, dF/dt, F/L)``, (S,3,3), (S,3,3), (S,3)."""
+    S = len(u)
+    dFdu, dFdt, FL = np.empty((S, 3, 3)), np.empty((S, 3, 3)), np.empty((S, 3))
+    kernels.cylinder_drag_blocks(u, t, np.ascontiguousarray(ct, float), np.ascontiguousarray(cn, float),
+                                 np.ascontiguousarray(L, float), dFdu, dFdt, FL)
+    return dFdu, dFdt, FL
+
+
+def compiled_isotropic_drag_jacobian(u: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """d(c |u| u)/du = c (|u| I + u u^T/|u|) (S,3,3) [kg/s] by the compiled kernel (the numpy
+    reference is ``model.components.point_bodies.isotropic_drag_jacobian``); c (S,) [kg/m]."""
+    dFdu = np.empty((len(u), 3, 3))
+    kernels.isotropic_drag_blocks(u, np.ascontiguousarray(c, float), dFdu)
+    return dFdu

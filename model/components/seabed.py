@@ -3,7 +3,8 @@
 Needed for lines lying on the bottom (the paper's anchor lines touch down). Vertical force
 k (-depth - z) - c z' on a node below the seabed, with k = ``seabed_line_stiffness`` [N/m per
 m of line] times the node's length of line and c from ``seabed_damping_ratio`` and the node's
-mass (critical damping fraction).
+mass (critical damping fraction). Compiled kernels: ``model.compiled.drag`` (the numpy code
+here is the reference).
 """
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from model.compiled import drag as kernels
 from model.components.base import ElementGroup, Evaluation
 from model.jacobian_blocks import C_, K_
 
@@ -22,6 +24,7 @@ class SeabedContact(ElementGroup):
     """Penalty contact of nodes ``nodes`` with the seabed at z = -depth."""
 
     name = "seabed"
+    has_compiled = True
 
     def __init__(self, nodes: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
                  depth: float) -> None:
@@ -29,6 +32,9 @@ class SeabedContact(ElementGroup):
 
     def add_forces(self, ev: Evaluation) -> None:
         idx = self.nodes
+        if self.compiled:
+            kernels.seabed_forces(ev.pos, ev.vel, idx, self.k, self.c, self.depth, ev.node_force)
+            return
         pen = -self.depth - ev.pos[idx, 2]
         on = pen > 0
         if on.any():
@@ -39,8 +45,12 @@ class SeabedContact(ElementGroup):
         idx = self.nodes
         if not len(idx):
             return
-        on = -self.depth - ev.pos[idx, 2] > 0
-        kz = np.where(on, -self.k, 0.0)[:, None, None]
-        cz = np.where(on, -self.c, 0.0)[:, None, None]
+        if self.compiled:
+            kz, cz = np.empty((len(idx), 1, 1)), np.empty((len(idx), 1, 1))
+            kernels.seabed_blocks(ev.pos, idx, self.k, self.c, self.depth, kz, cz)
+        else:
+            on = -self.depth - ev.pos[idx, 2] > 0
+            kz = np.where(on, -self.k, 0.0)[:, None, None]
+            cz = np.where(on, -self.c, 0.0)[:, None, None]
         jc.blocks.add(K_, idx, idx, kz, 1.0, 2, 2)
         jc.blocks.add(C_, idx, idx, cz, 1.0, 2, 2)

@@ -7,7 +7,9 @@ half segment at a support is carried by the support and not applied. The length 
 stretched one. Jacobian: exact in a uniform current (the axis and the length depend on both
 end positions); the spatial gradient of the wave kinematics is neglected. With a free surface
 each half segment's drag is scaled by its node's submerged fraction ``ev.wet``
-(``model.components.free_surface``), its stiffness by the same and by F dphi/dz.
+(``model.components.free_surface``), its stiffness by the same and by F dphi/dz. The compiled
+backend computes the force and the blocks in one loop over the half segments
+(``model.compiled.drag``); the numpy code here is the reference.
 """
 from __future__ import annotations
 
@@ -15,6 +17,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from model.compiled import drag as kernels
 from model.components.base import ElementGroup, Evaluation
 from model.components.free_surface import wet_column
 from model.components.morison import cylinder_drag_jacobian, drag_from_coefficients
@@ -30,6 +33,7 @@ class SegmentDrag(ElementGroup):
     ``ev.hydro`` (a net's drag output)."""
 
     name = "segment_drag"
+    has_compiled = True
 
     def __init__(self, seg: Segments, n_nodes: int, rho: float, record_hydro: bool = False) -> None:
         self.seg, self.rho, self.record = seg, rho, record_hydro
@@ -38,6 +42,7 @@ class SegmentDrag(ElementGroup):
         self.sel = np.concatenate([ma, mb])                        # segment of each end (a, then b)
         self.node = np.concatenate([seg.a[ma], seg.b[mb]])         # node of each end
         self.scatter = (3 * self.node[:, None] + np.arange(3)).ravel()
+        self.ends_b, self.ends_a = seg.b[self.sel], seg.a[self.sel]    # both ends of each one's segment
         s = self.sel
         self.ct = 0.25 * rho * seg.Cdt[s] * np.pi * seg.diameter[s]     # x length
         self.cn = 0.25 * rho * seg.Cdn[s] * seg.diameter[s]
@@ -46,6 +51,11 @@ class SegmentDrag(ElementGroup):
         if not len(self.sel):
             return
         springs, s, nodes = ev.springs, self.sel, self.node
+        if self.compiled:
+            kernels.segment_drag_forces(ev.uf, ev.vel, nodes, s, springs.length, springs.tangent,
+                                        self.ct, self.cn, _NONE if ev.wet is None else ev.wet,
+                                        ev.node_force, ev.hydro if self.record else _NONE2)
+            return
         u = np.take(ev.uf, nodes, axis=0) - np.take(ev.vel, nodes, axis=0)
         L = np.take(springs.length, s)
         F = drag_from_coefficients(u, np.take(springs.tangent, s, axis=0), self.ct * L, self.cn * L)
@@ -62,18 +72,29 @@ class SegmentDrag(ElementGroup):
         if not len(self.sel):
             return
         sg, springs, blk, s, nodes = self.seg, ev.springs, jc.blocks, self.sel, self.node
-        t_ = springs.tangent[s]
-        u = ev.uf[nodes] - ev.vel[nodes]
-        dFdu, dFdt, FL = cylinder_drag_jacobian(u, t_, springs.length[s], sg.diameter[s], sg.Cdt[s],
-                                                sg.Cdn[s], self.rho, 0.25)
-        L = np.maximum(springs.length[s], 1e-12)
-        proj = np.eye(3)[None] - t_[:, :, None] * t_[:, None, :]
-        dF_dpb = dFdt @ proj / L[:, None, None] + FL[:, :, None] * t_[:, None, :]
-        if ev.wet is not None:          # drag on the wet part only (model.components.free_surface)
-            phi = ev.wet[nodes][:, None, None]
-            blk.add(K_, nodes, nodes, wet_column(FL * springs.length[s][:, None], ev.dwet[nodes]))
-            dF_dpb, dFdu = dF_dpb * phi, dFdu * phi
-        for pts, sgn in ((sg.b[s], 1.0), (sg.a[s], -1.0)):
+        if self.compiled:
+            E = len(s)
+            dF_dpb, dFdu = np.empty((E, 3, 3)), np.empty((E, 3, 3))
+            surface = ev.wet is not None
+            Kw = np.empty((E, 3, 3)) if surface else _NONE3
+            kernels.segment_drag_blocks(ev.uf, ev.vel, nodes, s, springs.length, springs.tangent,
+                                        self.ct, self.cn, ev.wet if surface else _NONE,
+                                        ev.dwet if surface else _NONE, dF_dpb, dFdu, Kw)
+            if surface:
+                blk.add(K_, nodes, nodes, Kw)
+        else:
+            t_ = springs.tangent[s]
+            u = ev.uf[nodes] - ev.vel[nodes]
+            dFdu, dFdt, FL = cylinder_drag_jacobian(u, t_, springs.length[s], sg.diameter[s], sg.Cdt[s],
+                                                    sg.Cdn[s], self.rho, 0.25)
+            L = np.maximum(springs.length[s], 1e-12)
+            proj = np.eye(3)[None] - t_[:, :, None] * t_[:, None, :]
+            dF_dpb = dFdt @ proj / L[:, None, None] + FL[:, :, None] * t_[:, None, :]
+            if ev.wet is not None:          # drag on the wet part only (model.components.free_surface)
+                phi = ev.wet[nodes][:, None, None]
+                blk.add(K_, nodes, nodes, wet_column(FL * springs.length[s][:, None], ev.dwet[nodes]))
+                dF_dpb, dFdu = dF_dpb * phi, dFdu * phi
+        for pts, sgn in ((self.ends_b, 1.0), (self.ends_a, -1.0)):
             plain = jc.plain[pts]
             if plain.all():               # nodes and fixed points: no map product
                 blk.add(K_, nodes, jc.owner[pts], dF_dpb, sgn)
@@ -83,3 +104,7 @@ class SegmentDrag(ElementGroup):
             o = ~plain
             blk.add(K_, nodes[o], jc.owner[pts[o]], dF_dpb[o] @ jc.G[pts[o]], sgn)
         blk.add(C_, nodes, nodes, dFdu, -1.0)
+
+
+# empty arguments of the kernels: no free surface, no drag output
+_NONE, _NONE2, _NONE3 = np.empty(0), np.empty((0, 3)), np.empty((0, 3, 3))

@@ -1,0 +1,284 @@
+"""Compiled kernels of the drag groups: ``model.components.morison`` (element drag and its
+Jacobian, callable by any group), ``model.components.segment_drag`` (half-segment drag),
+``model.components.knot_drag`` (sphere drag on net knots) and ``model.components.seabed``
+(penalty seabed). The numpy functions in those modules are the reference; the formulas here are
+the same, written as one loop over elements instead of a dozen array passes.
+
+Conventions: ``u`` the fluid velocity relative to the element [m/s], ``t`` its unit axis,
+``ct = fraction rho Cdt pi d L`` and ``cn = fraction rho Cdn d L`` [kg/m] its folded drag
+constants (``model.components.morison``); an empty ``wet`` means fully submerged (no free
+surface), an empty ``hydro`` no drag output.
+"""
+from libc.math cimport fabs, sqrt
+
+
+cdef inline void cylinder_local(const double* u, const double* t, double ct, double cn,
+                                double* F, double* dFdu, double* dFdt) noexcept nogil:
+    """Force F (3) [N] and, if dFdu is not NULL, the row-major blocks dF/du, dF/dt (3x3) of one
+    element (``model.components.morison.cylinder_drag_jacobian``)."""
+    cdef double s = u[0] * t[0] + u[1] * t[1] + u[2] * t[2]
+    cdef double un[3]
+    cdef double Dn[9]
+    cdef double A[9]
+    cdef double mag, safe, cta, x
+    cdef int r, q, m
+    un[0] = u[0] - s * t[0]
+    un[1] = u[1] - s * t[1]
+    un[2] = u[2] - s * t[2]
+    mag = sqrt(un[0] * un[0] + un[1] * un[1] + un[2] * un[2])
+    cta = ct * fabs(s)
+    for r in range(3):
+        F[r] = cta * s * t[r] + cn * mag * un[r]
+    if dFdu == NULL:
+        return
+    safe = mag if mag > 1e-12 else 1e-12
+    # d(|u_n| u_n)/du_n = |u_n| I + u_n u_n^T/|u_n|
+    for r in range(3):
+        for q in range(3):
+            Dn[3 * r + q] = (mag if r == q else 0.0) + un[r] * un[q] / safe
+    # dF/du = 2 ct |s| t t^T + cn Dn (I - t t^T)
+    for r in range(3):
+        for q in range(3):
+            x = 0.0
+            for m in range(3):
+                x += Dn[3 * r + m] * ((1.0 if m == q else 0.0) - t[m] * t[q])
+            dFdu[3 * r + q] = 2.0 * cta * t[r] * t[q] + cn * x
+    # dF/dt = ct |s| (s I + 2 t u^T) - cn Dn (s I + t u^T)
+    for r in range(3):
+        for q in range(3):
+            A[3 * r + q] = (s if r == q else 0.0) + t[r] * u[q]
+    for r in range(3):
+        for q in range(3):
+            x = 0.0
+            for m in range(3):
+                x += Dn[3 * r + m] * A[3 * m + q]
+            dFdt[3 * r + q] = cta * ((s if r == q else 0.0) + 2.0 * t[r] * u[q]) - cn * x
+
+
+def drag_forces(const double[:, :] u, const double[:, :] t, const double[::1] ct,
+                const double[::1] cn, double[:, ::1] F) -> None:
+    """F (S,3) [N] = ct |u_t| u_t + cn |u_n| u_n
+    (``model.components.morison.drag_from_coefficients``); ``t`` may be a strided view such as
+    the third columns of body rotations."""
+    cdef Py_ssize_t i, S = u.shape[0]
+    cdef double uu[3]
+    cdef double tt[3]
+    cdef double f[3]
+    with nogil:
+        for i in range(S):
+            uu[0], uu[1], uu[2] = u[i, 0], u[i, 1], u[i, 2]
+            tt[0], tt[1], tt[2] = t[i, 0], t[i, 1], t[i, 2]
+            cylinder_local(uu, tt, ct[i], cn[i], f, NULL, NULL)
+            F[i, 0], F[i, 1], F[i, 2] = f[0], f[1], f[2]
+
+
+def cylinder_drag_blocks(const double[:, :] u, const double[:, :] t, const double[::1] ct,
+                         const double[::1] cn, const double[::1] L, double[:, :, ::1] dFdu,
+                         double[:, :, ::1] dFdt, double[:, ::1] FL) -> None:
+    """dF/du, dF/dt (S,3,3) and F/max(L, 1e-12) (S,3) [N/m]
+    (``model.components.morison.cylinder_drag_jacobian``, with its constants folded: ct, cn as
+    in :func:`drag_forces`, L [m] the element lengths they include)."""
+    cdef Py_ssize_t i, S = u.shape[0]
+    cdef int r, q
+    cdef double uu[3]
+    cdef double tt[3]
+    cdef double f[3]
+    cdef double Du[9]
+    cdef double Dt[9]
+    cdef double Lc
+    with nogil:
+        for i in range(S):
+            uu[0], uu[1], uu[2] = u[i, 0], u[i, 1], u[i, 2]
+            tt[0], tt[1], tt[2] = t[i, 0], t[i, 1], t[i, 2]
+            cylinder_local(uu, tt, ct[i], cn[i], f, Du, Dt)
+            Lc = L[i] if L[i] > 1e-12 else 1e-12
+            for r in range(3):
+                FL[i, r] = f[r] / Lc
+                for q in range(3):
+                    dFdu[i, r, q] = Du[3 * r + q]
+                    dFdt[i, r, q] = Dt[3 * r + q]
+
+
+def isotropic_drag_blocks(const double[:, :] u, const double[::1] c,
+                          double[:, :, ::1] dFdu) -> None:
+    """d(c |u| u)/du = c (|u| I + u u^T/|u|) (S,3,3) [kg/s], |u| at least 1e-12
+    (``model.components.point_bodies.isotropic_drag_jacobian``)."""
+    cdef Py_ssize_t i, S = u.shape[0]
+    cdef int r, q
+    cdef double mag
+    with nogil:
+        for i in range(S):
+            mag = sqrt(u[i, 0] * u[i, 0] + u[i, 1] * u[i, 1] + u[i, 2] * u[i, 2])
+            if mag < 1e-12:
+                mag = 1e-12
+            for r in range(3):
+                for q in range(3):
+                    dFdu[i, r, q] = c[i] * ((mag if r == q else 0.0) + u[i, r] * u[i, q] / mag)
+
+
+def segment_drag_forces(const double[:, ::1] uf, const double[:, ::1] vel, const long[::1] node,
+                        const long[::1] sel, const double[::1] length,
+                        const double[:, ::1] tangent, const double[::1] ct,
+                        const double[::1] cn, const double[::1] wet, double[:, ::1] node_force,
+                        double[:, ::1] hydro) -> None:
+    """Half-segment drag (``model.components.segment_drag.SegmentDrag.add_forces``): end e on
+    node ``node[e]`` of segment ``sel[e]``, ``ct``, ``cn`` per unit length [kg/m^2] (times the
+    segment's stretched length here), the relative flow uf - vel at the node; scaled by the
+    node's ``wet`` fraction and added to ``node_force`` (N,3) [N] (and ``hydro``)."""
+    cdef Py_ssize_t e, E = node.shape[0], n, s
+    cdef bint surface = wet.shape[0] > 0, record = hydro.shape[0] > 0
+    cdef double uu[3]
+    cdef double tt[3]
+    cdef double f[3]
+    cdef double phi, L
+    cdef int r
+    with nogil:
+        for e in range(E):
+            n, s = node[e], sel[e]
+            for r in range(3):
+                uu[r] = uf[n, r] - vel[n, r]
+                tt[r] = tangent[s, r]
+            L = length[s]
+            cylinder_local(uu, tt, ct[e] * L, cn[e] * L, f, NULL, NULL)
+            phi = wet[n] if surface else 1.0
+            for r in range(3):
+                if surface:
+                    f[r] = f[r] * phi
+                node_force[n, r] += f[r]
+                if record:
+                    hydro[n, r] += f[r]
+
+
+def segment_drag_blocks(const double[:, ::1] uf, const double[:, ::1] vel, const long[::1] node,
+                        const long[::1] sel, const double[::1] length,
+                        const double[:, ::1] tangent, const double[::1] ct,
+                        const double[::1] cn, const double[::1] wet, const double[::1] dwet,
+                        double[:, :, ::1] Kb, double[:, :, ::1] Cu, double[:, :, ::1] Kw) -> None:
+    """Jacobian blocks of :func:`segment_drag_forces` for each end e (E,3,3): ``Kb`` dF/dp_b of
+    the far end b of the segment (the axis and the length as functions of p_b; dF/dp_a = -Kb),
+    ``Cu`` dF/du (so dF/dv_node = -Cu), both times the node's wet fraction, and with a free
+    surface ``Kw`` F dphi/dz in the z column (``model.components.free_surface.wet_column``)."""
+    cdef Py_ssize_t e, E = node.shape[0], n, s
+    cdef bint surface = wet.shape[0] > 0
+    cdef double uu[3]
+    cdef double tt[3]
+    cdef double f[3]
+    cdef double fl[3]
+    cdef double Du[9]
+    cdef double Dt[9]
+    cdef double phi, L, Lc, x
+    cdef int r, q, m
+    with nogil:
+        for e in range(E):
+            n, s = node[e], sel[e]
+            for r in range(3):
+                uu[r] = uf[n, r] - vel[n, r]
+                tt[r] = tangent[s, r]
+            L = length[s]
+            cylinder_local(uu, tt, ct[e] * L, cn[e] * L, f, Du, Dt)
+            Lc = L if L > 1e-12 else 1e-12
+            for r in range(3):
+                fl[r] = f[r] / Lc
+            phi = wet[n] if surface else 1.0
+            # dF/dp_b = dF/dt (I - t t^T)/L + (F/L) t^T
+            for r in range(3):
+                for q in range(3):
+                    x = 0.0
+                    for m in range(3):
+                        x += Dt[3 * r + m] * ((1.0 if m == q else 0.0) - tt[m] * tt[q])
+                    x = x / Lc + fl[r] * tt[q]
+                    if surface:
+                        Kb[e, r, q] = x * phi
+                        Cu[e, r, q] = Du[3 * r + q] * phi
+                    else:
+                        Kb[e, r, q] = x
+                        Cu[e, r, q] = Du[3 * r + q]
+            if surface:
+                for r in range(3):
+                    Kw[e, r, 0] = 0.0
+                    Kw[e, r, 1] = 0.0
+                    Kw[e, r, 2] = fl[r] * L * dwet[n]
+
+
+def knot_drag_forces(const double[:, ::1] uf, const double[:, ::1] vel, const double[::1] c,
+                     const double[::1] wet, double[:, ::1] node_force,
+                     double[:, ::1] hydro) -> None:
+    """Sphere drag c |u| u [N], u = uf - vel, on nodes 0..N-1 (N = len(c), ``c`` [kg/m]) times
+    their wet fraction, added to ``node_force`` and ``hydro`` (N,3)
+    (``model.components.knot_drag.KnotDrag.add_forces``)."""
+    cdef Py_ssize_t n, N = c.shape[0]
+    cdef bint surface = wet.shape[0] > 0
+    cdef double u0, u1, u2, cm
+    with nogil:
+        for n in range(N):
+            u0 = uf[n, 0] - vel[n, 0]
+            u1 = uf[n, 1] - vel[n, 1]
+            u2 = uf[n, 2] - vel[n, 2]
+            cm = c[n] * sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+            if surface:
+                u0, u1, u2 = cm * u0 * wet[n], cm * u1 * wet[n], cm * u2 * wet[n]
+            else:
+                u0, u1, u2 = cm * u0, cm * u1, cm * u2
+            node_force[n, 0] += u0
+            node_force[n, 1] += u1
+            node_force[n, 2] += u2
+            hydro[n, 0] += u0
+            hydro[n, 1] += u1
+            hydro[n, 2] += u2
+
+
+def knot_drag_blocks(const double[:, ::1] uf, const double[:, ::1] vel, const double[::1] c,
+                     const double[::1] wet, const double[::1] dwet, double[:, :, ::1] Cu,
+                     double[:, :, ::1] Kw) -> None:
+    """Jacobian blocks of :func:`knot_drag_forces` (N,3,3): ``Cu`` d(c |u| u)/du times the wet
+    fraction (dF/dv = -Cu) and, with a free surface, ``Kw`` F dphi/dz in the z column."""
+    cdef Py_ssize_t n, N = c.shape[0]
+    cdef bint surface = wet.shape[0] > 0
+    cdef double u[3]
+    cdef double mag, safe, phi
+    cdef int r, q
+    with nogil:
+        for n in range(N):
+            for r in range(3):
+                u[r] = uf[n, r] - vel[n, r]
+            mag = sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2])
+            safe = mag if mag > 1e-12 else 1e-12
+            phi = wet[n] if surface else 1.0
+            for r in range(3):
+                for q in range(3):
+                    Cu[n, r, q] = c[n] * ((safe if r == q else 0.0) + u[r] * u[q] / safe) * phi
+            if surface:
+                for r in range(3):
+                    Kw[n, r, 0] = 0.0
+                    Kw[n, r, 1] = 0.0
+                    Kw[n, r, 2] = c[n] * mag * u[r] * dwet[n]
+
+
+def seabed_forces(const double[:, ::1] pos, const double[:, ::1] vel, const long[::1] nodes,
+                  const double[::1] k, const double[::1] c, double depth,
+                  double[:, ::1] node_force) -> None:
+    """Penalty seabed at z = -depth [m] (``model.components.seabed.SeabedContact.add_forces``):
+    k pen - c z' [N] on the z of each node below it, k [N/m], c [N s/m]."""
+    cdef Py_ssize_t i, M = nodes.shape[0], n
+    cdef double pen
+    with nogil:
+        for i in range(M):
+            n = nodes[i]
+            pen = -depth - pos[n, 2]
+            if pen > 0:
+                node_force[n, 2] += k[i] * pen - c[i] * vel[n, 2]
+
+
+def seabed_blocks(const double[:, ::1] pos, const long[::1] nodes, const double[::1] k,
+                  const double[::1] c, double depth, double[:, :, ::1] Kz,
+                  double[:, :, ::1] Cz) -> None:
+    """dF_z/dz = -k and dF_z/dz' = -c (M,1,1) on the nodes below the seabed, zero elsewhere."""
+    cdef Py_ssize_t i, M = nodes.shape[0]
+    with nogil:
+        for i in range(M):
+            if -depth - pos[nodes[i], 2] > 0:
+                Kz[i, 0, 0] = -k[i]
+                Cz[i, 0, 0] = -c[i]
+            else:
+                Kz[i, 0, 0] = 0.0
+                Cz[i, 0, 0] = 0.0
