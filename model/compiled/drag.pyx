@@ -19,9 +19,9 @@ cdef inline void cylinder_local(const double* u, const double* t, double ct, dou
     cdef double s = u[0] * t[0] + u[1] * t[1] + u[2] * t[2]
     cdef double un[3]
     cdef double Dn[9]
-    cdef double A[9]
-    cdef double mag, safe, cta, x
-    cdef int r, q, m
+    cdef double Dt_[3]
+    cdef double mag, inv, cta
+    cdef int r, q
     un[0] = u[0] - s * t[0]
     un[1] = u[1] - s * t[1]
     un[2] = u[2] - s * t[2]
@@ -31,28 +31,20 @@ cdef inline void cylinder_local(const double* u, const double* t, double ct, dou
         F[r] = cta * s * t[r] + cn * mag * un[r]
     if dFdu == NULL:
         return
-    safe = mag if mag > 1e-12 else 1e-12
-    # d(|u_n| u_n)/du_n = |u_n| I + u_n u_n^T/|u_n|
+    inv = 1.0 / (mag if mag > 1e-12 else 1e-12)
+    # Dn = d(|u_n| u_n)/du_n = |u_n| I + u_n u_n^T/|u_n|, and Dn t
     for r in range(3):
         for q in range(3):
-            Dn[3 * r + q] = (mag if r == q else 0.0) + un[r] * un[q] / safe
-    # dF/du = 2 ct |s| t t^T + cn Dn (I - t t^T)
+            Dn[3 * r + q] = (mag if r == q else 0.0) + un[r] * un[q] * inv
     for r in range(3):
-        for q in range(3):
-            x = 0.0
-            for m in range(3):
-                x += Dn[3 * r + m] * ((1.0 if m == q else 0.0) - t[m] * t[q])
-            dFdu[3 * r + q] = 2.0 * cta * t[r] * t[q] + cn * x
+        Dt_[r] = Dn[3 * r] * t[0] + Dn[3 * r + 1] * t[1] + Dn[3 * r + 2] * t[2]
+    # dF/du = 2 ct |s| t t^T + cn Dn (I - t t^T);
     # dF/dt = ct |s| (s I + 2 t u^T) - cn Dn (s I + t u^T)
     for r in range(3):
         for q in range(3):
-            A[3 * r + q] = (s if r == q else 0.0) + t[r] * u[q]
-    for r in range(3):
-        for q in range(3):
-            x = 0.0
-            for m in range(3):
-                x += Dn[3 * r + m] * A[3 * m + q]
-            dFdt[3 * r + q] = cta * ((s if r == q else 0.0) + 2.0 * t[r] * u[q]) - cn * x
+            dFdu[3 * r + q] = 2.0 * cta * t[r] * t[q] + cn * (Dn[3 * r + q] - Dt_[r] * t[q])
+            dFdt[3 * r + q] = cta * ((s if r == q else 0.0) + 2.0 * t[r] * u[q]) \
+                - cn * (s * Dn[3 * r + q] + Dt_[r] * u[q])
 
 
 def drag_forces(const double[:, :] u, const double[:, :] t, const double[::1] ct,
@@ -166,8 +158,9 @@ def segment_drag_blocks(const double[:, ::1] uf, const double[:, ::1] vel, const
     cdef double fl[3]
     cdef double Du[9]
     cdef double Dt[9]
-    cdef double phi, L, Lc, x
-    cdef int r, q, m
+    cdef double Dtt[3]
+    cdef double phi, L, Lc, iL, x
+    cdef int r, q
     with nogil:
         for e in range(E):
             n, s = node[e], sel[e]
@@ -177,16 +170,16 @@ def segment_drag_blocks(const double[:, ::1] uf, const double[:, ::1] vel, const
             L = length[s]
             cylinder_local(uu, tt, ct[e] * L, cn[e] * L, f, Du, Dt)
             Lc = L if L > 1e-12 else 1e-12
+            iL = 1.0 / Lc
             for r in range(3):
-                fl[r] = f[r] / Lc
+                fl[r] = f[r] * iL
             phi = wet[n] if surface else 1.0
-            # dF/dp_b = dF/dt (I - t t^T)/L + (F/L) t^T
+            # dF/dp_b = dF/dt (I - t t^T)/L + (F/L) t^T, with dF/dt (I - t t^T) = dF/dt - (dF/dt t) t^T
+            for r in range(3):
+                Dtt[r] = Dt[3 * r] * tt[0] + Dt[3 * r + 1] * tt[1] + Dt[3 * r + 2] * tt[2]
             for r in range(3):
                 for q in range(3):
-                    x = 0.0
-                    for m in range(3):
-                        x += Dt[3 * r + m] * ((1.0 if m == q else 0.0) - tt[m] * tt[q])
-                    x = x / Lc + fl[r] * tt[q]
+                    x = (Dt[3 * r + q] - Dtt[r] * tt[q]) * iL + fl[r] * tt[q]
                     if surface:
                         Kb[e, r, q] = x * phi
                         Cu[e, r, q] = Du[3 * r + q] * phi
