@@ -13,7 +13,7 @@ import pytest
 from model import compiled
 from model.components.base import Evaluation
 from model.components.knot_drag import KnotDrag
-from model.components.morison import (compiled_cylinder_drag_jacobian, compiled_drag_from_coefficients,
+from model.components.morison import (compiled_body_drag, compiled_cylinder_drag_jacobian, compiled_drag_from_coefficients,
                                       compiled_isotropic_drag_jacobian, cylinder_drag_jacobian,
                                       drag_from_coefficients)
 from model.components.point_bodies import isotropic_drag_jacobian
@@ -108,6 +108,27 @@ def test_isotropic_drag_jacobian_equals_the_numpy_reference(S):
     if S:
         u[0] = 0.0                      # zero relative velocity: |u| floored at 1e-12
     assert _rel(compiled_isotropic_drag_jacobian(u, c), isotropic_drag_jacobian(u, c)) < 1e-13
+
+
+@pytest.mark.parametrize("S", [0, 25])
+def test_body_drag_of_cylinders_and_spheres_equals_the_numpy_reference(S):
+    """The point and rigid bodies' drag: cylinders, and spheres c |u| u where flagged."""
+    rng = np.random.default_rng(13)
+    u, t, L, d, Cdt, Cdn = _elements(rng, max(S, 4))
+    u, t, L, d, Cdt, Cdn = (a[:S] for a in (u, t, L, d, Cdt, Cdn))
+    ct, cn = 0.5 * RHO * Cdt * np.pi * d * L, 0.5 * RHO * Cdn * d * L
+    c_sphere = 0.5 * RHO * Cdn * np.pi * d ** 2 / 4.0
+    sphere = np.zeros(S, bool)
+    sphere[::3] = True                          # row 0 (zero flow) is a sphere
+    F = drag_from_coefficients(u, t, ct, cn)
+    F[sphere] = (c_sphere[sphere] * np.linalg.norm(u[sphere], axis=1))[:, None] * u[sphere]
+    dFdu, dFdt, _ = cylinder_drag_jacobian(u, t, L, d, Cdt, Cdn, RHO, 0.5)
+    dFdu[sphere] = isotropic_drag_jacobian(u[sphere], c_sphere[sphere])
+    dFdt[sphere] = 0.0
+    F1, dFdu1, dFdt1 = compiled_body_drag(u, t, ct, cn, c_sphere, sphere, jacobian=True)
+    assert _rel(F1, F) < 1e-13 and _rel(dFdu1, dFdu) < 1e-12 and _rel(dFdt1, dFdt) < 1e-12
+    F2, none, _ = compiled_body_drag(u, t, ct, cn)          # all cylinders, the force only
+    assert none is None and _rel(F2, drag_from_coefficients(u, t, ct, cn)) < 1e-13
 
 
 # ---------------------------------------------------------------- the groups, both backends

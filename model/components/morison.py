@@ -98,3 +98,26 @@ def compiled_isotropic_drag_jacobian(u: np.ndarray, c: np.ndarray) -> np.ndarray
     dFdu = np.empty((len(u), 3, 3))
     kernels.isotropic_drag_blocks(u, np.ascontiguousarray(c, float), dFdu)
     return dFdu
+
+
+def compiled_body_drag(u: np.ndarray, t: np.ndarray, ct: np.ndarray, cn: np.ndarray,
+                       c_sphere: np.ndarray | None = None, sphere: np.ndarray | None = None,
+                       jacobian: bool = False) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+    """Whole-body drag by the compiled kernel: cylinders (``ct``, ``cn`` [kg/m] as in
+    :func:`drag_from_coefficients`, axes ``t``) and, where ``sphere`` (S,) bool, spheres
+    ``c_sphere |u| u`` (c_sphere [kg/m]). Returns ``(F, dF/du, dF/dt)``, (S,3) [N] and, with
+    ``jacobian``, (S,3,3) blocks (a sphere's dF/dt is zero; else None, None)."""
+    S = len(u)
+    F = np.empty((S, 3))
+    dFdu, dFdt = (np.empty((S, 3, 3)), np.empty((S, 3, 3))) if jacobian else (_NO_BLOCKS, _NO_BLOCKS)
+    mixed = sphere is not None and bool(np.any(sphere))
+    if mixed and c_sphere is None:
+        raise ValueError("compiled_body_drag: sphere flags given without c_sphere")
+    kernels.body_drag(u, t, np.ascontiguousarray(ct, float), np.ascontiguousarray(cn, float),
+                      np.ascontiguousarray(c_sphere, float) if mixed else _NO_VALUES,
+                      np.ascontiguousarray(sphere, np.uint8) if mixed else _NO_FLAGS, F, dFdu, dFdt)
+    return (F, dFdu, dFdt) if jacobian else (F, None, None)
+
+
+# empty arguments of the kernels: all cylinders, the force only
+_NO_VALUES, _NO_FLAGS, _NO_BLOCKS = np.empty(0), np.empty(0, np.uint8), np.empty((0, 3, 3))
