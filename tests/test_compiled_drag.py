@@ -13,9 +13,9 @@ import pytest
 from model import compiled
 from model.components.base import Evaluation
 from model.components.knot_drag import KnotDrag
-from model.components.morison import (compiled_body_drag, compiled_cylinder_drag_jacobian, compiled_drag_from_coefficients,
-                                      compiled_isotropic_drag_jacobian, cylinder_drag_jacobian,
-                                      drag_from_coefficients)
+from model.components.morison import (compiled_body_drag, compiled_cylinder_drag_jacobian,
+                                      compiled_drag_from_coefficients, compiled_isotropic_drag_jacobian,
+                                      cylinder_drag_jacobian, drag_from_coefficients)
 from model.components.point_bodies import isotropic_drag_jacobian
 from model.components.seabed import SeabedContact
 from model.components.segment_drag import SegmentDrag
@@ -92,11 +92,15 @@ def test_cylinder_drag_hand_values_and_finite_differences():
     F0 = compiled_drag_from_coefficients(u, t, ct, cn)
     assert np.allclose(FL, F0 / 2.0, rtol=1e-14)
     h = 1e-6
+
+    def drag(u_, t_):
+        return compiled_drag_from_coefficients(u_, t_, ct, cn)
+
     for q in range(3):
         e = np.zeros((1, 3))
         e[0, q] = h
-        du = (compiled_drag_from_coefficients(u + e, t, ct, cn) - compiled_drag_from_coefficients(u - e, t, ct, cn)) / (2 * h)
-        dt = (compiled_drag_from_coefficients(u, t + e, ct, cn) - compiled_drag_from_coefficients(u, t - e, ct, cn)) / (2 * h)
+        du = (drag(u + e, t) - drag(u - e, t)) / (2 * h)
+        dt = (drag(u, t + e) - drag(u, t - e)) / (2 * h)
         assert np.allclose(du[0], dFdu[0, :, q], rtol=1e-6, atol=1e-7)
         assert np.allclose(dt[0], dFdt[0, :, q], rtol=1e-6, atol=1e-7)
 

@@ -37,8 +37,8 @@ class KnotDrag(ElementGroup):
 
     def add_forces(self, ev: Evaluation) -> None:
         if self.compiled:
-            kernels.knot_drag_forces(ev.uf, ev.vel, self.c, _NONE if ev.wet is None else ev.wet,
-                                     ev.node_force, ev.hydro)
+            kernels.knot_drag_forces(np.ascontiguousarray(ev.uf), ev.vel, self.c,
+                                     _NONE if ev.wet is None else ev.wet, ev.node_force, ev.hydro)
             return
         F = sphere_drag(ev.uf[:self.N] - ev.vel, self.d, self.Cd, self.rho)
         if ev.wet is not None:          # free surface: the wet part of each knot
@@ -52,8 +52,9 @@ class KnotDrag(ElementGroup):
             surface = ev.wet is not None
             dFdu = np.empty((self.N, 3, 3))
             Kw = np.empty((self.N, 3, 3)) if surface else _NONE3
-            kernels.knot_drag_blocks(ev.uf, ev.vel, self.c, ev.wet if surface else _NONE,
-                                     ev.dwet if surface else _NONE, dFdu, Kw)
+            kernels.knot_drag_blocks(np.ascontiguousarray(ev.uf), ev.vel, self.c,
+                                     ev.wet if surface else _NONE, ev.dwet if surface else _NONE,
+                                     dFdu, Kw)
             if surface:
                 jc.blocks.add(K_, nodes, nodes, Kw)
             jc.blocks.add(C_, nodes, nodes, dFdu, -1.0)

@@ -52,9 +52,10 @@ class SegmentDrag(ElementGroup):
             return
         springs, s, nodes = ev.springs, self.sel, self.node
         if self.compiled:
-            kernels.segment_drag_forces(ev.uf, ev.vel, nodes, s, springs.length, springs.tangent,
-                                        self.ct, self.cn, _NONE if ev.wet is None else ev.wet,
-                                        ev.node_force, ev.hydro if self.record else _NONE2)
+            kernels.segment_drag_forces(np.ascontiguousarray(ev.uf), ev.vel, nodes, s, springs.length,
+                                        springs.tangent, self.ct, self.cn,
+                                        _NONE if ev.wet is None else ev.wet, ev.node_force,
+                                        ev.hydro if self.record else _NONE2)
             return
         u = np.take(ev.uf, nodes, axis=0) - np.take(ev.vel, nodes, axis=0)
         L = np.take(springs.length, s)
@@ -77,9 +78,10 @@ class SegmentDrag(ElementGroup):
             dF_dpb, dFdu = np.empty((E, 3, 3)), np.empty((E, 3, 3))
             surface = ev.wet is not None
             Kw = np.empty((E, 3, 3)) if surface else _NONE3
-            kernels.segment_drag_blocks(ev.uf, ev.vel, nodes, s, springs.length, springs.tangent,
-                                        self.ct, self.cn, ev.wet if surface else _NONE,
-                                        ev.dwet if surface else _NONE, dF_dpb, dFdu, Kw)
+            kernels.segment_drag_blocks(np.ascontiguousarray(ev.uf), ev.vel, nodes, s, springs.length,
+                                        springs.tangent, self.ct, self.cn,
+                                        ev.wet if surface else _NONE, ev.dwet if surface else _NONE,
+                                        dF_dpb, dFdu, Kw)
             if surface:
                 blk.add(K_, nodes, nodes, Kw)
         else:
