@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from model.compiled import bodies as kernels
 from model.components.base import ElementGroup, Evaluation
 from model.components.free_surface import wet_column
 from model.components.morison import cylinder_drag_jacobian, drag_from_coefficients
@@ -35,6 +36,7 @@ class PointBodies(ElementGroup):
     """Drag of the point-mass bodies on their own nodes."""
 
     name = "point"
+    has_compiled = True
 
     def __init__(self, data: NodeBodyData, rho: float, layout: "Layout") -> None:
         self.data, self.rho, self.layout = data, rho, layout
@@ -43,6 +45,7 @@ class PointBodies(ElementGroup):
         self.cn = 0.5 * rho * data.Cdn * data.diameter * data.length
         self.c_sphere = 0.5 * rho * data.Cdn * np.pi * data.diameter ** 2 / 4.0
         self.cylinder = ~data.sphere
+        self.sphere_u8 = np.ascontiguousarray(data.sphere, np.uint8)
 
     def _axis(self, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         nb = self.data
@@ -60,6 +63,11 @@ class PointBodies(ElementGroup):
 
     def add_forces(self, ev: Evaluation) -> None:
         nb = self.data
+        if self.compiled:
+            kernels.point_forces(ev.pos, ev.vel, ev.uf, nb.node, nb.parent, self.ct, self.cn,
+                                 self.c_sphere, self.sphere_u8,
+                                 ev.wet if ev.wet is not None else np.empty(0), ev.node_force)
+            return
         u = ev.uf[nb.node] - ev.vel[nb.node]
         F = self.drag(u, self._axis(ev.pos)[0])
         if ev.wet is not None:
@@ -68,6 +76,9 @@ class PointBodies(ElementGroup):
 
     def add_jacobian(self, ev: Evaluation, jc: "JacobianContext") -> None:
         nb = self.data
+        if self.compiled:
+            self._add_jacobian_compiled(ev, jc)
+            return
         u = ev.uf[nb.node] - ev.vel[nb.node]
         axis, L = self._axis(ev.pos)
         dFdu, dFdt, _ = cylinder_drag_jacobian(u, axis, nb.length, nb.diameter, nb.Cdt, nb.Cdn,
@@ -86,6 +97,26 @@ class PointBodies(ElementGroup):
             K = dFdt[cyl] @ proj / L[cyl][:, None, None]          # d axis / d p_node = P / L
             jc.blocks.add(K_, nb.node[cyl], nb.node[cyl], K, 1.0)
             jc.blocks.add(K_, nb.node[cyl], nb.parent[cyl], K, -1.0)
+
+    def _add_jacobian_compiled(self, ev: Evaluation, jc: "JacobianContext") -> None:
+        """The blocks of :meth:`add_jacobian` from ``model.compiled.bodies.point_blocks``."""
+        nb, B = self.data, len(self.data.node)
+        wet = ev.wet is not None
+        dFdu, K = np.empty((B, 3, 3)), np.empty((B, 3, 3))
+        Kwet = np.empty((B, 3, 3)) if wet else np.empty((0, 3, 3))
+        kernels.point_blocks(ev.pos, ev.vel, ev.uf, nb.node, nb.parent, self.ct, self.cn,
+                             self.c_sphere, self.sphere_u8, ev.wet if wet else np.empty(0),
+                             ev.dwet if wet else np.empty(0), dFdu, K, Kwet)
+        if wet:
+            jc.blocks.add(K_, nb.node, nb.node, Kwet)
+        jc.blocks.add(C_, nb.node, nb.node, dFdu, -1.0)
+        cyl = self.cylinder
+        if cyl.any():
+            node, parent = nb.node, nb.parent
+            if not cyl.all():
+                K, node, parent = K[cyl], node[cyl], parent[cyl]
+            jc.blocks.add(K_, node, node, K, 1.0)
+            jc.blocks.add(K_, node, parent, K, -1.0)
 
     def couplings(self) -> list[tuple[np.ndarray, np.ndarray]]:
         return [(self.data.node, self.data.parent)]

@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from model.compiled import bodies as kernels
 from model.components.base import ElementGroup, Evaluation
 from model.components.free_surface import bar_fraction, cylinder_extent, sphere_fraction
 from model.components.morison import cylinder_drag_jacobian, drag_from_coefficients
@@ -66,6 +67,7 @@ class RigidBodies(ElementGroup):
     """Rigid buoys and socks: state (centre, quaternion, velocity, angular velocity) each."""
 
     name = "rigid"
+    has_compiled = True
 
     def __init__(self, data: RigidBodyData, layout: "Layout", first_point: int, first_fluid: int,
                  rho: float, g: float, surface: bool = False) -> None:
@@ -85,6 +87,10 @@ class RigidBodies(ElementGroup):
         self.fluid_inertia = rho * b.volume[:, None] + b.added
         self.any_sphere = bool(b.sphere.any())
         self.rho = rho
+        # constants of the compiled kernels
+        self.sphere_u8 = np.ascontiguousarray(b.sphere, np.uint8)
+        self.rho_volume = rho * b.volume
+        self.rho_g_volume = rho * g * b.volume
 
     # ------------------------------------------------------------------ state
     def centres(self, x: np.ndarray) -> np.ndarray:
@@ -92,9 +98,14 @@ class RigidBodies(ElementGroup):
 
     def place_points(self, ev: Evaluation) -> None:
         lay, B, b = self.layout, self.B, self.data
-        ev.R = R = rotation_matrices(ev.x[lay.s_quat].reshape(B, 4))
         rb, vb = self.centres(ev.x), ev.x[lay.s_vb].reshape(B, 3)
         omega = ev.x[lay.s_omega].reshape(B, 3)
+        if self.compiled:
+            ev.R = np.empty((B, 3, 3))
+            kernels.rigid_place(ev.x[lay.s_quat].reshape(B, 4), rb, vb, omega, b.attach, ev.R,
+                                ev.P[self.pts], ev.V[self.pts])
+            return
+        ev.R = R = rotation_matrices(ev.x[lay.s_quat].reshape(B, 4))
         ev.P[self.pts] = rb + matvec(R, b.attach)
         ev.V[self.pts] = vb + matvec(R, cross(omega, b.attach))
 
@@ -114,6 +125,16 @@ class RigidBodies(ElementGroup):
         lay, B, b, R = self.layout, self.B, self.data, ev.R
         F_line = ev.point_force[self.pts]
         vb = ev.x[lay.s_vb].reshape(B, 3)
+        if self.compiled:
+            phi = self.wet(ev)[0] if self.surface else np.empty(0)
+            ev.body_mass = b.mass[:, None] + phi[:, None] * b.added if self.surface else None
+            ev.body_force, ev.body_torque = np.empty((B, 3)), np.empty((B, 3))
+            af = ev.af[self.fluid_rows] if ev.af is not None else np.empty((0, 3))
+            kernels.rigid_forces(R, F_line, vb, ev.uf[self.fluid_rows], af, self.ct, self.cn,
+                                 self.c_sphere, self.sphere_u8, self.weight, self.fluid_inertia,
+                                 b.attach, phi, self.rho_volume, b.mass, self.g, ev.body_force,
+                                 ev.body_torque)
+            return
         F = F_line.copy()
         # drag at the centre on the velocity relative to the fluid there (eq 22-23)
         u = ev.uf[self.fluid_rows] - vb
@@ -151,6 +172,12 @@ class RigidBodies(ElementGroup):
         F = ev.body_force
         # translation: M = m I + R A R^T  ->  M^-1 = R diag(1/(m + A_i)) R^T
         inv_m = self.inv_m if ev.body_mass is None else 1.0 / ev.body_mass
+        if self.compiled:
+            kernels.rigid_rates(R, F, ev.body_torque, inv_m, self.data.inertia, quat, omega,
+                                dx[lay.s_vb].reshape(B, 3), dx[lay.s_omega].reshape(B, 3),
+                                dx[lay.s_quat].reshape(B, 4))
+            dx[lay.s_rb] = x[lay.s_vb]
+            return
         dv = matvec(R, matTvec(R, F) * inv_m)
         J = self.data.inertia
         domega = (ev.body_torque - cross(omega, J * omega)) / J
@@ -184,6 +211,9 @@ class RigidBodies(ElementGroup):
     def move_point_maps(self, ev: Evaluation, G: np.ndarray, Gw: np.ndarray) -> None:
         b = self.data
         omega = ev.x[self.layout.s_omega].reshape(self.B, 3)
+        if self.compiled:
+            kernels.rigid_point_maps(ev.R, omega, b.attach, G[self.pts], Gw[self.pts])
+            return
         G[self.pts, :, 3:] = -ev.R @ skew(b.attach)
         # velocity of the point depends on the rotation too: d(R (w x s))/dtheta
         Gw[self.pts, :, 3:] = -ev.R @ skew(np.cross(omega, b.attach))
@@ -191,6 +221,18 @@ class RigidBodies(ElementGroup):
     def add_jacobian(self, ev: Evaluation, jc: "JacobianContext") -> None:
         b, B, R = self.data, self.B, ev.R
         vb = ev.x[self.layout.s_vb].reshape(B, 3)
+        comp = self.component0 + np.arange(B)
+        if self.compiled:
+            phi, dphi = self.wet(ev) if self.surface else (np.empty(0), np.empty(0))
+            af = ev.af[self.fluid_rows] if ev.af is not None else np.empty((0, 3))
+            Kd, dFdu = np.empty((B, 6, 6)), np.empty((B, 3, 3))
+            kernels.rigid_blocks(R, ev.point_force[self.pts], vb, ev.uf[self.fluid_rows], af,
+                                 ev.dx[self.layout.s_vb].reshape(B, 3), self.ct, self.cn,
+                                 self.c_sphere, self.sphere_u8, self.fluid_inertia, b.added,
+                                 b.attach, phi, dphi, self.rho_g_volume, Kd, dFdu)
+            jc.blocks.add(K_, comp, comp, Kd)
+            jc.blocks.add(C_, comp, comp, dFdu, -1.0)
+            return
         u = ev.uf[self.fluid_rows] - vb
         dFdu, dFdt, _ = cylinder_drag_jacobian(u, R[:, :, 2], b.length, b.diameter, b.Cdt, b.Cdn,
                                                self.rho, 0.5)
@@ -201,7 +243,6 @@ class RigidBodies(ElementGroup):
             dFdu[s] = self.c_sphere[s][:, None, None] * (mag[:, None, None] * np.eye(3)
                                                          + us[:, :, None] * us[:, None, :] / mag[:, None, None])
             dFdt[s] = 0.0
-        comp = self.component0 + np.arange(B)
         Kd = np.zeros((B, 6, 6))
         de3 = np.zeros((B, 3, 3))                  # d e3 / dtheta = -R [e3]x
         de3[:, :, 0], de3[:, :, 1] = -R[:, :, 1], R[:, :, 0]
@@ -234,6 +275,12 @@ class RigidBodies(ElementGroup):
         Jinv = 1.0 / b.inertia
         scale[self.component0:, 3:] = Jinv
         Dinv = 1.0 / (b.mass[:, None] + b.added if ev.body_mass is None else ev.body_mass)   # (B,3)
+        if self.compiled:
+            Aq, Au = np.empty_like(Kb), np.empty_like(Cb)
+            kernels.rigid_accelerations(pat.ci, pat.bdiag, self.component0, scale, Kb, Cb, R, Dinv,
+                                        ev.dx[lay.s_vb].reshape(B, 3),
+                                        ev.x[lay.s_omega].reshape(B, 3), b.inertia, Aq, Au)
+            return Aq, Au
         MinvB = (R * Dinv[:, None, :]) @ np.swapaxes(R, 1, 2)          # R D^-1 R^T
         sc = scale[pat.ci][:, :, None]
         Aq, Au = sc * Kb, sc * Cb

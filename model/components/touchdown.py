@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from model.compiled import bodies as kernels
 from model.components.base import ElementGroup, Evaluation
 from model.components.rigid_bodies import RigidBodies
 from model.jacobian_blocks import K_
@@ -24,14 +25,22 @@ class SockTouchdown(ElementGroup):
     """Seabed contact of the rigid socks' free ends."""
 
     name = "touchdown"
+    has_compiled = True
 
     def __init__(self, bodies: RigidBodies, stiffness: float, depth: float) -> None:
         self.bodies, self.kE, self.depth = bodies, stiffness, depth
         self.sock = np.array([k == "sock" for k in bodies.data.kind], bool)
         self.any_sock = bool(self.sock.any())
+        self.sock_u8 = self.sock.astype(np.uint8)
+        self.socks = np.flatnonzero(self.sock)
 
     def add_forces(self, ev: Evaluation) -> None:
         b = self.bodies
+        if self.compiled:
+            ev.contact = np.empty(b.B)
+            kernels.touchdown_forces(ev.R, b.centres(ev.x), b.data.bottom, self.sock_u8, self.kE,
+                                     self.depth, ev.contact, ev.body_force, ev.body_torque)
+            return
         contact = np.zeros(b.B)
         if self.any_sock:
             R = ev.R
@@ -52,6 +61,12 @@ class SockTouchdown(ElementGroup):
         if not self.any_sock:
             return
         B, R, bottom = b.B, ev.R, b.data.bottom
+        socks = self.socks
+        if self.compiled:
+            K = np.empty((len(socks), 6, 6))
+            kernels.touchdown_blocks(R, bottom, ev.contact, socks, self.kE, K)
+            jc.blocks.add(K_, b.component0 + socks, b.component0 + socks, K)
+            return
         Kc = np.zeros((B, 6, 6))
         if on.any():
             RB = R[on] @ skew(bottom[on])
@@ -61,5 +76,4 @@ class SockTouchdown(ElementGroup):
             Fc = np.zeros((on.sum(), 3)); Fc[:, 2] = ev.contact[on]
             K[:, 3:, 3:] += skew(bottom[on]) @ skew(np.einsum("bji,bj->bi", R[on], Fc))
             Kc[on] = K
-        socks = np.flatnonzero(self.sock)
         jc.blocks.add(K_, b.component0 + socks, b.component0 + socks, Kc[socks])
