@@ -19,6 +19,7 @@ import pytest
 
 from model.compiled import bodies as kernels
 from model.components.base import Evaluation
+from model.components.lumped_bodies import LumpedBodies
 from model.components.point_bodies import PointBodies
 from model.components.rigid_bodies import RigidBodies
 from model.components.touchdown import SockTouchdown
@@ -183,6 +184,9 @@ def _check_rigid(sim: Simulator, rng: np.random.Generator, trials: int = 3) -> N
         (Aq0, Au0), (Aq1, Au1) = _both(g, acc)
         assert _rel(Aq1, Aq0) < 1e-12 and _rel(Au1, Au0) < 1e-12
 
+        q0, q1 = _both(g, lambda gr: gr.quaternion_blocks(pat, Aq0, ev_f.x))
+        assert len(q0) == len(q1) == 3 and all(_rel(b, a) < 1e-12 for a, b in zip(q0, q1))
+
 
 @pytest.mark.parametrize("variant", ["cylinders", "spheres", "spheres_surface"])
 def test_rigid_bodies_and_touchdown_equal_the_numpy_reference(variant):
@@ -225,6 +229,49 @@ def test_point_bodies_equal_the_numpy_reference(surface):
         assert np.isfinite(v1).all() and _rel(v1, v0) < 1e-12
 
 
+@pytest.mark.parametrize("surface", [False, True], ids=["submerged", "free_surface"])
+def test_lumped_bodies_equal_the_numpy_reference(surface):
+    sim = _simulator(_raw("surface_longline", "lumped", free_surface=surface), "compiled")
+    g = _group(sim, LumpedBodies)
+    assert g.data.sphere.any() and not g.data.sphere.all()
+    rng = np.random.default_rng(8)
+    for _ in range(3):
+        ev0 = _random_evaluation(sim, rng)
+        if surface:
+            ev0.wet = rng.uniform(0.0, 1.0, len(ev0.pos))
+            ev0.dwet = rng.standard_normal(len(ev0.pos))
+        ev0.node_force = rng.standard_normal(ev0.pos.shape)
+        ev0.uf[g.data.node[:2]] = ev0.vel[g.data.node[:2]]          # still relative flow
+
+        def forces(gr):
+            ev = _copy(ev0)
+            gr.add_forces(ev)
+            return ev.node_force
+        F0, F1 = _both(g, forces)
+        assert _rel(F1, F0) < 1e-12
+        (m0, c0, v0), (m1, c1, v1) = _both(g, lambda h: _blocks(h, _copy(ev0), sim))
+        assert m0 == m1 and all(np.array_equal(a, b) for a, b in zip(c0, c1))
+        assert np.isfinite(v1).all() and _rel(v1, v0) < 1e-12
+
+
+def test_quaternion_blocks_give_the_state_jacobian():
+    """``RigidBodies.quaternion_blocks`` (compiled) in place of the quaternion columns and
+    rates that ``model.jacobian.Jacobian.__call__`` computes gives the same df/dx."""
+    from model.jacobian_blocks import csr_from_structure
+    sim = _simulator(_raw("test_problem", "rigid"), "compiled")
+    sysm, lay = sim.system, sim.system.layout
+    rng = np.random.default_rng(2)
+    x = sim.solver.x.copy()
+    x[lay.n_q:lay.s_z.start] += rng.standard_normal(lay.s_z.start - lay.n_q)
+    x = sysm.project(x)
+    pat, Aq, Au, _ = sysm.jacobian._accelerations(2.0, x)
+    Arot, Om, Qm = sysm.rigid.quaternion_blocks(pat, Aq, x)
+    data = np.concatenate([Aq.ravel(), Arot.ravel(), Au.ravel(), Om.ravel(), Qm.ravel(), np.ones(1)])
+    J = csr_from_structure(pat.csr, data[pat.csr[2]]).toarray()
+    J0 = sysm.jac(2.0, x).toarray()
+    assert _rel(J, J0) < 1e-12
+
+
 @pytest.mark.parametrize("scene,fidelity,sphere_buoys,surface", [
     ("test_problem", "rigid", True, True),
     ("test_problem", "point", False, None),
@@ -264,4 +311,8 @@ def test_kernels_accept_empty_arrays():
     F = np.ones((2, 3))
     kernels.point_forces(F, F, F, i8, i8, e1, e1, e1, u8, e1, F)
     kernels.point_blocks(F, F, F, i8, i8, e1, e1, e1, u8, e1, e1, e3, e3, e3)
+    kernels.lumped_forces(F, F, i8, e1, e1, F)
+    kernels.lumped_blocks(F, F, i8, e1, e1, e1, e3, e3)
+    kernels.quaternion_blocks(e6, i8, i8, np.empty((0, 4)), e2, np.empty((0, 6, 4)),
+                              np.empty((0, 4, 4)), np.empty((0, 4, 3)))
     assert np.array_equal(F, np.ones((2, 3)))     # nothing added

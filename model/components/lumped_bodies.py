@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from model.compiled import bodies as kernels
 from model.components.base import ElementGroup, Evaluation
 from model.components.free_surface import wet_column
 from model.components.node_bodies import NodeBodyData
@@ -27,6 +28,7 @@ class LumpedBodies(ElementGroup):
     """Isotropic drag of the bodies lumped into main-line nodes."""
 
     name = "lumped"
+    has_compiled = True
 
     def __init__(self, data: NodeBodyData, rho: float) -> None:
         self.data = data
@@ -40,6 +42,10 @@ class LumpedBodies(ElementGroup):
 
     def add_forces(self, ev: Evaluation) -> None:
         nb = self.data
+        if self.compiled:
+            kernels.lumped_forces(ev.vel, ev.uf, nb.node, self.c,
+                                  ev.wet if ev.wet is not None else np.empty(0), ev.node_force)
+            return
         u = ev.uf[nb.node] - ev.vel[nb.node]
         F = self.drag(u)
         if ev.wet is not None:
@@ -48,6 +54,16 @@ class LumpedBodies(ElementGroup):
 
     def add_jacobian(self, ev: Evaluation, jc: "JacobianContext") -> None:
         nb = self.data
+        if self.compiled:
+            wet, B = ev.wet is not None, len(nb.node)
+            dFdu = np.empty((B, 3, 3))
+            Kwet = np.empty((B, 3, 3)) if wet else np.empty((0, 3, 3))
+            kernels.lumped_blocks(ev.vel, ev.uf, nb.node, self.c, ev.wet if wet else np.empty(0),
+                                  ev.dwet if wet else np.empty(0), dFdu, Kwet)
+            if wet:
+                jc.blocks.add(K_, nb.node, nb.node, Kwet)
+            jc.blocks.add(C_, nb.node, nb.node, dFdu, -1.0)
+            return
         u = ev.uf[nb.node] - ev.vel[nb.node]
         dFdu = isotropic_drag_jacobian(u, self.c)
         if ev.wet is not None:
