@@ -8,6 +8,8 @@ first; forces [N], torques [N m] in the body frame, velocities [m/s].
 """
 from libc.math cimport sqrt, fabs
 
+import numpy as np
+
 
 cdef inline void rotation(const double[:, ::1] q, Py_ssize_t b, double[:, :, ::1] R) noexcept nogil:
     """R of the normalised quaternion q[b] (``model.rigid.rotation_matrices``)."""
@@ -320,8 +322,7 @@ def rigid_accelerations(const long[::1] ci, const long[::1] bdiag, long n_nodes,
     (``RigidBodies.accelerations``): rows scaled by ``scale`` (Nc,6) [1/kg, 1/(kg m^2)], a
     body's translation rows by R D^-1 R^T (Dinv (B,3) [1/kg]); on each body's diagonal pair
     ``bdiag`` the rotation derivative of M^-1 F and the gyroscopic term."""
-    cdef Py_ssize_t p, U = ci.shape[0], B = R.shape[0], b, c, i, j, k, n
-    cdef double M[9]
+    cdef Py_ssize_t p, U = ci.shape[0], B = R.shape[0], b, c, i, j, k
     cdef double fb[3]
     cdef double Sf[9]
     cdef double Sd[9]
@@ -330,34 +331,44 @@ def rigid_accelerations(const long[::1] ci, const long[::1] bdiag, long n_nodes,
     cdef double Sw[9]
     cdef double SJ[9]
     cdef double Jw[3]
-    cdef double s, t
+    cdef double s, t, m
+    cdef const double* kp
+    cdef const double* cp
+    cdef double* aq
+    cdef double* au
+    cdef const double* M
+    cdef double[:, ::1] Minv = np.empty((B, 9))        # R D^-1 R^T per body
     with nogil:
+        for b in range(B):
+            for i in range(3):
+                for k in range(3):
+                    s = 0.0
+                    for j in range(3):
+                        s += R[b, i, j] * Dinv[b, j] * R[b, k, j]
+                    Minv[b, 3 * i + k] = s
         for p in range(U):
             c = ci[p]
+            kp, cp, aq, au = &Kb[p, 0, 0], &Cb[p, 0, 0], &Aq[p, 0, 0], &Au[p, 0, 0]
             if c >= n_nodes:
-                b = c - n_nodes
-                for i in range(3):          # R D^-1 R^T
-                    for k in range(3):
-                        s = 0.0
-                        for j in range(3):
-                            s += R[b, i, j] * Dinv[b, j] * R[b, k, j]
-                        M[3 * i + k] = s
+                M = &Minv[c - n_nodes, 0]
                 for i in range(3):
                     for j in range(6):
                         s = 0.0
                         t = 0.0
                         for k in range(3):
-                            s += M[3 * i + k] * Kb[p, k, j]
-                            t += M[3 * i + k] * Cb[p, k, j]
-                        Aq[p, i, j] = s
-                        Au[p, i, j] = t
-                n = 3
+                            s += M[3 * i + k] * kp[6 * k + j]
+                            t += M[3 * i + k] * cp[6 * k + j]
+                        aq[6 * i + j] = s
+                        au[6 * i + j] = t
+                i = 3
             else:
-                n = 0
-            for i in range(n, 6):
-                for j in range(6):
-                    Aq[p, i, j] = scale[c, i] * Kb[p, i, j]
-                    Au[p, i, j] = scale[c, i] * Cb[p, i, j]
+                i = 0
+            while i < 6:
+                m = scale[c, i]
+                for j in range(6 * i, 6 * i + 6):
+                    aq[j] = m * kp[j]
+                    au[j] = m * cp[j]
+                i += 1
         for b in range(B):
             p = bdiag[b]
             # d(M^-1 F)/dtheta = R (D^-1 [f_b]x - [D^-1 f_b]x), f_b = D R^T acc

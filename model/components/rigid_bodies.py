@@ -274,7 +274,7 @@ class RigidBodies(ElementGroup):
         b, B, R, lay = self.data, self.B, ev.R, self.layout
         Jinv = 1.0 / b.inertia
         scale[self.component0:, 3:] = Jinv
-        Dinv = 1.0 / (b.mass[:, None] + b.added if ev.body_mass is None else ev.body_mass)   # (B,3)
+        Dinv = self.inv_m if ev.body_mass is None else 1.0 / ev.body_mass    # (B,3) [1/kg]
         if self.compiled:
             Aq, Au = np.empty_like(Kb), np.empty_like(Cb)
             kernels.rigid_accelerations(pat.ci, pat.bdiag, self.component0, scale, Kb, Cb, R, Dinv,
