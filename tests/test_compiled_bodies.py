@@ -316,3 +316,23 @@ def test_kernels_accept_empty_arrays():
     kernels.quaternion_blocks(e6, i8, i8, np.empty((0, 4)), e2, np.empty((0, 6, 4)),
                               np.empty((0, 4, 4)), np.empty((0, 4, 3)))
     assert np.array_equal(F, np.ones((2, 3)))     # nothing added
+
+
+@pytest.mark.parametrize("fidelity", ["rigid", "point"])
+def test_test_problem_runs_the_same_under_both_backends(fidelity):
+    """2 s in waves: the step counts and the states match the numpy run. (This small scene does
+    not amplify round-off; the surface longline does, with either backend: a round-off change of
+    its initial state changes its step sequence, so its runs agree only to the tolerance.)"""
+    raw = _raw("test_problem", fidelity)
+    runs = []
+    for backend in ("numpy", "compiled"):
+        sim = _simulator(raw, backend)
+        xs, t = [], 0.0
+        for i in range(20):
+            sim.advance(t, 0.1)
+            t = (i + 1) * 0.1
+            xs.append(sim.solver.x.copy())
+        runs.append((np.array(xs), [getattr(sim.solver, c) for c in ("nfev", "njev", "nlu", "naccepted", "nrejected")]))
+    (x0, n0), (x1, n1) = runs
+    assert n1 == n0 and n0[0] > 100
+    assert _rel(x1, x0) < 1e-10

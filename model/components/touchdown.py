@@ -57,7 +57,6 @@ class SockTouchdown(ElementGroup):
         """F_c = k_E max(0, -h) e_z at Q: G_Q^T (-k_E e_z e_z^T) G_Q and the arm's rotation
         term, on every sock (zero off the seabed, so the pattern does not change)."""
         b = self.bodies
-        on = ev.contact > 0
         if not self.any_sock:
             return
         B, R, bottom = b.B, ev.R, b.data.bottom
@@ -67,6 +66,7 @@ class SockTouchdown(ElementGroup):
             kernels.touchdown_blocks(R, bottom, ev.contact, socks, self.kE, K)
             jc.blocks.add(K_, b.component0 + socks, b.component0 + socks, K)
             return
+        on = ev.contact > 0
         Kc = np.zeros((B, 6, 6))
         if on.any():
             RB = R[on] @ skew(bottom[on])
