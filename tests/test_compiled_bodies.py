@@ -332,7 +332,8 @@ def test_test_problem_runs_the_same_under_both_backends(fidelity):
             sim.advance(t, 0.1)
             t = (i + 1) * 0.1
             xs.append(sim.solver.x.copy())
-        runs.append((np.array(xs), [getattr(sim.solver, c) for c in ("nfev", "njev", "nlu", "naccepted", "nrejected")]))
+        counts = [getattr(sim.solver, c) for c in ("nfev", "njev", "nlu", "naccepted", "nrejected")]
+        runs.append((np.array(xs), counts))
     (x0, n0), (x1, n1) = runs
     assert n1 == n0 and n0[0] > 100
     assert _rel(x1, x0) < 1e-10

@@ -373,7 +373,8 @@ def rigid_accelerations(const long[::1] ci, const long[::1] bdiag, long n_nodes,
             p = bdiag[b]
             # d(M^-1 F)/dtheta = R (D^-1 [f_b]x - [D^-1 f_b]x), f_b = D R^T acc
             for i in range(3):
-                fb[i] = (R[b, 0, i] * acc[b, 0] + R[b, 1, i] * acc[b, 1] + R[b, 2, i] * acc[b, 2]) / Dinv[b, i]
+                fb[i] = (R[b, 0, i] * acc[b, 0] + R[b, 1, i] * acc[b, 1]
+                         + R[b, 2, i] * acc[b, 2]) / Dinv[b, i]
                 d[i] = Dinv[b, i] * fb[i]
             skew3(fb, Sf)
             skew3(d, Sd)
@@ -393,7 +394,8 @@ def rigid_accelerations(const long[::1] ci, const long[::1] bdiag, long n_nodes,
             skew3(Jw, SJ)
             for i in range(3):
                 for j in range(3):
-                    Au[p, 3 + i, 3 + j] += -(1.0 / inertia[b, i]) * (Sw[3 * i + j] * inertia[b, j] - SJ[3 * i + j])
+                    Au[p, 3 + i, 3 + j] += -(1.0 / inertia[b, i]) * (Sw[3 * i + j] * inertia[b, j]
+                                                                      - SJ[3 * i + j])
 
 
 # ---------------------------------------------------------------------------- sock touchdown
