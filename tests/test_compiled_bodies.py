@@ -337,3 +337,16 @@ def test_test_problem_runs_the_same_under_both_backends(fidelity):
     (x0, n0), (x1, n1) = runs
     assert n1 == n0 and n0[0] > 100
     assert _rel(x1, x0) < 1e-10
+
+
+@pytest.mark.parametrize("fidelity", ["rigid", "point", "lumped"])
+def test_a_strided_state_gives_the_same_f_and_jacobian(fidelity):
+    """The kernels take C-contiguous arrays: a state that is a strided view (a column of a
+    2-D array) must give the f and J of its contiguous copy, not an error."""
+    sim = _simulator(_raw("test_problem", fidelity, free_surface=fidelity == "rigid"), "compiled")
+    x = sim.system.project(sim.solver.x + 0.01 * np.random.default_rng(4).standard_normal(len(sim.solver.x)))
+    X = np.zeros((len(x), 2))
+    X[:, 1] = x
+    assert not X[:, 1].flags.c_contiguous
+    assert np.array_equal(sim.system.fun(1.0, X[:, 1]), sim.system.fun(1.0, x))
+    assert np.array_equal(sim.system.jac(1.0, X[:, 1]).toarray(), sim.system.jac(1.0, x).toarray())

@@ -43,7 +43,7 @@ class LumpedBodies(ElementGroup):
     def add_forces(self, ev: Evaluation) -> None:
         nb = self.data
         if self.compiled:
-            kernels.lumped_forces(ev.vel, ev.uf, nb.node, self.c,
+            kernels.lumped_forces(np.ascontiguousarray(ev.vel), ev.uf, nb.node, self.c,
                                   ev.wet if ev.wet is not None else np.empty(0), ev.node_force)
             return
         u = ev.uf[nb.node] - ev.vel[nb.node]
@@ -58,8 +58,9 @@ class LumpedBodies(ElementGroup):
             wet, B = ev.wet is not None, len(nb.node)
             dFdu = np.empty((B, 3, 3))
             Kwet = np.empty((B, 3, 3)) if wet else np.empty((0, 3, 3))
-            kernels.lumped_blocks(ev.vel, ev.uf, nb.node, self.c, ev.wet if wet else np.empty(0),
-                                  ev.dwet if wet else np.empty(0), dFdu, Kwet)
+            kernels.lumped_blocks(np.ascontiguousarray(ev.vel), ev.uf, nb.node, self.c,
+                                  ev.wet if wet else np.empty(0), ev.dwet if wet else np.empty(0),
+                                  dFdu, Kwet)
             if wet:
                 jc.blocks.add(K_, nb.node, nb.node, Kwet)
             jc.blocks.add(C_, nb.node, nb.node, dFdu, -1.0)

@@ -64,8 +64,8 @@ class PointBodies(ElementGroup):
     def add_forces(self, ev: Evaluation) -> None:
         nb = self.data
         if self.compiled:
-            kernels.point_forces(ev.pos, ev.vel, ev.uf, nb.node, nb.parent, self.ct, self.cn,
-                                 self.c_sphere, self.sphere_u8,
+            kernels.point_forces(np.ascontiguousarray(ev.pos), np.ascontiguousarray(ev.vel), ev.uf,
+                                 nb.node, nb.parent, self.ct, self.cn, self.c_sphere, self.sphere_u8,
                                  ev.wet if ev.wet is not None else np.empty(0), ev.node_force)
             return
         u = ev.uf[nb.node] - ev.vel[nb.node]
@@ -104,9 +104,10 @@ class PointBodies(ElementGroup):
         wet = ev.wet is not None
         dFdu, K = np.empty((B, 3, 3)), np.empty((B, 3, 3))
         Kwet = np.empty((B, 3, 3)) if wet else np.empty((0, 3, 3))
-        kernels.point_blocks(ev.pos, ev.vel, ev.uf, nb.node, nb.parent, self.ct, self.cn,
-                             self.c_sphere, self.sphere_u8, ev.wet if wet else np.empty(0),
-                             ev.dwet if wet else np.empty(0), dFdu, K, Kwet)
+        kernels.point_blocks(np.ascontiguousarray(ev.pos), np.ascontiguousarray(ev.vel), ev.uf,
+                             nb.node, nb.parent, self.ct, self.cn, self.c_sphere, self.sphere_u8,
+                             ev.wet if wet else np.empty(0), ev.dwet if wet else np.empty(0), dFdu, K,
+                             Kwet)
         if wet:
             jc.blocks.add(K_, nb.node, nb.node, Kwet)
         jc.blocks.add(C_, nb.node, nb.node, dFdu, -1.0)

@@ -94,15 +94,20 @@ class RigidBodies(ElementGroup):
 
     # ------------------------------------------------------------------ state
     def centres(self, x: np.ndarray) -> np.ndarray:
-        return x[self.layout.s_rb].reshape(self.B, 3)
+        return self.rows(x, self.layout.s_rb, 3)
+
+    def rows(self, x: np.ndarray, part: slice, width: int) -> np.ndarray:
+        """The state part ``x[part]`` as (B, width) rows, C-contiguous (the compiled kernels'
+        layout; a copy only when x itself is strided)."""
+        return np.ascontiguousarray(x[part]).reshape(self.B, width)
 
     def place_points(self, ev: Evaluation) -> None:
         lay, B, b = self.layout, self.B, self.data
-        rb, vb = self.centres(ev.x), ev.x[lay.s_vb].reshape(B, 3)
-        omega = ev.x[lay.s_omega].reshape(B, 3)
+        rb, vb = self.centres(ev.x), self.rows(ev.x, lay.s_vb, 3)
+        omega = self.rows(ev.x, lay.s_omega, 3)
         if self.compiled:
             ev.R = np.empty((B, 3, 3))
-            kernels.rigid_place(ev.x[lay.s_quat].reshape(B, 4), rb, vb, omega, b.attach, ev.R,
+            kernels.rigid_place(self.rows(ev.x, lay.s_quat, 4), rb, vb, omega, b.attach, ev.R,
                                 ev.P[self.pts], ev.V[self.pts])
             return
         ev.R = R = rotation_matrices(ev.x[lay.s_quat].reshape(B, 4))
@@ -124,7 +129,7 @@ class RigidBodies(ElementGroup):
     def add_forces(self, ev: Evaluation) -> None:
         lay, B, b, R = self.layout, self.B, self.data, ev.R
         F_line = ev.point_force[self.pts]
-        vb = ev.x[lay.s_vb].reshape(B, 3)
+        vb = self.rows(ev.x, lay.s_vb, 3)
         if self.compiled:
             phi = self.wet(ev)[0] if self.surface else np.empty(0)
             ev.body_mass = b.mass[:, None] + phi[:, None] * b.added if self.surface else None
@@ -173,7 +178,8 @@ class RigidBodies(ElementGroup):
         # translation: M = m I + R A R^T  ->  M^-1 = R diag(1/(m + A_i)) R^T
         inv_m = self.inv_m if ev.body_mass is None else 1.0 / ev.body_mass
         if self.compiled:
-            kernels.rigid_rates(R, F, ev.body_torque, inv_m, self.data.inertia, quat, omega,
+            kernels.rigid_rates(R, F, ev.body_torque, inv_m, self.data.inertia,
+                                self.rows(x, lay.s_quat, 4), self.rows(x, lay.s_omega, 3),
                                 dx[lay.s_vb].reshape(B, 3), dx[lay.s_omega].reshape(B, 3),
                                 dx[lay.s_quat].reshape(B, 4))
             dx[lay.s_rb] = x[lay.s_vb]
@@ -210,7 +216,7 @@ class RigidBodies(ElementGroup):
 
     def move_point_maps(self, ev: Evaluation, G: np.ndarray, Gw: np.ndarray) -> None:
         b = self.data
-        omega = ev.x[self.layout.s_omega].reshape(self.B, 3)
+        omega = self.rows(ev.x, self.layout.s_omega, 3)
         if self.compiled:
             kernels.rigid_point_maps(ev.R, omega, b.attach, G[self.pts], Gw[self.pts])
             return
@@ -220,7 +226,7 @@ class RigidBodies(ElementGroup):
 
     def add_jacobian(self, ev: Evaluation, jc: "JacobianContext") -> None:
         b, B, R = self.data, self.B, ev.R
-        vb = ev.x[self.layout.s_vb].reshape(B, 3)
+        vb = self.rows(ev.x, self.layout.s_vb, 3)
         comp = self.component0 + np.arange(B)
         if self.compiled:
             phi, dphi = self.wet(ev) if self.surface else (np.empty(0), np.empty(0))
@@ -279,7 +285,7 @@ class RigidBodies(ElementGroup):
             Aq, Au = np.empty_like(Kb), np.empty_like(Cb)
             kernels.rigid_accelerations(pat.ci, pat.bdiag, self.component0, scale, Kb, Cb, R, Dinv,
                                         ev.dx[lay.s_vb].reshape(B, 3),
-                                        ev.x[lay.s_omega].reshape(B, 3), b.inertia, Aq, Au)
+                                        self.rows(ev.x, lay.s_omega, 3), b.inertia, Aq, Au)
             return Aq, Au
         MinvB = (R * Dinv[:, None, :]) @ np.swapaxes(R, 1, 2)          # R D^-1 R^T
         sc = scale[pat.ci][:, :, None]
@@ -302,7 +308,7 @@ class RigidBodies(ElementGroup):
         quaternion columns, ``Aq[pat.bcol, :, 3:] @ Xi`` (K,w,4) (dtheta = Xi dq), and the
         quaternion rate's d(qdot)/dq (B,4,4), d(qdot)/domega (B,4,3) at the state x."""
         lay, B = self.layout, self.B
-        quat, omega = x[lay.s_quat].reshape(B, 4), x[lay.s_omega].reshape(B, 3)
+        quat, omega = self.rows(x, lay.s_quat, 4), self.rows(x, lay.s_omega, 3)
         if self.compiled:
             out = (np.empty((len(pat.bcol), Aq.shape[1], 4)), np.empty((B, 4, 4)), np.empty((B, 4, 3)))
             kernels.quaternion_blocks(Aq, pat.bcol, pat.bj, quat, omega, *out)
