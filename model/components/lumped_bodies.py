@@ -5,6 +5,8 @@ this group adds its drag there with no axis: a sphere 1/2 rho Cd pi d^2/4 |u| u,
 its normal drag Cdn d L |u| u in every direction (the flow across a hanging body). With a free
 surface the drag is scaled by the node's submerged fraction ``ev.wet``
 (``model.components.free_surface``).
+
+Compiled kernels: ``model.compiled.bodies`` (the numpy code here is their reference).
 """
 from __future__ import annotations
 

@@ -6,6 +6,8 @@ node to the body's node (tangential Cdt pi d L, normal Cdn d L, fraction 1/2 as 
 sphere isotropic (1/2 rho Cd pi d^2/4 |u| u). Jacobian: exact in a uniform current, the axis
 depending on both nodes. With a free surface the drag is scaled by the node's submerged
 fraction ``ev.wet`` (``model.components.free_surface``).
+
+Compiled kernels: ``model.compiled.bodies`` (the numpy code here is their reference).
 """
 from __future__ import annotations
 

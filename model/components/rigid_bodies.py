@@ -17,6 +17,9 @@ orientation) scales its buoyancy, fluid inertia, added mass (m + phi A) and drag
 Jacobian adds the waterplane stiffness rho g V dphi/dz (= -rho g A_wp), the drag's and
 fluid inertia's dphi/dz and the mass matrix's, and uses m + phi A in the mass matrix; the
 change of a cylinder's vertical extent with its orientation is neglected.
+
+Compiled kernels (``solver.backend = "compiled"``): ``model.compiled.bodies``, the same formulas
+one body at a time; the numpy code here is their reference.
 """
 from __future__ import annotations
 

@@ -4,6 +4,8 @@ A frictionless penalty contact, F_c = k_E max(0, -h) e_z at Q with h the height 
 the seabed and k_E the scene's ``environment.seabed_stiffness`` [N/m]; it acts on the body's
 centre and, through the arm Q, as a torque (body frame). Added between the rigid bodies' own
 forces and their accelerations (``model.components.rigid_bodies``).
+
+Compiled kernels: ``model.compiled.bodies`` (the numpy code here is their reference).
 """
 from __future__ import annotations
 
