@@ -13,7 +13,7 @@ from types import ModuleType
 
 from model.errors import SceneError
 
-KERNELS = ("springs", "drag")
+KERNELS = ("springs", "drag", "bodies")
 MISSING: dict[str, str] = {}
 
 
@@ -27,6 +27,7 @@ def _load(name: str) -> ModuleType | None:
 
 springs = _load("springs")
 drag = _load("drag")
+bodies = _load("bodies")
 AVAILABLE = not MISSING
 
 

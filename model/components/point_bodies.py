@@ -6,6 +6,8 @@ node to the body's node (tangential Cdt pi d L, normal Cdn d L, fraction 1/2 as 
 sphere isotropic (1/2 rho Cd pi d^2/4 |u| u). Jacobian: exact in a uniform current, the axis
 depending on both nodes. With a free surface the drag is scaled by the node's submerged
 fraction ``ev.wet`` (``model.components.free_surface``).
+
+Compiled kernels: ``model.compiled.bodies`` (the numpy code here is their reference).
 """
 from __future__ import annotations
 
@@ -13,6 +15,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from model.compiled import bodies as kernels
 from model.components.base import ElementGroup, Evaluation
 from model.components.free_surface import wet_column
 from model.components.morison import cylinder_drag_jacobian, drag_from_coefficients
@@ -35,6 +38,7 @@ class PointBodies(ElementGroup):
     """Drag of the point-mass bodies on their own nodes."""
 
     name = "point"
+    has_compiled = True
 
     def __init__(self, data: NodeBodyData, rho: float, layout: "Layout") -> None:
         self.data, self.rho, self.layout = data, rho, layout
@@ -43,6 +47,7 @@ class PointBodies(ElementGroup):
         self.cn = 0.5 * rho * data.Cdn * data.diameter * data.length
         self.c_sphere = 0.5 * rho * data.Cdn * np.pi * data.diameter ** 2 / 4.0
         self.cylinder = ~data.sphere
+        self.sphere_u8 = np.ascontiguousarray(data.sphere, np.uint8)
 
     def _axis(self, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         nb = self.data
@@ -60,6 +65,11 @@ class PointBodies(ElementGroup):
 
     def add_forces(self, ev: Evaluation) -> None:
         nb = self.data
+        if self.compiled:
+            kernels.point_forces(np.ascontiguousarray(ev.pos), np.ascontiguousarray(ev.vel), ev.uf,
+                                 nb.node, nb.parent, self.ct, self.cn, self.c_sphere, self.sphere_u8,
+                                 ev.wet if ev.wet is not None else np.empty(0), ev.node_force)
+            return
         u = ev.uf[nb.node] - ev.vel[nb.node]
         F = self.drag(u, self._axis(ev.pos)[0])
         if ev.wet is not None:
@@ -68,6 +78,9 @@ class PointBodies(ElementGroup):
 
     def add_jacobian(self, ev: Evaluation, jc: "JacobianContext") -> None:
         nb = self.data
+        if self.compiled:
+            self._add_jacobian_compiled(ev, jc)
+            return
         u = ev.uf[nb.node] - ev.vel[nb.node]
         axis, L = self._axis(ev.pos)
         dFdu, dFdt, _ = cylinder_drag_jacobian(u, axis, nb.length, nb.diameter, nb.Cdt, nb.Cdn,
@@ -86,6 +99,27 @@ class PointBodies(ElementGroup):
             K = dFdt[cyl] @ proj / L[cyl][:, None, None]          # d axis / d p_node = P / L
             jc.blocks.add(K_, nb.node[cyl], nb.node[cyl], K, 1.0)
             jc.blocks.add(K_, nb.node[cyl], nb.parent[cyl], K, -1.0)
+
+    def _add_jacobian_compiled(self, ev: Evaluation, jc: "JacobianContext") -> None:
+        """The blocks of :meth:`add_jacobian` from ``model.compiled.bodies.point_blocks``."""
+        nb, B = self.data, len(self.data.node)
+        wet = ev.wet is not None
+        dFdu, K = np.empty((B, 3, 3)), np.empty((B, 3, 3))
+        Kwet = np.empty((B, 3, 3)) if wet else np.empty((0, 3, 3))
+        kernels.point_blocks(np.ascontiguousarray(ev.pos), np.ascontiguousarray(ev.vel), ev.uf,
+                             nb.node, nb.parent, self.ct, self.cn, self.c_sphere, self.sphere_u8,
+                             ev.wet if wet else np.empty(0), ev.dwet if wet else np.empty(0), dFdu, K,
+                             Kwet)
+        if wet:
+            jc.blocks.add(K_, nb.node, nb.node, Kwet)
+        jc.blocks.add(C_, nb.node, nb.node, dFdu, -1.0)
+        cyl = self.cylinder
+        if cyl.any():
+            node, parent = nb.node, nb.parent
+            if not cyl.all():
+                K, node, parent = K[cyl], node[cyl], parent[cyl]
+            jc.blocks.add(K_, node, node, K, 1.0)
+            jc.blocks.add(K_, node, parent, K, -1.0)
 
     def couplings(self) -> list[tuple[np.ndarray, np.ndarray]]:
         return [(self.data.node, self.data.parent)]

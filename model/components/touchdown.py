@@ -4,6 +4,8 @@ A frictionless penalty contact, F_c = k_E max(0, -h) e_z at Q with h the height 
 the seabed and k_E the scene's ``environment.seabed_stiffness`` [N/m]; it acts on the body's
 centre and, through the arm Q, as a torque (body frame). Added between the rigid bodies' own
 forces and their accelerations (``model.components.rigid_bodies``).
+
+Compiled kernels: ``model.compiled.bodies`` (the numpy code here is their reference).
 """
 from __future__ import annotations
 
@@ -11,6 +13,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from model.compiled import bodies as kernels
 from model.components.base import ElementGroup, Evaluation
 from model.components.rigid_bodies import RigidBodies
 from model.jacobian_blocks import K_
@@ -24,14 +27,22 @@ class SockTouchdown(ElementGroup):
     """Seabed contact of the rigid socks' free ends."""
 
     name = "touchdown"
+    has_compiled = True
 
     def __init__(self, bodies: RigidBodies, stiffness: float, depth: float) -> None:
         self.bodies, self.kE, self.depth = bodies, stiffness, depth
         self.sock = np.array([k == "sock" for k in bodies.data.kind], bool)
         self.any_sock = bool(self.sock.any())
+        self.sock_u8 = self.sock.astype(np.uint8)
+        self.socks = np.flatnonzero(self.sock)
 
     def add_forces(self, ev: Evaluation) -> None:
         b = self.bodies
+        if self.compiled:
+            ev.contact = np.empty(b.B)
+            kernels.touchdown_forces(ev.R, b.centres(ev.x), b.data.bottom, self.sock_u8, self.kE,
+                                     self.depth, ev.contact, ev.body_force, ev.body_torque)
+            return
         contact = np.zeros(b.B)
         if self.any_sock:
             R = ev.R
@@ -48,10 +59,16 @@ class SockTouchdown(ElementGroup):
         """F_c = k_E max(0, -h) e_z at Q: G_Q^T (-k_E e_z e_z^T) G_Q and the arm's rotation
         term, on every sock (zero off the seabed, so the pattern does not change)."""
         b = self.bodies
-        on = ev.contact > 0
         if not self.any_sock:
             return
         B, R, bottom = b.B, ev.R, b.data.bottom
+        socks = self.socks
+        if self.compiled:
+            K = np.empty((len(socks), 6, 6))
+            kernels.touchdown_blocks(R, bottom, ev.contact, socks, self.kE, K)
+            jc.blocks.add(K_, b.component0 + socks, b.component0 + socks, K)
+            return
+        on = ev.contact > 0
         Kc = np.zeros((B, 6, 6))
         if on.any():
             RB = R[on] @ skew(bottom[on])
@@ -61,5 +78,4 @@ class SockTouchdown(ElementGroup):
             Fc = np.zeros((on.sum(), 3)); Fc[:, 2] = ev.contact[on]
             K[:, 3:, 3:] += skew(bottom[on]) @ skew(np.einsum("bji,bj->bi", R[on], Fc))
             Kc[on] = K
-        socks = np.flatnonzero(self.sock)
         jc.blocks.add(K_, b.component0 + socks, b.component0 + socks, Kc[socks])
