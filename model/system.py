@@ -132,6 +132,7 @@ class System(FluidEnvironment, OdeProblem):
     def evaluate(self, t: float, x: np.ndarray) -> Evaluation:
         lay = self.layout
         N = lay.n_nodes
+        x = np.ascontiguousarray(x, dtype=float)     # the compiled kernels read C-contiguous rows
         ev = Evaluation(t, x)
         ev.pos = pos = x[lay.s_pos].reshape(N, 3)
         ev.vel = vel = x[lay.s_vel].reshape(N, 3)
