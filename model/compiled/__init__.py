@@ -13,7 +13,7 @@ from types import ModuleType
 
 from model.errors import SceneError
 
-KERNELS = ("springs",)
+KERNELS = ("springs", "blocktree")
 MISSING: dict[str, str] = {}
 
 
@@ -26,6 +26,7 @@ def _load(name: str) -> ModuleType | None:
 
 
 springs = _load("springs")
+blocktree = _load("blocktree")
 AVAILABLE = not MISSING
 
 

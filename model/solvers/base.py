@@ -34,6 +34,7 @@ class OdeProblem:
 
     n: int = 0
     jac_sparsity: Any = None
+    backend: str = "numpy"     # "compiled": the linear algebra by model.compiled (as the System's)
 
     def fun(self, t: float, x: np.ndarray) -> np.ndarray:
         """Time derivative dx/dt [state units / s], shape (n,)."""

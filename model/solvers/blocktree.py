@@ -10,6 +10,8 @@ import numpy as np
 import scipy.sparse as sps
 from scipy.linalg.lapack import dgbtrf, dgbtrs
 
+from model import compiled as kernels
+
 
 class NotStructured(Exception):
     """The matrix has an entry outside the block-tree layout (fall back to SuperLU)."""
@@ -26,9 +28,18 @@ class BlockTreeLU:
     Schur complement on the chain, which is banded (bandwidth ``(bw + 1) dc - 1``) and is
     factored by LAPACK ``dgbtrf``. No fill beyond the band, and every operation is vectorised
     over the leaves (measured against SuperLU in ``benchmarks/results/jacobian_cost.md``).
+
+    ``compiled``: scatter, factor and solve by ``model.compiled.blocktree`` (one LU per leaf
+    instead of its explicit inverse, loops instead of batched arrays; same band LU); False:
+    the numpy reference below. ``leaf_lapack`` (compiled only): the leaf LUs by LAPACK
+    ``dgetrf``/``dgetrs`` instead of the hand-written LU with the same pivoting.
     """
 
-    def __init__(self, layout: dict, n: int) -> None:
+    def __init__(self, layout: dict, n: int, *, compiled: bool = False,
+                 leaf_lapack: bool = False) -> None:
+        if compiled:
+            kernels.require()
+        self.compiled, self.leaf_lapack = bool(compiled), bool(leaf_lapack)
         core = np.asarray(layout["core"], dtype=np.int64)
         self.n = n
         self.Nc, self.dc = core.shape
@@ -64,6 +75,8 @@ class BlockTreeLU:
         self._diag_cols = s
         self.J_band = None
         self._map = None           # (format, indptr, indices, entry map) of the last J
+        self._kernel = None        # compiled kernel of the current map (compiled only)
+        self._buf = np.zeros(0)
 
     # ---- J -> blocks (once per Jacobian) -------------------------------------------------
     def set_jacobian(self, J) -> None:
@@ -76,8 +89,14 @@ class BlockTreeLU:
         if m is None or not (m[0] == J.format and np.array_equal(m[1], J.indptr)
                              and np.array_equal(m[2], J.indices)):
             self._map = m = (J.format, J.indptr.copy(), J.indices.copy(), *self._entry_map(J))
+            if self.compiled:
+                self._kernel = self._build_kernel(*m[3:])
         target, size, views = m[3:]
-        buf = np.bincount(target, J.data, size)
+        if self.compiled:
+            buf = self._buf
+            kernels.blocktree.scatter(target, np.ascontiguousarray(J.data, dtype=float), buf)
+        else:
+            buf = np.bincount(target, J.data, size)
         self.J_band = buf[views[0][0]:views[0][1]].reshape(views[0][2])
         self.J_leaf = [tuple(buf[a:b].reshape(shape) for a, b, shape in g) for g in views[1:]]
 
@@ -120,8 +139,45 @@ class BlockTreeLU:
             raise NotStructured("coupling between leaves")
         return target, o, views
 
+    def _build_kernel(self, target: np.ndarray, size: int, views: list):
+        """The compiled kernel's arrays for one entry map: per leaf (all groups in turn) its
+        dimension, parent, block offsets in the value buffer and state indices."""
+        dims, parents, ll, lc, cl, states = [], [], [], [], [], []
+        dc = self.dc
+        for (idx, parent), ((oll, _, _), (olc, _, _), (ocl, _, _)) in zip(self.groups, views[1:]):
+            G, dl = idx.shape
+            e = np.arange(G, dtype=np.int64)
+            dims.append(np.full(G, dl, np.int64))
+            parents.append(parent)
+            ll.append(oll + e * dl * dl)
+            lc.append(olc + e * dl * dc)
+            cl.append(ocl + e * dc * dl)
+            states.append(idx.ravel())
+        cat = lambda parts: np.ascontiguousarray(np.concatenate(parts) if parts else   # noqa: E731
+                                                 np.zeros(0, np.int64), dtype=np.int64)
+        dim = cat(dims)
+        offsets = lambda sizes: np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)  # noqa: E731
+        st_off, lu_off, w_off = offsets(dim), offsets(dim * dim), offsets(dim * dc)
+        nc, ldab = self.nc, 2 * self.kl + self.ku + 1
+        self._buf = np.zeros(size)
+        return kernels.blocktree.BlockTreeKernel(
+            self.n, np.ascontiguousarray(self.core), dc, self.kl, self.ku, dim, cat(parents),
+            cat(ll), cat(lc), cat(cl), cat(states), st_off, lu_off, w_off, self._buf,
+            np.zeros(ldab * nc), np.zeros(lu_off[-1]), np.zeros(w_off[-1]),
+            np.zeros(st_off[-1], np.intc), np.zeros(nc, np.intc), np.zeros(nc), np.zeros(st_off[-1]),
+            self.leaf_lapack)
+
     # ---- factor I - a J ------------------------------------------------------------------
     def factor(self, a: float) -> "BlockTreeLU":
+        """Factor ``I - a J`` (a [s]) of the last ``set_jacobian``; ``np.linalg.LinAlgError``
+        for an exactly singular leaf block or banded Schur complement."""
+        if self.compiled:
+            what, which = self._kernel.factor(float(a))
+            if what == 1:
+                raise np.linalg.LinAlgError(f"singular leaf block (leaf {which} of the layout)")
+            if what == 2:
+                raise np.linalg.LinAlgError(f"singular banded Schur complement (info {which})")
+            return self
         kl, ku, nc, dc = self.kl, self.ku, self.nc, self.dc
         ab = np.zeros((2 * kl + ku + 1, nc))
         ab[kl:] = -a * self.J_band
@@ -146,6 +202,11 @@ class BlockTreeLU:
         return self
 
     def solve(self, rhs: np.ndarray) -> np.ndarray:
+        """``(I - a J)^-1 rhs`` with the last factorization."""
+        if self.compiled:
+            out = np.empty(self.n)
+            self._kernel.solve(np.ascontiguousarray(rhs, dtype=float), out)
+            return out
         rC = rhs[self.core].copy()
         ys = []
         for idx, parent, Linv, MCL, W in self._leaf:

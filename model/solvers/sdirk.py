@@ -133,7 +133,7 @@ class SDIRK(Solver):
             lay = layout() if linear_solver != "superlu" else None
             if lay is not None:
                 try:
-                    self._tree, self.linear_solver = cls(lay, self.n), label
+                    self._tree, self.linear_solver = cls(lay, self.n, compiled=(problem.backend == "compiled")), label
                     break
                 except NotStructured:
                     pass

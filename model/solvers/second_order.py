@@ -37,7 +37,7 @@ class SecondOrderLU:
 
     KIN_TOL = 1e-6      # finite-difference round-off allowed on the kinematic rows
 
-    def __init__(self, layout: dict, n: int) -> None:
+    def __init__(self, layout: dict, n: int, *, compiled: bool = False) -> None:
         q = np.asarray(layout["q"], dtype=np.int64)
         v = np.asarray(layout["v"], dtype=np.int64)
         if q.shape != v.shape or q.size * 2 != n or \
