@@ -17,7 +17,7 @@ from libc.math cimport fabs
 from scipy.linalg.cython_lapack cimport dgbtrf, dgbtrs, dgetrf, dgetrs
 
 
-cdef int leaf_lu(double* A, int d, int* piv) noexcept nogil:
+cdef inline int leaf_lu(double* A, int d, int* piv) noexcept nogil:
     """LU with partial pivoting of the column-major (d, d) A in place (LAPACK ``dgetf2``'s
     pivot rule: the first largest |entry|, so a NaN column keeps its diagonal). Returns 0, or
     k + 1 for an exactly zero pivot in column k (as LAPACK's info)."""
@@ -49,31 +49,135 @@ cdef int leaf_lu(double* A, int d, int* piv) noexcept nogil:
     return 0
 
 
-cdef void leaf_solve(const double* LU, int d, const int* piv, double* b, int nrhs,
-                     int ldb) noexcept nogil:
-    """Solve LU x = P b in place for the column-major (d, nrhs) b (leading dimension ldb)."""
+cdef inline void leaf_solve(const double* LU, int d, const int* piv, double* b, int nrhs,
+                            int ldb) noexcept nogil:
+    """Solve LU x = P b in place for the column-major (d, nrhs) b (leading dimension ldb).
+    The right-hand sides are the inner loop: their divisions are independent of each other."""
     cdef int c, k, i
+    cdef double v, l, u
+    for k in range(d):
+        i = piv[k] - 1
+        if i != k:
+            for c in range(nrhs):
+                v = b[c * ldb + k]
+                b[c * ldb + k] = b[c * ldb + i]
+                b[c * ldb + i] = v
+    for k in range(d):                        # unit lower triangle
+        for i in range(k + 1, d):
+            l = LU[k * d + i]
+            if l != 0.0:
+                for c in range(nrhs):
+                    b[c * ldb + i] -= l * b[c * ldb + k]
+    for k in range(d - 1, -1, -1):            # upper triangle
+        u = LU[k * d + k]
+        for c in range(nrhs):
+            b[c * ldb + k] /= u
+        for i in range(k):
+            l = LU[k * d + i]
+            if l != 0.0:
+                for c in range(nrhs):
+                    b[c * ldb + i] -= l * b[c * ldb + k]
+
+cdef inline int leaf_factor(double a, int d, int dc, const double* LL, const double* LC,
+                            const double* CL, double* M, double* W, int* piv, double* ab,
+                            int ldab, int diag) noexcept nogil:
+    """One leaf: M = I - a LL factored in place, W = M^-1 (-a LC), and its Schur complement
+    (-a CL) W subtracted from the parent's diagonal block of the band (``ab`` at the block's
+    first column, ``diag`` the band row of the diagonal). Returns leaf_lu's info. Inline, and
+    called with a literal d for the common sizes so that the loops are unrolled."""
+    cdef int i, q, c, r, s, info
+    cdef double acc
+    for i in range(d):                        # M = I - a LL, column-major
+        for q in range(d):
+            M[q * d + i] = -a * LL[i * d + q]
+        M[i * d + i] += 1.0
+    for i in range(d):                        # W = -a LC, column-major (d, dc)
+        for c in range(dc):
+            W[c * d + i] = -a * LC[i * dc + c]
+    info = leaf_lu(M, d, piv)
+    if info != 0:
+        return info
+    leaf_solve(M, d, piv, W, dc, d)
+    for r in range(dc):
+        for q in range(d):                    # rows of CL that are zero (kinematic rows) add nothing
+            if CL[r * d + q] != 0.0:
+                break
+        else:
+            continue
+        for s in range(dc):
+            acc = 0.0
+            for i in range(d):
+                acc = acc + CL[r * d + i] * W[s * d + i]
+            ab[s * ldab + diag + r - s] += a * acc
+    return 0
+
+
+cdef int band_lu(int n, int kl, int ku, double* ab, int ldab, int* ipiv) noexcept nogil:
+    """LAPACK ``dgbtf2`` (unblocked banded LU with partial pivoting, same storage, pivots and
+    order of operations) without the BLAS calls per column. Returns its info."""
+    cdef int kv = ku + kl, i, j, jp, ju = 0, km, k, info = 0, jj
+    cdef double best, v, r
+    cdef double* col
+    for j in range(ku + 1, min(kv, n)):       # fill-in rows of the first columns
+        for i in range(kv - j, kl):
+            ab[j * ldab + i] = 0.0
+    for j in range(n):
+        if j + kv < n:
+            for i in range(kl):
+                ab[(j + kv) * ldab + i] = 0.0
+        km = min(kl, n - 1 - j)
+        col = ab + j * ldab + kv              # the diagonal entry of column j
+        jp = 0
+        best = fabs(col[0])
+        for i in range(1, km + 1):
+            v = fabs(col[i])
+            if v > best:
+                best, jp = v, i
+        ipiv[j] = jp + j + 1
+        if col[jp] != 0.0:
+            ju = max(ju, min(j + ku + jp, n - 1))
+            if jp != 0:                       # swap rows j and j + jp over columns j..ju
+                for k in range(ju - j + 1):
+                    v = ab[(j + k) * ldab + kv + jp - k]
+                    ab[(j + k) * ldab + kv + jp - k] = ab[(j + k) * ldab + kv - k]
+                    ab[(j + k) * ldab + kv - k] = v
+            if km > 0:
+                r = 1.0 / col[0]
+                for i in range(1, km + 1):
+                    col[i] *= r
+                for jj in range(1, ju - j + 1):   # rank-1 update of the trailing band
+                    v = ab[(j + jj) * ldab + kv - jj]
+                    if v != 0.0:
+                        for i in range(1, km + 1):
+                            ab[(j + jj) * ldab + kv - jj + i] -= col[i] * v
+        elif info == 0:
+            info = j + 1
+    return info
+
+
+cdef void band_solve(int n, int kl, int ku, const double* ab, int ldab, const int* ipiv,
+                     double* b) noexcept nogil:
+    """LAPACK ``dgbtrs`` (no transpose, one right-hand side) on ``band_lu``'s factors."""
+    cdef int kd = ku + kl, j, lm, l, i, lo
     cdef double v
-    cdef double* x
-    for c in range(nrhs):
-        x = b + c * ldb
-        for k in range(d):
-            i = piv[k] - 1
-            if i != k:
-                v = x[k]
-                x[k] = x[i]
-                x[i] = v
-        for k in range(d):                    # unit lower triangle
-            v = x[k]
-            if v != 0.0:
-                for i in range(k + 1, d):
-                    x[i] -= LU[k * d + i] * v
-        for k in range(d - 1, -1, -1):        # upper triangle
-            x[k] /= LU[k * d + k]
-            v = x[k]
-            if v != 0.0:
-                for i in range(k):
-                    x[i] -= LU[k * d + i] * v
+    for j in range(n - 1):                    # L, with the row interchanges
+        lm = min(kl, n - 1 - j)
+        l = ipiv[j] - 1
+        if l != j:
+            v = b[l]
+            b[l] = b[j]
+            b[j] = v
+        v = b[j]
+        if v != 0.0:
+            for i in range(1, lm + 1):
+                b[j + i] -= ab[j * ldab + kd + i] * v
+    for j in range(n - 1, -1, -1):            # U, bandwidth kl + ku (dtbsv)
+        if b[j] != 0.0:
+            b[j] /= ab[j * ldab + kd]
+            v = b[j]
+            lo = max(0, j - kd)
+            for i in range(j - 1, lo - 1, -1):
+                b[i] -= ab[j * ldab + kd + i - j] * v
 
 
 def scatter(const long[::1] target, const double[::1] data, double[::1] buf) -> None:
@@ -142,6 +246,8 @@ cdef class BlockTreeKernel:
         cdef const double* CL
         cdef const double* LC
         cdef const double* LL
+        cdef int* pv
+        cdef double* blk
         cdef double acc
         cdef int m_ = <int>nc
         cdef char trans = b'N'
@@ -165,34 +271,39 @@ cdef class BlockTreeKernel:
                 LL = buf + self.ll[e]
                 LC = buf + self.lc[e]
                 CL = buf + self.cl[e]
-                for i in range(d):            # M = I - a LL, column-major
-                    for q in range(d):
-                        M[q * d + i] = -a * LL[i * d + q]
-                    M[i * d + i] += 1.0
-                for i in range(d):            # W = -a LC, column-major (d, dc)
-                    for c in range(dc):
-                        W[c * d + i] = -a * LC[i * dc + c]
+                pv = &self.piv[self.st_off[e]]
+                blk = ab + p * dc * ldab
                 if self.use_lapack:
-                    dgetrf(&di, &di, M, &di, &self.piv[self.st_off[e]], &info)
-                    if info != 0:
-                        bad = e
-                        break
-                    dgetrs(&trans, &di, &dci, M, &di, &self.piv[self.st_off[e]], W, &di, &info)
+                    for i in range(d):
+                        for q in range(d):
+                            M[q * d + i] = -a * LL[i * d + q]
+                        M[i * d + i] += 1.0
+                    for i in range(d):
+                        for c in range(dc):
+                            W[c * d + i] = -a * LC[i * dc + c]
+                    dgetrf(&di, &di, M, &di, pv, &info)
+                    if info == 0:
+                        dgetrs(&trans, &di, &dci, M, &di, pv, W, &di, &info)
+                        for r in range(dc):
+                            for s in range(dc):
+                                acc = 0.0
+                                for i in range(d):
+                                    acc = acc + CL[r * d + i] * W[s * d + i]
+                                blk[s * ldab + kl + ku + r - s] += a * acc
+                elif d == 13 and dc == 6:     # rigid body on a node
+                    info = leaf_factor(a, 13, 6, LL, LC, CL, M, W, pv, blk, ldab, kl + ku)
+                elif d == 6 and dc == 6:      # point mass on a node
+                    info = leaf_factor(a, 6, 6, LL, LC, CL, M, W, pv, blk, ldab, kl + ku)
                 else:
-                    info = leaf_lu(M, di, &self.piv[self.st_off[e]])
-                    if info != 0:
-                        bad = e
-                        break
-                    leaf_solve(M, di, &self.piv[self.st_off[e]], W, dci, di)
-                # parent's diagonal block -= (-a CL) W
-                for s in range(dc):
-                    for r in range(dc):
-                        acc = 0.0
-                        for i in range(d):
-                            acc = acc + CL[r * d + i] * W[s * d + i]
-                        ab[(p * dc + s) * ldab + kl + ku + r - s] -= -a * acc
+                    info = leaf_factor(a, di, dci, LL, LC, CL, M, W, pv, blk, ldab, kl + ku)
+                if info != 0:
+                    bad = e
+                    break
             if info == 0:
-                dgbtrf(&m_, &m_, &kl, &ku, ab, &ldab, &self.bpiv[0], &info)
+                if self.use_lapack:
+                    dgbtrf(&m_, &m_, &kl, &ku, ab, &ldab, &self.bpiv[0], &info)
+                else:
+                    info = band_lu(m_, kl, ku, ab, ldab, &self.bpiv[0])
         if info != 0:
             return (1, int(bad)) if bad >= 0 else (2, int(info))
         return (0, 0)
@@ -232,7 +343,10 @@ cdef class BlockTreeKernel:
                     for i in range(d):
                         acc = acc + CL[r * d + i] * y[i]
                     rc[p * dc + r] += a * acc
-            dgbtrs(&trans, &m_, &kl, &ku, &one, &self.ab[0], &ldab, &self.bpiv[0], rc, &m_, &info)
+            if self.use_lapack:
+                dgbtrs(&trans, &m_, &kl, &ku, &one, &self.ab[0], &ldab, &self.bpiv[0], rc, &m_, &info)
+            else:
+                band_solve(m_, kl, ku, &self.ab[0], ldab, &self.bpiv[0], rc)
             for k in range(nc):
                 out[self.core[k]] = rc[k]
             for e in range(self.nleaf):
