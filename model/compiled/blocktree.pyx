@@ -1,20 +1,21 @@
 """Compiled kernels of ``model.solvers.blocktree`` (the numpy path of ``BlockTreeLU`` is the reference).
 
-Same algorithm, loops instead of batched arrays: the scatter of J's stored values into the
+Same elimination, loops instead of batched arrays: the scatter of J's stored values into the
 band / leaf buffer, the factorization of ``M = I - a J`` (each leaf block by its own LU with
-partial pivoting, its Schur complement onto the parent's diagonal block of the band, then
-LAPACK ``dgbtrf`` on the band) and the solve (leaf forward solves, ``dgbtrs`` on the band,
-leaf back-substitution). Every array is owned by the Python caller; this class only keeps
-typed views of them.
+partial pivoting instead of its explicit inverse, its Schur complement onto the parent's
+diagonal block of the band, then a banded LU with partial pivoting, LAPACK ``dgbtf2``'s
+algorithm without its BLAS call per column) and the solve (leaf forward solves, banded
+solve, leaf back-substitution). Every array is owned by the Python caller; the kernel class
+only keeps typed views of them.
 
 Storage: the buffer ``buf`` is the one of ``BlockTreeLU.set_jacobian`` (band (kl+ku+1, nc)
 row-major first, then per leaf group LL (G, dl, dl), LC (G, dl, dc), CL (G, dc, dl)); a leaf's
-LU factors are stored column-major (LAPACK's layout, so ``dgetrf``/``dgetrs`` can be used in
-its place), its ``W = M_LL^-1 (-a LC)`` column-major (dl, dc); the band ``ab`` column-major
-(LAPACK band storage with kl extra rows for the fill).
+LU factors are stored column-major (LAPACK's layout and pivot convention), its
+``W = M_LL^-1 (-a LC)`` column-major (dl, dc), a copy of its CL (the factorization does not
+depend on ``buf`` once made); the band ``ab`` column-major (LAPACK band storage, kl extra rows
+for the fill).
 """
 from libc.math cimport fabs
-from scipy.linalg.cython_lapack cimport dgbtrf, dgbtrs, dgetrf, dgetrs
 
 
 cdef inline int leaf_lu(double* A, int d, int* piv) noexcept nogil:
@@ -192,67 +193,61 @@ def scatter(const long[::1] target, const double[::1] data, double[::1] buf) -> 
 
 
 cdef class BlockTreeKernel:
-    """Factor and solve ``I - a J`` for one ``BlockTreeLU`` layout.
+    """Factor and solve ``I - a J`` for one ``BlockTreeLU`` layout and entry map.
 
     ``core`` (nc,) state indices of the chain (component-major, dc per component); per leaf
     (all groups concatenated): ``dim`` (leaves,), ``parent`` core component, ``ll``/``lc``/``cl``
     offsets of its blocks in ``buf``, ``states`` (sum dim,) its state indices, ``st_off``
     (leaves + 1,) offsets of each leaf in ``states`` (also of its pivots and solve vector),
     ``lu_off`` (leaves + 1,) of its LU factors (dim^2 each), ``w_off`` (leaves + 1,) of its W
-    (dim dc each). ``use_lapack``: the leaves by LAPACK ``dgetrf``/``dgetrs`` instead of the
-    hand-written LU (same pivoting; measured against each other in the tests' module).
+    and its copy of CL (dim dc each). The work arrays ``ab`` ((2 kl + ku + 1) nc), ``lu``,
+    ``w``, ``mcl``, ``piv``, ``bpiv`` (nc), ``rc`` (nc), ``y`` are sized by the caller.
     """
     cdef long n, nc, dc, nleaf
     cdef int kl, ku, ldab
-    cdef bint use_lapack
     cdef const long[::1] core, dim, parent, ll, lc, cl, states, st_off, lu_off, w_off
     cdef const double[::1] buf
-    cdef double[::1] ab, lu, w, rc, y
+    cdef double[::1] ab, lu, w, mcl, rc, y
     cdef int[::1] piv, bpiv
-    cdef double a
 
     def __init__(self, long n, const long[::1] core, long dc, int kl, int ku,
                  const long[::1] dim, const long[::1] parent, const long[::1] ll,
                  const long[::1] lc, const long[::1] cl, const long[::1] states,
                  const long[::1] st_off, const long[::1] lu_off, const long[::1] w_off,
                  const double[::1] buf, double[::1] ab, double[::1] lu, double[::1] w,
-                 int[::1] piv, int[::1] bpiv, double[::1] rc, double[::1] y,
-                 bint use_lapack=False):
-        self.n, self.core, self.nc, self.dc = n, core, core.shape[0], dc
+                 double[::1] mcl, int[::1] piv, int[::1] bpiv, double[::1] rc, double[::1] y):
+        cdef long nleaf = dim.shape[0]
+        if not (parent.shape[0] == ll.shape[0] == lc.shape[0] == cl.shape[0] == nleaf
+                and st_off.shape[0] == lu_off.shape[0] == w_off.shape[0] == nleaf + 1):
+            raise ValueError("per-leaf arrays of different lengths")
+        if ab.shape[0] != (2 * kl + ku + 1) * core.shape[0] or bpiv.shape[0] != core.shape[0] \
+                or rc.shape[0] != core.shape[0] or core.shape[0] % dc:
+            raise ValueError("band arrays do not match the layout")
+        if lu.shape[0] != lu_off[nleaf] or w.shape[0] != w_off[nleaf] or mcl.shape[0] != w_off[nleaf] \
+                or piv.shape[0] != st_off[nleaf] or y.shape[0] != st_off[nleaf] \
+                or states.shape[0] != st_off[nleaf]:
+            raise ValueError("leaf arrays do not match the layout")
+        self.n, self.core, self.nc, self.dc, self.nleaf = n, core, core.shape[0], dc, nleaf
         self.kl, self.ku, self.ldab = kl, ku, 2 * kl + ku + 1
         self.dim, self.parent, self.ll, self.lc, self.cl = dim, parent, ll, lc, cl
         self.states, self.st_off, self.lu_off, self.w_off = states, st_off, lu_off, w_off
-        self.nleaf = dim.shape[0]
-        if ab.shape[0] != self.ldab * self.nc or bpiv.shape[0] != self.nc or rc.shape[0] != self.nc:
-            raise ValueError("band arrays do not match the layout")
-        if lu.shape[0] != lu_off[self.nleaf] or w.shape[0] != w_off[self.nleaf] \
-                or piv.shape[0] != st_off[self.nleaf] or y.shape[0] != st_off[self.nleaf]:
-            raise ValueError("leaf arrays do not match the layout")
-        self.buf, self.ab, self.lu, self.w, self.piv, self.bpiv, self.rc, self.y = \
-            buf, ab, lu, w, piv, bpiv, rc, y
-        self.use_lapack = use_lapack
-        self.a = 0.0
+        self.buf, self.ab, self.lu, self.w, self.mcl = buf, ab, lu, w, mcl
+        self.piv, self.bpiv, self.rc, self.y = piv, bpiv, rc, y
 
     def factor(self, double a) -> tuple:
         """Factor ``I - a J`` (a [s]) from the values in ``buf``. Returns (0, 0) on success,
         (1, leaf) for an exactly singular leaf block, (2, info) for a singular band."""
-        cdef long nc = self.nc, dc = self.dc, e, j, r, s, p, d, i, c, q, col
+        cdef long nc = self.nc, dc = self.dc, e, j, r, p, d, i, col
         cdef int kl = self.kl, ku = self.ku, ldab = self.ldab, nb = kl + ku + 1, info = 0
         cdef int di, dci = <int>dc
         cdef double* ab = &self.ab[0]
         cdef const double* buf = &self.buf[0]
         cdef double* M
         cdef double* W
+        cdef double* MCL
         cdef const double* CL
-        cdef const double* LC
-        cdef const double* LL
         cdef int* pv
-        cdef double* blk
-        cdef double acc
-        cdef int m_ = <int>nc
-        cdef char trans = b'N'
         cdef long bad = -1
-        self.a = a
         with nogil:
             # band: rows kl.. of ab hold -a J_band plus the identity on the diagonal (row kl + ku)
             for j in range(nc):
@@ -268,57 +263,38 @@ cdef class BlockTreeKernel:
                 p = self.parent[e]
                 M = &self.lu[0] + self.lu_off[e]
                 W = &self.w[0] + self.w_off[e]
-                LL = buf + self.ll[e]
-                LC = buf + self.lc[e]
+                MCL = &self.mcl[0] + self.w_off[e]
                 CL = buf + self.cl[e]
+                for i in range(d * dc):       # -a CL, kept for the solves
+                    MCL[i] = -a * CL[i]
                 pv = &self.piv[self.st_off[e]]
-                blk = ab + p * dc * ldab
-                if self.use_lapack:
-                    for i in range(d):
-                        for q in range(d):
-                            M[q * d + i] = -a * LL[i * d + q]
-                        M[i * d + i] += 1.0
-                    for i in range(d):
-                        for c in range(dc):
-                            W[c * d + i] = -a * LC[i * dc + c]
-                    dgetrf(&di, &di, M, &di, pv, &info)
-                    if info == 0:
-                        dgetrs(&trans, &di, &dci, M, &di, pv, W, &di, &info)
-                        for r in range(dc):
-                            for s in range(dc):
-                                acc = 0.0
-                                for i in range(d):
-                                    acc = acc + CL[r * d + i] * W[s * d + i]
-                                blk[s * ldab + kl + ku + r - s] += a * acc
-                elif d == 13 and dc == 6:     # rigid body on a node
-                    info = leaf_factor(a, 13, 6, LL, LC, CL, M, W, pv, blk, ldab, kl + ku)
+                # literal sizes for the longline's leaves: the compiler unrolls their loops
+                if d == 13 and dc == 6:       # rigid body on a node
+                    info = leaf_factor(a, 13, 6, buf + self.ll[e], buf + self.lc[e], CL, M, W, pv,
+                                       ab + p * dc * ldab, ldab, kl + ku)
                 elif d == 6 and dc == 6:      # point mass on a node
-                    info = leaf_factor(a, 6, 6, LL, LC, CL, M, W, pv, blk, ldab, kl + ku)
+                    info = leaf_factor(a, 6, 6, buf + self.ll[e], buf + self.lc[e], CL, M, W, pv,
+                                       ab + p * dc * ldab, ldab, kl + ku)
                 else:
-                    info = leaf_factor(a, di, dci, LL, LC, CL, M, W, pv, blk, ldab, kl + ku)
+                    info = leaf_factor(a, di, dci, buf + self.ll[e], buf + self.lc[e], CL, M, W, pv,
+                                       ab + p * dc * ldab, ldab, kl + ku)
                 if info != 0:
                     bad = e
                     break
             if info == 0:
-                if self.use_lapack:
-                    dgbtrf(&m_, &m_, &kl, &ku, ab, &ldab, &self.bpiv[0], &info)
-                else:
-                    info = band_lu(m_, kl, ku, ab, ldab, &self.bpiv[0])
+                info = band_lu(<int>nc, kl, ku, ab, ldab, &self.bpiv[0])
         if info != 0:
             return (1, int(bad)) if bad >= 0 else (2, int(info))
         return (0, 0)
 
-    def solve(self, const double[::1] rhs, double[::1] out) -> int:
-        """``out = (I - a J)^-1 rhs`` with the last factorization; returns dgbtrs' info."""
+    def solve(self, const double[::1] rhs, double[::1] out) -> None:
+        """``out = (I - a J)^-1 rhs`` (n,) with the last successful factorization."""
         cdef long nc = self.nc, dc = self.dc, e, k, d, p, r, i, c, o
-        cdef int kl = self.kl, ku = self.ku, ldab = self.ldab, one = 1, info = 0, m_ = <int>nc
-        cdef double a = self.a, acc
+        cdef double acc
         cdef double* rc = &self.rc[0]
         cdef double* y
-        cdef const double* CL
+        cdef const double* MCL
         cdef const double* W
-        cdef char trans = b'N'
-        cdef int di
         if rhs.shape[0] != self.n or out.shape[0] != self.n:
             raise ValueError(f"rhs and out must have {self.n} entries")
         with nogil:
@@ -326,27 +302,19 @@ cdef class BlockTreeKernel:
                 rc[k] = rhs[self.core[k]]
             for e in range(self.nleaf):
                 d = self.dim[e]
-                di = <int>d
                 p = self.parent[e]
                 o = self.st_off[e]
                 y = &self.y[0] + o
                 for i in range(d):
                     y[i] = rhs[self.states[o + i]]
-                if self.use_lapack:
-                    dgetrs(&trans, &di, &one, &self.lu[0] + self.lu_off[e], &di, &self.piv[o], y,
-                           &di, &info)
-                else:
-                    leaf_solve(&self.lu[0] + self.lu_off[e], di, &self.piv[o], y, 1, di)
-                CL = &self.buf[0] + self.cl[e]
+                leaf_solve(&self.lu[0] + self.lu_off[e], <int>d, &self.piv[o], y, 1, <int>d)
+                MCL = &self.mcl[0] + self.w_off[e]
                 for r in range(dc):           # rC -= (-a CL) y
                     acc = 0.0
                     for i in range(d):
-                        acc = acc + CL[r * d + i] * y[i]
-                    rc[p * dc + r] += a * acc
-            if self.use_lapack:
-                dgbtrs(&trans, &m_, &kl, &ku, &one, &self.ab[0], &ldab, &self.bpiv[0], rc, &m_, &info)
-            else:
-                band_solve(m_, kl, ku, &self.ab[0], ldab, &self.bpiv[0], rc)
+                        acc = acc + MCL[r * d + i] * y[i]
+                    rc[p * dc + r] -= acc
+            band_solve(<int>nc, self.kl, self.ku, &self.ab[0], self.ldab, &self.bpiv[0], rc)
             for k in range(nc):
                 out[self.core[k]] = rc[k]
             for e in range(self.nleaf):
@@ -359,4 +327,3 @@ cdef class BlockTreeKernel:
                     for c in range(dc):
                         acc = acc + W[c * d + i] * rc[p * dc + c]
                     out[self.states[o + i]] = self.y[o + i] - acc
-        return info

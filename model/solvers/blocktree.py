@@ -29,17 +29,15 @@ class BlockTreeLU:
     factored by LAPACK ``dgbtrf``. No fill beyond the band, and every operation is vectorised
     over the leaves (measured against SuperLU in ``benchmarks/results/jacobian_cost.md``).
 
-    ``compiled``: scatter, factor and solve by ``model.compiled.blocktree`` (one LU per leaf
-    instead of its explicit inverse, loops instead of batched arrays; same band LU); False:
-    the numpy reference below. ``leaf_lapack`` (compiled only): the leaf LUs by LAPACK
-    ``dgetrf``/``dgetrs`` instead of the hand-written LU with the same pivoting.
+    ``compiled``: scatter, factor and solve by ``model.compiled.blocktree`` (one LU with
+    partial pivoting per leaf instead of its explicit inverse, loops instead of batched
+    arrays, the band by the same banded LU as ``dgbtrf``); False: the numpy reference below.
     """
 
-    def __init__(self, layout: dict, n: int, *, compiled: bool = False,
-                 leaf_lapack: bool = False) -> None:
+    def __init__(self, layout: dict, n: int, *, compiled: bool = False) -> None:
         if compiled:
             kernels.require()
-        self.compiled, self.leaf_lapack = bool(compiled), bool(leaf_lapack)
+        self.compiled = bool(compiled)
         core = np.asarray(layout["core"], dtype=np.int64)
         self.n = n
         self.Nc, self.dc = core.shape
@@ -163,9 +161,8 @@ class BlockTreeLU:
         return kernels.blocktree.BlockTreeKernel(
             self.n, np.ascontiguousarray(self.core), dc, self.kl, self.ku, dim, cat(parents),
             cat(ll), cat(lc), cat(cl), cat(states), st_off, lu_off, w_off, self._buf,
-            np.zeros(ldab * nc), np.zeros(lu_off[-1]), np.zeros(w_off[-1]),
-            np.zeros(st_off[-1], np.intc), np.zeros(nc, np.intc), np.zeros(nc), np.zeros(st_off[-1]),
-            self.leaf_lapack)
+            np.zeros(ldab * nc), np.zeros(lu_off[-1]), np.zeros(w_off[-1]), np.zeros(w_off[-1]),
+            np.zeros(st_off[-1], np.intc), np.zeros(nc, np.intc), np.zeros(nc), np.zeros(st_off[-1]))
 
     # ---- factor I - a J ------------------------------------------------------------------
     def factor(self, a: float) -> "BlockTreeLU":
