@@ -20,8 +20,9 @@ from libc.math cimport fabs
 
 cdef inline int leaf_lu(double* A, int d, int* piv) noexcept nogil:
     """LU with partial pivoting of the column-major (d, d) A in place (LAPACK ``dgetf2``'s
-    pivot rule: the first largest |entry|, so a NaN column keeps its diagonal). Returns 0, or
-    k + 1 for an exactly zero pivot in column k (as LAPACK's info)."""
+    pivot rule: the first largest |entry|, so a NaN column keeps its diagonal). U's diagonal
+    is stored as its reciprocal (the solves multiply instead of divide). Returns 0, or k + 1
+    for an exactly zero pivot in column k (as LAPACK's info)."""
     cdef int k, i, j, p
     cdef double best, v, pivot, l
     for k in range(d):
@@ -39,9 +40,10 @@ cdef inline int leaf_lu(double* A, int d, int* piv) noexcept nogil:
                 v = A[j * d + k]
                 A[j * d + k] = A[j * d + p]
                 A[j * d + p] = v
-        pivot = A[k * d + k]
+        pivot = 1.0 / A[k * d + k]
+        A[k * d + k] = pivot
         for i in range(k + 1, d):
-            A[k * d + i] /= pivot
+            A[k * d + i] *= pivot
         for j in range(k + 1, d):
             l = A[j * d + k]
             if l != 0.0:
@@ -52,8 +54,9 @@ cdef inline int leaf_lu(double* A, int d, int* piv) noexcept nogil:
 
 cdef inline void leaf_solve(const double* LU, int d, const int* piv, double* b, int nrhs,
                             int ldb) noexcept nogil:
-    """Solve LU x = P b in place for the column-major (d, nrhs) b (leading dimension ldb).
-    The right-hand sides are the inner loop: their divisions are independent of each other."""
+    """Solve LU x = P b in place for the column-major (d, nrhs) b (leading dimension ldb),
+    ``leaf_lu``'s factors (U's diagonal as reciprocals). The right-hand sides are the inner
+    loop: independent of each other, they overlap in the pipeline."""
     cdef int c, k, i
     cdef double v, l, u
     for k in range(d):
@@ -72,12 +75,36 @@ cdef inline void leaf_solve(const double* LU, int d, const int* piv, double* b, 
     for k in range(d - 1, -1, -1):            # upper triangle
         u = LU[k * d + k]
         for c in range(nrhs):
-            b[c * ldb + k] /= u
+            b[c * ldb + k] *= u
         for i in range(k):
             l = LU[k * d + i]
             if l != 0.0:
                 for c in range(nrhs):
                     b[c * ldb + i] -= l * b[c * ldb + k]
+
+
+cdef inline void leaf_solve1(const double* LU, int d, const int* piv, double* x) noexcept nogil:
+    """``leaf_solve`` for one right-hand side, column-oriented: the inner loops run down a
+    column of the factors without a branch (the compiler vectorizes them)."""
+    cdef int k, i
+    cdef double v
+    for k in range(d):
+        i = piv[k] - 1
+        if i != k:
+            v = x[k]
+            x[k] = x[i]
+            x[i] = v
+    for k in range(d):                        # unit lower triangle
+        v = x[k]
+        if v != 0.0:
+            for i in range(k + 1, d):
+                x[i] -= LU[k * d + i] * v
+    for k in range(d - 1, -1, -1):            # upper triangle
+        x[k] *= LU[k * d + k]
+        v = x[k]
+        if v != 0.0:
+            for i in range(k):
+                x[i] -= LU[k * d + i] * v
 
 cdef inline int leaf_factor(double a, int d, int dc, const double* LL, const double* LC,
                             const double* CL, double* M, double* W, int* piv, double* ab,
@@ -115,7 +142,8 @@ cdef inline int leaf_factor(double a, int d, int dc, const double* LL, const dou
 
 cdef int band_lu(int n, int kl, int ku, double* ab, int ldab, int* ipiv) noexcept nogil:
     """LAPACK ``dgbtf2`` (unblocked banded LU with partial pivoting, same storage, pivots and
-    order of operations) without the BLAS calls per column. Returns its info."""
+    order of operations) without the BLAS calls per column; on success U's diagonal is then
+    stored as its reciprocal (for ``band_solve``). Returns its info."""
     cdef int kv = ku + kl, i, j, jp, ju = 0, km, k, info = 0, jj
     cdef double best, v, r
     cdef double* col
@@ -153,12 +181,16 @@ cdef int band_lu(int n, int kl, int ku, double* ab, int ldab, int* ipiv) noexcep
                             ab[(j + jj) * ldab + kv - jj + i] -= col[i] * v
         elif info == 0:
             info = j + 1
+    if info == 0:
+        for j in range(n):
+            ab[j * ldab + kv] = 1.0 / ab[j * ldab + kv]
     return info
 
 
 cdef void band_solve(int n, int kl, int ku, const double* ab, int ldab, const int* ipiv,
                      double* b) noexcept nogil:
-    """LAPACK ``dgbtrs`` (no transpose, one right-hand side) on ``band_lu``'s factors."""
+    """LAPACK ``dgbtrs`` (no transpose, one right-hand side) on ``band_lu``'s factors (U's
+    diagonal as reciprocals)."""
     cdef int kd = ku + kl, j, lm, l, i, lo
     cdef double v
     for j in range(n - 1):                    # L, with the row interchanges
@@ -174,10 +206,10 @@ cdef void band_solve(int n, int kl, int ku, const double* ab, int ldab, const in
                 b[j + i] -= ab[j * ldab + kd + i] * v
     for j in range(n - 1, -1, -1):            # U, bandwidth kl + ku (dtbsv)
         if b[j] != 0.0:
-            b[j] /= ab[j * ldab + kd]
+            b[j] *= ab[j * ldab + kd]
             v = b[j]
             lo = max(0, j - kd)
-            for i in range(j - 1, lo - 1, -1):
+            for i in range(lo, j):
                 b[i] -= ab[j * ldab + kd + i - j] * v
 
 
@@ -307,7 +339,12 @@ cdef class BlockTreeKernel:
                 y = &self.y[0] + o
                 for i in range(d):
                     y[i] = rhs[self.states[o + i]]
-                leaf_solve(&self.lu[0] + self.lu_off[e], <int>d, &self.piv[o], y, 1, <int>d)
+                if d == 13:                   # literal sizes: unrolled
+                    leaf_solve1(&self.lu[0] + self.lu_off[e], 13, &self.piv[o], y)
+                elif d == 6:
+                    leaf_solve1(&self.lu[0] + self.lu_off[e], 6, &self.piv[o], y)
+                else:
+                    leaf_solve1(&self.lu[0] + self.lu_off[e], <int>d, &self.piv[o], y)
                 MCL = &self.mcl[0] + self.w_off[e]
                 for r in range(dc):           # rC -= (-a CL) y
                     acc = 0.0
@@ -322,8 +359,10 @@ cdef class BlockTreeKernel:
                 p = self.parent[e]
                 o = self.st_off[e]
                 W = &self.w[0] + self.w_off[e]
-                for i in range(d):            # x_leaf = y - W x_parent
-                    acc = 0.0
-                    for c in range(dc):
-                        acc = acc + W[c * d + i] * rc[p * dc + c]
-                    out[self.states[o + i]] = self.y[o + i] - acc
+                y = &self.y[0] + o
+                for c in range(dc):           # x_leaf = y - W x_parent, down W's columns
+                    acc = rc[p * dc + c]
+                    for i in range(d):
+                        y[i] -= W[c * d + i] * acc
+                for i in range(d):
+                    out[self.states[o + i]] = y[i]
