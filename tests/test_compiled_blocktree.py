@@ -32,6 +32,14 @@ def _rel(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.abs(a - b).max() / np.abs(b).max())
 
 
+def _assert_solves(M: np.ndarray, x: np.ndarray, b: np.ndarray) -> None:
+    """x solves M x = b as a stable direct solver does: backward error at round-off, and the
+    forward error against dense LAPACK within the condition number times round-off."""
+    assert _backward_error(M, x, b) <= 1e-14
+    cond = np.linalg.cond(M, np.inf)
+    assert _rel(x, np.linalg.solve(M, b)) <= max(1e-12, 1e-15 * cond)
+
+
 def test_the_kernel_is_built():
     assert compiled.blocktree is not None, compiled.MISSING
     assert "blocktree" in compiled.KERNELS
@@ -101,15 +109,14 @@ def test_refactor_for_another_a_and_new_values_of_the_same_pattern():
     for JJ, a in ((J, 0.1), (J, 0.7), (J2, 0.7), (J2.tocsc(), 0.05), (J.toarray(), 0.1)):
         tree.set_jacobian(JJ)
         x = tree.factor(a).solve(b)
-        M = np.eye(n) - a * sps.csr_matrix(JJ).toarray()
-        assert _rel(x, np.linalg.solve(M, b)) <= 1e-12
+        _assert_solves(np.eye(n) - a * sps.csr_matrix(JJ).toarray(), x, b)
     # a factorization belongs to the matrix it was made from, not to the next set_jacobian
     for mode in MODES:
         tree = BlockTreeLU(lay, n, **mode)
         tree.set_jacobian(J)
         tree.factor(0.3)
         tree.set_jacobian(J2)
-        assert _rel(tree.solve(b), np.linalg.solve(np.eye(n) - 0.3 * J.toarray(), b)) <= 1e-12
+        _assert_solves(np.eye(n) - 0.3 * J.toarray(), tree.solve(b), b)
 
 
 def test_pivoting_inside_a_leaf():
@@ -124,12 +131,10 @@ def test_pivoting_inside_a_leaf():
     M = np.eye(n) - a * D
     assert np.all(np.diag(M)[first] == 0.0)
     b = rng.standard_normal(n)
-    for mode, name in zip(MODES, IDS):
+    for mode in MODES:
         tree = BlockTreeLU(lay, n, **mode)
         tree.set_jacobian(J)
-        x = tree.factor(a).solve(b)
-        assert _backward_error(M, x, b) <= 1e-14, name
-        assert _rel(x, np.linalg.solve(M, b)) <= 1e-11, name
+        _assert_solves(M, tree.factor(a).solve(b), b)
 
 
 @pytest.mark.parametrize("where", ["leaf", "band"])
@@ -147,14 +152,13 @@ def test_singular_leaf_or_band_raises_linalgerror_like_numpy(where):
         D[i, i] = 1.0 / a
     Js = sps.csr_matrix(D)
     b = rng.standard_normal(n)
-    for mode, name in zip(MODES, IDS):
+    for mode in MODES:
         tree = BlockTreeLU(lay, n, **mode)
         tree.set_jacobian(Js)
         with pytest.raises(np.linalg.LinAlgError):
             tree.factor(a)
         tree.set_jacobian(J)
-        x = tree.factor(a).solve(b)
-        assert _rel(x, np.linalg.solve(np.eye(n) - a * J.toarray(), b)) <= 1e-12, name
+        _assert_solves(np.eye(n) - a * J.toarray(), tree.factor(a).solve(b), b)
 
 
 def test_non_finite_jacobian_gives_a_non_finite_solution_in_every_path():
