@@ -272,3 +272,89 @@ def test_sdirk_compiled_and_numpy_trees_give_the_same_trajectory():
         sim.advance(0.0, 0.5)
     assert (a.solver.naccepted, a.solver.nrejected) == (b.solver.naccepted, b.solver.nrejected)
     assert _rel(a.x, b.x) <= 1e-8
+
+
+# ---------------------------------------------------------------- the net's second-order solver
+def _second_order_case(rng, m: int, density: float, interleave: bool):
+    """A second-order Jacobian [[0, I], [A_q, A_v]] (structurally symmetric A's, as a net's
+    knot pairs), states interleaved or not; (layout, J)."""
+    R = sps.random(m, m, density=density, random_state=rng)
+    pattern = ((R + R.T) != 0).astype(float)
+    Aq = pattern.multiply(rng.standard_normal((m, m))) * 1e4 - 3e4 * sps.identity(m)
+    Av = pattern.multiply(rng.standard_normal((m, m))) * 10.0 - 5.0 * sps.identity(m)
+    J = sps.bmat([[None, sps.identity(m)], [Aq, Av]]).tocsr()
+    if not interleave:
+        return {"q": np.arange(m), "v": np.arange(m, 2 * m)}, J
+    perm = np.r_[np.arange(0, 2 * m, 2), np.arange(1, 2 * m, 2)]
+    P = sps.csr_matrix((np.ones(2 * m), (perm, np.arange(2 * m))), shape=(2 * m, 2 * m))
+    return {"q": perm[:m], "v": perm[m:]}, (P @ J @ P.T).tocsr()
+
+
+@pytest.mark.parametrize("interleave", [False, True])
+@pytest.mark.parametrize("a", [1e-3, 0.02, 0.1])
+def test_second_order_compiled_lu_equals_superlu_and_dense(interleave, a):
+    from model.solvers.second_order import SecondOrderLU
+    rng = np.random.default_rng(21)
+    lay, J = _second_order_case(rng, 60, 0.08, interleave)
+    n = J.shape[0]
+    M = np.eye(n) - a * J.toarray()
+    b = rng.standard_normal(n)
+    sols = []
+    for comp in (False, True):
+        lu = SecondOrderLU(lay, n, compiled=comp)
+        lu.set_jacobian(J)
+        x = lu.factor(a).solve(b)
+        _assert_solves(M, x, b)
+        sols.append(x)
+    assert _rel(sols[1], sols[0]) <= max(1e-12, 1e-15 * np.linalg.cond(M, np.inf))
+    assert lu.pivot_fallbacks == 0
+
+
+def test_second_order_compiled_lu_hands_a_small_pivot_to_superlu():
+    """Without row interchanges a zero pivot of the reduced matrix S = I - a A_v - a^2 A_q is
+    fatal: that factorization goes to SuperLU (counted), the solution is still right, and the
+    next matrix is factored by the compiled LU again."""
+    from model.solvers.second_order import SecondOrderLU
+    m, a = 4, 0.5
+    S = np.array([[0.0, 1, 0, 0], [1, 0, 0, 0], [0, 0, 2, 1], [0, 0, 1, 2]])  # zero diagonal, nonsingular
+    Av = (np.eye(m) - S) / a                    # A_q = 0: S = I - a A_v exactly (a = 1/2)
+    J = sps.bmat([[None, sps.identity(m)], [sps.csr_matrix((m, m)), sps.csr_matrix(Av)]]).tocsr()
+    lay = {"q": np.arange(m), "v": np.arange(m, 2 * m)}
+    lu = SecondOrderLU(lay, 2 * m, compiled=True)
+    lu.set_jacobian(J)
+    b = np.arange(1.0, 2 * m + 1)
+    M = np.eye(2 * m) - a * J.toarray()
+    _assert_solves(M, lu.factor(a).solve(b), b)
+    assert lu.pivot_fallbacks == 1
+    _assert_solves(np.eye(2 * m) - 0.01 * J.toarray(), lu.factor(0.01).solve(b), b)
+    assert lu.pivot_fallbacks == 1
+
+
+@pytest.fixture(scope="module")
+def net():
+    sim = Simulator(load_scene("net_20x20"))
+    sim.initialize(0.0)
+    s = sim.system
+    x = sim.solver.x.copy()
+    v = slice(s.layout.s_vel.start, s.layout.s_vel.stop)
+    x[v] += 0.05 * np.random.default_rng(2).standard_normal(x[v].size)
+    return sim, sps.csr_matrix(s.jac(1.0, x))
+
+
+@pytest.mark.parametrize("a", [1e-3, 0.4359 * 0.01, 0.4359 * 0.1])
+def test_net_reduced_matrix_compiled_equals_superlu(net, a):
+    from model.solvers.second_order import SecondOrderLU
+    sim, J = net
+    s = sim.system
+    assert sim.solver.linear_solver == "second-order" and sim.solver._tree.compiled
+    b = np.random.default_rng(5).standard_normal(s.n)
+    M = sps.identity(s.n, format="csr") - a * J
+    sols = []
+    for comp in (False, True):
+        lu = SecondOrderLU(s.second_order_layout(), s.n, compiled=comp)
+        lu.set_jacobian(J)
+        x = lu.factor(a).solve(b)
+        assert np.abs(M @ x - b).max() / (abs(M).sum(1).max() * np.abs(x).max()) <= 1e-15
+        sols.append(x)
+    assert lu.pivot_fallbacks == 0
+    assert _rel(sols[1], sols[0]) <= 1e-11

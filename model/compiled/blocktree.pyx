@@ -366,3 +366,118 @@ cdef class BlockTreeKernel:
                         y[i] -= W[c * d + i] * acc
                 for i in range(d):
                     out[self.states[o + i]] = y[i]
+
+
+# ---- fixed-pattern sparse LU (``model.solvers.second_order``'s reduced matrix) -----------------
+def symbolic_fill(long m, const long[::1] indptr, const long[::1] indices):
+    """Pattern of L + U for the structurally symmetric (m, m) matrix given by its CSR pattern
+    (``indptr``, ``indices``; the pattern of A + A^T is used), eliminated in its given order
+    without pivoting: the elimination tree (Liu) and each row's reach in it (as CSparse's
+    ``cs_ereach``). Returns (Fp, Fi, dpos): CSR of the filled pattern, columns ascending in
+    each row, and the position of each diagonal entry."""
+    import numpy as np
+    cdef long i, k, t, s, nl = 0, top, j
+    parent_a = np.full(m, -1, np.int64)
+    ancestor_a = np.full(m, -1, np.int64)
+    mark_a = np.full(m, -1, np.int64)
+    stack_a = np.empty(m, np.int64)
+    cdef long[::1] parent = parent_a, ancestor = ancestor_a, mark = mark_a, stack = stack_a
+    # pattern of A + A^T (CSR, both triangles)
+    import scipy.sparse as sps
+    P = sps.csr_matrix((np.ones(indices.shape[0]), np.asarray(indices), np.asarray(indptr)), shape=(m, m))
+    P = (P + P.T).tocsr()
+    P.sort_indices()
+    cdef long[::1] Ap = P.indptr.astype(np.int64), Ai = P.indices.astype(np.int64)
+    with nogil:                               # elimination tree
+        for i in range(m):
+            for t in range(Ap[i], Ap[i + 1]):
+                k = Ai[t]
+                while k != -1 and k < i:
+                    j = ancestor[k]
+                    ancestor[k] = i
+                    if j == -1:
+                        parent[k] = i
+                    k = j
+    rows_L = []                               # per row, the columns k < i of L (ascending)
+    for i in range(m):
+        top = 0
+        mark[i] = i
+        for t in range(Ap[i], Ap[i + 1]):
+            k = Ai[t]
+            while k != -1 and k < i and mark[k] != i:
+                stack[top] = k
+                top += 1
+                mark[k] = i
+                k = parent[k]
+        rows_L.append(np.sort(stack_a[:top]))
+    cnt_L = np.array([r.size for r in rows_L], np.int64)
+    Li = np.concatenate(rows_L) if m else np.zeros(0, np.int64)
+    Lrow = np.repeat(np.arange(m, dtype=np.int64), cnt_L)
+    # U's row k = L's column k (symmetric structure): the rows i > k that reach k
+    order = np.lexsort((Lrow, Li))
+    Ui, Urow = Lrow[order], Li[order]
+    cnt_U = np.bincount(Urow, minlength=m).astype(np.int64)
+    size = cnt_L + 1 + cnt_U
+    Fp = np.concatenate([[0], np.cumsum(size)]).astype(np.int64)
+    Fi = np.empty(Fp[m], np.int64)
+    dpos = Fp[:m] + cnt_L
+    Lstart = np.concatenate([[0], np.cumsum(cnt_L)])
+    Ustart = np.concatenate([[0], np.cumsum(cnt_U)])
+    for i in range(m):
+        Fi[Fp[i]:dpos[i]] = Li[Lstart[i]:Lstart[i + 1]]
+        Fi[dpos[i]] = i
+        Fi[dpos[i] + 1:Fp[i + 1]] = Ui[Ustart[i]:Ustart[i + 1]]
+    return Fp, Fi, dpos
+
+
+def sparse_lu(const long[::1] Fp, const long[::1] Fi, const long[::1] dpos, double[::1] Fv,
+              double[::1] dinv, double[::1] w, double pivot_tol):
+    """Numeric LU without pivoting, in place, of the matrix whose values sit in ``Fv`` on the
+    filled pattern of ``symbolic_fill`` (zeros at the fill): row by row (IKJ), L unit lower in
+    the columns left of the diagonal, U from the diagonal right; ``dinv`` receives U's inverse
+    diagonal, ``w`` (m,) is work. Returns -1, or the row whose pivot is below ``pivot_tol``
+    times the largest |entry| of its row of the matrix (LU without row interchanges would
+    not be trustworthy: the caller refactors with pivoting)."""
+    cdef long m = dpos.shape[0], i, t, s, k, bad = -1
+    cdef double l, big, v
+    with nogil:
+        for i in range(m):
+            big = 0.0
+            for t in range(Fp[i], Fp[i + 1]):
+                v = Fv[t]
+                w[Fi[t]] = v
+                if fabs(v) > big:
+                    big = fabs(v)
+            for t in range(Fp[i], dpos[i]):
+                k = Fi[t]
+                l = w[k] * dinv[k]
+                w[k] = l
+                if l != 0.0:
+                    for s in range(dpos[k] + 1, Fp[k + 1]):
+                        w[Fi[s]] -= l * Fv[s]
+            for t in range(Fp[i], Fp[i + 1]):
+                Fv[t] = w[Fi[t]]
+            v = Fv[dpos[i]]
+            if not fabs(v) > pivot_tol * big:     # also catches NaN
+                bad = i
+                break
+            dinv[i] = 1.0 / v
+    return bad
+
+
+def sparse_solve(const long[::1] Fp, const long[::1] Fi, const long[::1] dpos,
+                 const double[::1] Fv, const double[::1] dinv, double[::1] x) -> None:
+    """Solve L U x = b in place (x holds b) with ``sparse_lu``'s factors."""
+    cdef long m = dpos.shape[0], i, t
+    cdef double acc
+    with nogil:
+        for i in range(m):                    # unit lower triangle, by rows
+            acc = x[i]
+            for t in range(Fp[i], dpos[i]):
+                acc = acc - Fv[t] * x[Fi[t]]
+            x[i] = acc
+        for i in range(m - 1, -1, -1):        # upper triangle, by rows
+            acc = x[i]
+            for t in range(dpos[i] + 1, Fp[i + 1]):
+                acc = acc - Fv[t] * x[Fi[t]]
+            x[i] = acc * dinv[i]

@@ -13,6 +13,13 @@ The Jacobian's sparsity pattern rarely changes (a net's never does): where each 
 A_v, of the kinematic rows and of the reduced matrix sits in ``J.data`` is worked out once per
 pattern, so ``set_jacobian`` and ``factor`` are gathers into fixed arrays, not sparse slicing
 and sparse sums.
+
+``compiled=True`` goes one step further: the reduced matrix is factored by the fixed-pattern
+sparse LU of ``model.compiled.blocktree`` (the fill-reducing order SuperLU picks, its fill
+pattern worked out once, numeric LU without row interchanges), instead of SuperLU's ordering,
+symbolic analysis and pivoting at every factorization. The reduced matrix of a net is close to
+``I + a^2 K/m`` (tension stiffness: positive definite); a pivot below ``PIVOT_TOL`` of its row
+falls back to SuperLU for that matrix.
 """
 from __future__ import annotations
 
@@ -20,6 +27,7 @@ import numpy as np
 import scipy.sparse as sps
 from scipy.sparse.linalg import splu
 
+from model import compiled as kernels
 from model.solvers.blocktree import NotStructured
 
 
@@ -36,8 +44,13 @@ class SecondOrderLU:
     rows (raises :class:`NotStructured` otherwise), ``factor(a)`` [s], ``solve(rhs)``."""
 
     KIN_TOL = 1e-6      # finite-difference round-off allowed on the kinematic rows
+    PIVOT_TOL = 1e-6    # compiled LU: smallest pivot relative to its row without row interchanges
 
     def __init__(self, layout: dict, n: int, *, compiled: bool = False) -> None:
+        if compiled:
+            kernels.require()
+        self.compiled = bool(compiled)
+        self.pivot_fallbacks = 0     # compiled LU: factorizations handed to SuperLU (diagnostic)
         q = np.asarray(layout["q"], dtype=np.int64)
         v = np.asarray(layout["v"], dtype=np.int64)
         if q.shape != v.shape or q.size * 2 != n or \
@@ -76,6 +89,30 @@ class SecondOrderLU:
         self._s_diag, self._s_aq, self._s_av = where(diag, diag), where(aq.row, aq.col), where(av.row, av.col)
         self._S = S
         self._pattern = (J.indptr.copy(), J.indices.copy())
+        if self.compiled:
+            self._build_fill(S)
+
+    def _build_fill(self, S: sps.csc_matrix) -> None:
+        """Order (SuperLU's minimum degree on A^T + A, asked once on a diagonally dominant
+        matrix of S's pattern) and filled pattern of the compiled LU, and the slot of each of
+        S's stored entries in it."""
+        m = S.shape[0]
+        D = S.copy()
+        D.data[:] = 1.0
+        D = D + sps.diags(np.asarray(abs(D).sum(axis=1)).ravel() + 1.0, format="csc")
+        perm = np.argsort(splu(D.tocsc(), permc_spec="MMD_AT_PLUS_A").perm_c).astype(np.int64)
+        inv = np.empty(m, np.int64)
+        inv[perm] = np.arange(m)
+        Sp = sps.csr_matrix(S)[perm][:, perm]
+        Sp.sort_indices()
+        Fp, Fi, dpos = kernels.blocktree.symbolic_fill(m, Sp.indptr.astype(np.int64),
+                                                       Sp.indices.astype(np.int64))
+        keys = np.repeat(np.arange(m, dtype=np.int64), np.diff(Fp)) * m + Fi
+        col = np.repeat(np.arange(m, dtype=np.int64), np.diff(S.indptr))      # S is CSC
+        self._slot = np.searchsorted(keys, inv[S.indices.astype(np.int64)] * m + inv[col])
+        self._fill = (Fp, Fi, dpos)
+        self._perm = perm
+        self._Fv, self._dinv, self._w = np.zeros(Fi.size), np.zeros(m), np.zeros(m)
 
     def set_jacobian(self, J) -> None:
         J = sps.csr_matrix(J)
@@ -99,6 +136,15 @@ class SecondOrderLU:
         S.data[self._s_diag] = 1.0
         S.data[self._s_av] -= a * self._av_vals        # each index once per array: no np.add.at
         S.data[self._s_aq] -= (a * a) * self._aq_vals
+        self._a = a
+        if self.compiled:
+            Fv = self._Fv
+            Fv[:] = 0.0
+            Fv[self._slot] = S.data
+            if kernels.blocktree.sparse_lu(*self._fill, Fv, self._dinv, self._w, self.PIVOT_TOL) < 0:
+                self._lu = None
+                return self
+            self.pivot_fallbacks += 1       # small pivot without row interchanges: SuperLU
         # minimum degree on A^T + A: the reduced matrix is structurally symmetric (knot pairs),
         # and it fills less than COLAMD on the net (benchmarks/README.md)
         self._lu, self._a = splu(S, permc_spec="MMD_AT_PLUS_A"), a
@@ -106,7 +152,14 @@ class SecondOrderLU:
 
     def solve(self, rhs: np.ndarray) -> np.ndarray:
         rq, rv = rhs[self._qs], rhs[self._vs]
-        dv = self._lu.solve(rv + self._a * (self._Aq @ rq))
+        r = rv + self._a * (self._Aq @ rq)
+        if self._lu is None:            # compiled LU of the permuted reduced matrix
+            x = np.ascontiguousarray(r[self._perm])
+            kernels.blocktree.sparse_solve(*self._fill, self._Fv, self._dinv, x)
+            dv = np.empty_like(x)
+            dv[self._perm] = x
+        else:
+            dv = self._lu.solve(r)
         out = np.empty(self.n)
         out[self._qs] = rq + self._a * dv
         out[self._vs] = dv
