@@ -1,4 +1,6 @@
-"""Compiled kernels of ``model.solvers.blocktree`` (the numpy path of ``BlockTreeLU`` is the reference).
+"""Compiled kernels of the implicit solver's linear algebra: ``model.solvers.blocktree`` (the numpy
+path of ``BlockTreeLU`` is the reference) and the fixed-pattern sparse LU of
+``model.solvers.second_order`` (SuperLU is the reference), at the end of this module.
 
 Same elimination, loops instead of batched arrays: the scatter of J's stored values into the
 band / leaf buffer, the factorization of ``M = I - a J`` (each leaf block by its own LU with
