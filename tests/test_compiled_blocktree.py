@@ -76,6 +76,7 @@ def _random_case(rng, Nc: int, dc: int, bw: int, leaf_dims: list[int], per_group
     dict(Nc=1, dc=6, bw=1, leaf_dims=[13], per_group=3),            # one node, leaves on it
     dict(Nc=12, dc=6, bw=1, leaf_dims=[], per_group=0),             # no leaves at all
     dict(Nc=5, dc=6, bw=1, leaf_dims=[6, 13], per_group=0),         # empty leaf groups
+    dict(Nc=10, dc=12, bw=5, leaf_dims=[3], per_group=3),           # band wider than the stack copy
 ])
 @pytest.mark.parametrize("a", [1e-3, 0.3, 2.0])
 def test_random_layouts_equal_the_numpy_reference_and_dense_lapack(case, a):

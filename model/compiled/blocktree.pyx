@@ -19,6 +19,9 @@ for the fill).
 """
 from libc.math cimport fabs
 
+cdef enum:
+    LOCAL = 64          # band_lu: lower bandwidths up to this use a stack copy of the multipliers
+
 
 cdef inline int leaf_lu(double* A, int d, int* piv) noexcept nogil:
     """LU with partial pivoting of the column-major (d, d) A in place (LAPACK ``dgetf2``'s
@@ -149,6 +152,8 @@ cdef int band_lu(int n, int kl, int ku, double* ab, int ldab, int* ipiv) noexcep
     cdef int kv = ku + kl, i, j, jp, ju = 0, km, k, info = 0, jj
     cdef double best, v, r
     cdef double* col
+    cdef double* dst
+    cdef double lcol[LOCAL]
     for j in range(ku + 1, min(kv, n)):       # fill-in rows of the first columns
         for i in range(kv - j, kl):
             ab[j * ldab + i] = 0.0
@@ -176,11 +181,21 @@ cdef int band_lu(int n, int kl, int ku, double* ab, int ldab, int* ipiv) noexcep
                 r = 1.0 / col[0]
                 for i in range(1, km + 1):
                     col[i] *= r
-                for jj in range(1, ju - j + 1):   # rank-1 update of the trailing band
-                    v = ab[(j + jj) * ldab + kv - jj]
-                    if v != 0.0:
-                        for i in range(1, km + 1):
-                            ab[(j + jj) * ldab + kv - jj + i] -= col[i] * v
+                if km <= LOCAL:               # the multipliers in a local copy: the update
+                    for i in range(km):       # loop then provably does not alias them
+                        lcol[i] = col[i + 1]
+                    for jj in range(1, ju - j + 1):   # rank-1 update of the trailing band
+                        v = ab[(j + jj) * ldab + kv - jj]
+                        if v != 0.0:
+                            dst = ab + (j + jj) * ldab + kv - jj + 1
+                            for i in range(km):
+                                dst[i] -= lcol[i] * v
+                else:
+                    for jj in range(1, ju - j + 1):
+                        v = ab[(j + jj) * ldab + kv - jj]
+                        if v != 0.0:
+                            for i in range(1, km + 1):
+                                ab[(j + jj) * ldab + kv - jj + i] -= col[i] * v
         elif info == 0:
             info = j + 1
     if info == 0:
