@@ -100,7 +100,7 @@ class SecondOrderLU:
         D = S.copy()
         D.data[:] = 1.0
         D = D + sps.diags(np.asarray(abs(D).sum(axis=1)).ravel() + 1.0, format="csc")
-        # perm_c[j] is where SuperLU puts column j (the other reading fills 4x more on the net)
+        # perm_c[j] is the position SuperLU gives column j: the elimination order is its inverse
         perm = np.argsort(splu(D.tocsc(), permc_spec="MMD_AT_PLUS_A").perm_c).astype(np.int64)
         inv = np.empty(m, np.int64)
         inv[perm] = np.arange(m)
