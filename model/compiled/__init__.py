@@ -13,7 +13,7 @@ from types import ModuleType
 
 from model.errors import SceneError
 
-KERNELS = ("springs", "drag", "bodies")
+KERNELS = ("springs", "drag", "bodies", "blocktree")
 MISSING: dict[str, str] = {}
 
 
@@ -28,6 +28,7 @@ def _load(name: str) -> ModuleType | None:
 springs = _load("springs")
 drag = _load("drag")
 bodies = _load("bodies")
+blocktree = _load("blocktree")
 AVAILABLE = not MISSING
 
 
