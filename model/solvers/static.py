@@ -102,7 +102,8 @@ class StaticSolver:
             if keep.any():                          # (a Coulomb slider has none: not unknown)
                 leaves.append((r[:, keep], parent))
         try:
-            return BlockTreeLU({"core": dof[:nm, :3], "core_bandwidth": 1, "leaves": leaves}, self.nr)
+            return BlockTreeLU({"core": dof[:nm, :3], "core_bandwidth": 1, "leaves": leaves}, self.nr,
+                               compiled=self.sys.backend == "compiled")
         except NotStructured:
             return None
 
