@@ -21,7 +21,9 @@ batches of small dense blocks between components (node: 3 reduced DOFs, body: 6)
 :class:`Blocks`. The index arrays that sum them into one w x w block per coupled component pair
 (w = 6 with rigid bodies, 3 without) and scatter those into the result (:class:`Pattern`) are
 built once per pattern and reused while it holds: contacts only change values, the pattern
-changes when blocks slip.
+changes when blocks slip. With ``solver.backend = "compiled"`` the two passes over those index
+arrays (the block sums and the CSR data of df/dx) run in :mod:`model.compiled.assembly`; the
+numpy code here is their reference.
 """
 from __future__ import annotations
 
@@ -30,9 +32,14 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sps
 
+from model import compiled
 from model.components.base import Evaluation
 from model.jacobian_blocks import MAX_PATTERNS, Blocks, JacobianContext, Pattern, csr_from_structure
 from model.rigid import qrate_jacobian, xi_matrix
+
+# empty inputs of the compiled kernels (no signs, no rigid bodies)
+_NO_SIGN = np.zeros(0)
+_NO_XI, _NO_OM, _NO_QM = np.zeros((0, 3, 4)), np.zeros((0, 4, 4)), np.zeros((0, 4, 3))
 
 
 class Jacobian:
@@ -51,6 +58,8 @@ class Jacobian:
         self._maps_key: bytes | None = None
         self._dof = self._dof_table()
         self._state_maps = self._maps_of_state()
+        #: the compiled block sums and CSR gather (``model.compiled.assembly``), else numpy
+        self.compiled = system.backend == "compiled" and compiled.assembly is not None
 
     # ---------------------------------------------------------------- layout tables
     def _dof_table(self) -> np.ndarray:
@@ -136,11 +145,17 @@ class Jacobian:
         """(pattern, dQ/dq and dQ/du summed per component pair (U,w,w) each, evaluation)."""
         blk, ev = self.collect(t, x, ev)
         pat = self._pattern(blk)
-        v = blk.vector()[pat.vsrc]
-        if pat.sign is not None:
-            v *= pat.sign
         w = self.w
-        KC = np.bincount(pat.tgt, v, pat.nsum).reshape(2, pat.U, w, w)
+        if self.compiled:
+            KC = np.empty(pat.nsum)
+            compiled.assembly.pair_sums(np.ascontiguousarray(blk.vector(), float), pat.vsrc,
+                                        _NO_SIGN if pat.sign is None else pat.sign, pat.tgt, KC)
+        else:
+            v = blk.vector()[pat.vsrc]
+            if pat.sign is not None:
+                v *= pat.sign
+            KC = np.bincount(pat.tgt, v, pat.nsum)
+        KC = KC.reshape(2, pat.U, w, w)
         return pat, KC[0], KC[1], ev
 
     def reduced(self, t: float, x: np.ndarray, ev: Evaluation | None = None):
@@ -187,6 +202,17 @@ class Jacobian:
         """Jacobian of f in the solver's state (quaternions), CSR (n x n)."""
         lay, B = self.sys.layout, self.B
         pat, Aq, Au, ev = self._accelerations(t, x)
+        if self.compiled:
+            if B:
+                quat = x[lay.s_quat].reshape(B, 4)
+                Xi = xi_matrix(quat)
+                Om, Qm = qrate_jacobian(quat, x[lay.s_omega].reshape(B, 3))
+            else:
+                Xi, Om, Qm = _NO_XI, _NO_OM, _NO_QM
+            data = np.empty(len(pat.csr[2]))
+            compiled.assembly.state_data(np.ascontiguousarray(Aq), np.ascontiguousarray(Au), Xi,
+                                         pat.bcol, pat.bj, Om, Qm, pat.csr[2], data)
+            return csr_from_structure(pat.csr, data)
         parts = [Aq.ravel()]
         if B:
             quat = x[lay.s_quat].reshape(B, 4)
