@@ -1,0 +1,134 @@
+"""The compiled Jacobian assembly (``model.compiled.assembly``) against its numpy reference.
+
+The reference values are the numpy expressions ``model.jacobian`` uses on the numpy backend
+(a gather, a sign and ``np.bincount`` for the block sums; a concatenation and a gather for the
+CSR data), computed here on random inputs, empty inputs included.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from model import compiled
+from model.scene import load_scene, scene_from_dict
+from model.simulator import Simulator
+
+asm = compiled.assembly
+
+
+def _sums_reference(values, vsrc, sign, tgt, n):
+    v = values[vsrc]
+    if sign is not None:
+        v = v * sign
+    return np.bincount(tgt, v, n)
+
+
+@pytest.mark.parametrize("signed", [True, False])
+def test_pair_sums_equal_bincount_bit_for_bit(signed):
+    rng = np.random.default_rng(3)
+    values = rng.normal(size=500) * 10.0 ** rng.integers(-6, 7, 500)
+    E, n = 4000, 300
+    vsrc = rng.integers(0, len(values), E)
+    tgt = np.sort(rng.integers(0, n, E))
+    sign = rng.choice([-1.0, 1.0, 0.5], E) if signed else None
+    out = np.full(n, np.nan)          # stale content must be overwritten
+    asm.pair_sums(values, vsrc, np.zeros(0) if sign is None else sign, tgt, out)
+    ref = _sums_reference(values, vsrc, sign, tgt, n)
+    # same entry order, same products: the same floating-point sums
+    assert np.array_equal(out, ref)
+    # unsorted targets too (the kernel does not rely on the order)
+    perm = rng.permutation(E)
+    asm.pair_sums(values, vsrc[perm], np.zeros(0) if sign is None else sign[perm], tgt[perm], out)
+    assert np.array_equal(out, _sums_reference(values, vsrc[perm], None if sign is None else sign[perm],
+                                               tgt[perm], n))
+
+
+def test_pair_sums_empty_and_untouched_slots():
+    out = np.full(5, 7.0)
+    asm.pair_sums(np.zeros(0), np.zeros(0, np.int64), np.zeros(0), np.zeros(0, np.int64), out)
+    assert np.array_equal(out, np.zeros(5))
+    asm.pair_sums(np.zeros(0), np.zeros(0, np.int64), np.zeros(0), np.zeros(0, np.int64), np.zeros(0))
+    # slots no entry targets are zero, a slot hit by +v and -v is exactly zero
+    out = np.full(4, 7.0)
+    asm.pair_sums(np.array([2.5]), np.array([0, 0]), np.array([1.0, -1.0]), np.array([2, 2]), out)
+    assert np.array_equal(out, np.zeros(4))
+
+
+def test_pair_sums_refuse_mismatched_lengths():
+    with pytest.raises(ValueError, match="one entry per target"):
+        asm.pair_sums(np.ones(3), np.array([0, 1]), np.zeros(0), np.array([0, 1, 2]), np.zeros(3))
+    with pytest.raises(ValueError, match="one entry per target"):
+        asm.pair_sums(np.ones(3), np.array([0, 1, 2]), np.ones(2), np.array([0, 1, 2]), np.zeros(3))
+
+
+def _state_reference(Aq, Au, Xi, bcol, bj, Om, Qm, src):
+    Xq = Aq[bcol, :, 3:] @ Xi[bj] if len(bcol) else np.zeros(0)   # (w = 3: no rotation columns)
+    S = np.concatenate([Aq.ravel(), Xq.ravel(), Au.ravel(), Om.ravel(), Qm.ravel(), np.ones(1)])
+    return S[src]
+
+
+def _state_inputs(rng, U, w, K, B):
+    Aq, Au = rng.normal(size=(U, w, w)) * 1e4, rng.normal(size=(U, w, w))
+    Xi, Om, Qm = rng.normal(size=(B, 3, 4)), rng.normal(size=(B, 4, 4)), rng.normal(size=(B, 4, 3))
+    bcol = rng.integers(0, U, K) if U else np.zeros(0, np.int64)
+    bj = rng.integers(0, B, K) if B else np.zeros(0, np.int64)
+    return Aq, Au, Xi, bcol, bj, Om, Qm
+
+
+@pytest.mark.parametrize("U,w,K,B", [(40, 6, 12, 5), (30, 3, 0, 0), (0, 3, 0, 0), (1, 6, 1, 1)])
+def test_state_data_equals_the_concatenated_gather(U, w, K, B):
+    rng = np.random.default_rng(11)
+    args = _state_inputs(rng, U, w, K, B)
+    n_src = 2 * U * w * w + K * w * 4 + B * 28 + 1
+    src = np.r_[rng.permutation(n_src), rng.integers(0, n_src, 50)]   # every source, some twice
+    out = np.full(len(src), np.nan)
+    asm.state_data(*args, src, out)
+    ref = _state_reference(*args, src)
+    assert np.all(np.isfinite(out))
+    assert np.abs(out - ref).max() <= 1e-12 * np.abs(ref).max()
+    # the plain copies (everything but the quaternion columns) are exact
+    o1, o2 = U * w * w, U * w * w + K * w * 4
+    copy = (src < o1) | (src >= o2)
+    assert np.array_equal(out[copy], ref[copy])
+
+
+def test_state_data_refuses_bad_shapes():
+    rng = np.random.default_rng(1)
+    Aq, Au, Xi, bcol, bj, Om, Qm = _state_inputs(rng, 4, 6, 2, 1)
+    with pytest.raises(ValueError, match=r"\(U, w, w\)"):
+        asm.state_data(Aq, Au[:3], Xi, bcol, bj, Om, Qm, np.zeros(2, np.int64), np.zeros(2))
+    with pytest.raises(ValueError, match="out has 1 entries for 2 sources"):
+        asm.state_data(Aq, Au, Xi, bcol, bj, Om, Qm, np.zeros(2, np.int64), np.zeros(1))
+    A3 = rng.normal(size=(4, 3, 3))
+    with pytest.raises(ValueError, match="w = 6"):
+        asm.state_data(A3, A3, Xi, bcol, bj, Om, Qm, np.zeros(2, np.int64), np.zeros(2))
+
+
+def _jacobian(backend: str):
+    import tomllib
+    raw = tomllib.loads(load_scene("test_problem").source)
+    raw.setdefault("solver", {})["backend"] = backend
+    sim = Simulator(scene_from_dict(raw))
+    sim.initialize(0.0)
+    return sim.system
+
+
+def test_jacobian_uses_the_compiled_assembly_by_backend():
+    fast, ref = _jacobian("compiled"), _jacobian("numpy")
+    assert fast.jacobian.compiled and not ref.jacobian.compiled
+    x = ref.initial_state()
+    rng = np.random.default_rng(5)
+    lay = ref.layout
+    x[lay.s_vel] += rng.normal(scale=0.3, size=lay.s_vel.stop - lay.s_vel.start)
+    x[lay.s_omega] += rng.normal(scale=0.2, size=lay.s_omega.stop - lay.s_omega.start)
+    Jf, Jr = fast.jac(0.5, x), ref.jac(0.5, x)
+    assert (Jf.indptr == Jr.indptr).all() and (Jf.indices == Jr.indices).all()
+    assert np.abs(Jf.data - Jr.data).max() <= 1e-12 * np.abs(Jr.data).max()
+    # each call returns its own matrix: an earlier one is not overwritten by a later call
+    J1 = fast.jac(0.5, x)
+    d1 = J1.data.copy()
+    x2 = x.copy()
+    x2[lay.s_vel] *= 2.0
+    J2 = fast.jac(0.5, x2)
+    assert np.array_equal(J1.data, d1) and not np.shares_memory(J1.data, J2.data)
+    assert not np.shares_memory(J1.indices, J2.indices)
