@@ -41,6 +41,11 @@ def test_pair_sums_equal_bincount_bit_for_bit(signed):
     asm.pair_sums(values, vsrc[perm], np.zeros(0) if sign is None else sign[perm], tgt[perm], out)
     assert np.array_equal(out, _sums_reference(values, vsrc[perm], None if sign is None else sign[perm],
                                                tgt[perm], n))
+    # a target out of range is refused, never written past the end
+    with pytest.raises(ValueError, match=r"\[0, 300\), got 300"):
+        asm.pair_sums(values, vsrc, np.zeros(0), tgt + 1, out)
+    with pytest.raises(ValueError, match=r"\[0, 300\)"):
+        asm.pair_sums(values, vsrc, np.zeros(0), tgt - 1, out)
 
 
 def test_pair_sums_empty_and_untouched_slots():
@@ -99,6 +104,13 @@ def test_state_data_refuses_bad_shapes():
         asm.state_data(Aq, Au[:3], Xi, bcol, bj, Om, Qm, np.zeros(2, np.int64), np.zeros(2))
     with pytest.raises(ValueError, match="out has 1 entries for 2 sources"):
         asm.state_data(Aq, Au, Xi, bcol, bj, Om, Qm, np.zeros(2, np.int64), np.zeros(1))
+    n_src = 2 * 4 * 36 + 2 * 24 + 28     # the last source is the 1 of the kinematic rows
+    with pytest.raises(ValueError, match=f"sources must lie in \\[0, {n_src}\\], got {n_src + 1}"):
+        asm.state_data(Aq, Au, Xi, bcol, bj, Om, Qm, np.array([0, n_src + 1]), np.zeros(2))
+    with pytest.raises(ValueError, match="got -1"):
+        asm.state_data(Aq, Au, Xi, bcol, bj, Om, Qm, np.array([-1, 0]), np.zeros(2))
+    with pytest.raises(ValueError, match="body 3 of 1"):
+        asm.state_data(Aq, Au, Xi, bcol, np.array([0, 3]), Om, Qm, np.zeros(2, np.int64), np.zeros(2))
     A3 = rng.normal(size=(4, 3, 3))
     with pytest.raises(ValueError, match="w = 6"):
         asm.state_data(A3, A3, Xi, bcol, bj, Om, Qm, np.zeros(2, np.int64), np.zeros(2))
