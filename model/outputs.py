@@ -76,7 +76,7 @@ def support_half_weights(system: System, x: np.ndarray) -> np.ndarray:
 def compute_outputs(system: System, x: np.ndarray, t: float) -> dict[str, float | bool]:
     """All output variables (names as in ``model.variables.output_specs``)."""
     line = system.structure.builder
-    ev = system.evaluate(t, x)
+    ev = system.evaluation_at(t, x)       # the same values as a fresh evaluate(t, x)
     out: dict[str, float | bool] = {}
     i_anchor = 0
     half_w = support_half_weights(system, x)

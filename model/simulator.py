@@ -260,6 +260,10 @@ class Simulator:
         if dt <= 0:
             return
         self._check_support_jumps(t, dt)
+        # the outputs reuse an evaluation made during this advance at its final state (a
+        # solver that projects the state, e.g. renormalised quaternions, evaluates f there),
+        # never one from before it (the inputs were set since)
+        self.system.forget_evaluation()
         self._advance_with_retry(t + dt)
         self.t = t + dt
         self._outputs = self.kind.compute_outputs(self.system, self.solver.x, self.t)

@@ -107,6 +107,8 @@ class System(FluidEnvironment, OdeProblem):
         self.jacobian = Jacobian(self)
         self._colored: ColoredJacobian | None = None
         self._analytic = all(g.analytic_jacobian for g in self.groups)
+        # the latest evaluation and what it was made of (``evaluation_at``)
+        self._last: tuple | None = None
 
     # ------------------------------------------------------------------ state
     def initial_state(self) -> np.ndarray:
@@ -114,10 +116,12 @@ class System(FluidEnvironment, OdeProblem):
 
     def set_driven(self, i: int, position, velocity, t_ref: float) -> None:
         """Input position [m] and velocity [m/s] of driven support set i at t_ref [s]."""
+        self.forget_evaluation()
         self.supports.set_driven(i, position, velocity, t_ref)
 
     def set_lift_off(self, enabled: bool) -> None:
         """Switch the lift-off cap of "lift" blocks on or off (``model.equilibrium``)."""
+        self.forget_evaluation()
         for g in self._lift:
             g.enabled = enabled
 
@@ -182,7 +186,25 @@ class System(FluidEnvironment, OdeProblem):
             dx[lay.s_vel] = (ev.node_mass_inv @ Fn[:, :, None]).ravel()
         for g in self._others:
             g.add_rates(ev)
+        self._last = (ev, x.copy(), self.current, self._has_waves)
         return ev
+
+    def evaluation_at(self, t: float, x: np.ndarray) -> Evaluation:
+        """``evaluate(t, x)``, reusing the latest evaluation when it was made at this t [s] and
+        state (same values), in the same current, waves and discrete state (a solver that
+        projects the state evaluates f at its accepted state: the outputs need no new f)."""
+        last = self._last
+        if last is not None:
+            ev, x_then, current, waves = last
+            if ev.t == t and current is self.current and waves == self._has_waves \
+                    and np.array_equal(x_then, x):
+                return ev
+        return self.evaluate(t, x)
+
+    def forget_evaluation(self) -> None:
+        """Drop the latest evaluation (an input or the discrete state changed, or a caller
+        wants a fresh one)."""
+        self._last = None
 
     def surface_elevation(self, points: np.ndarray, t: float) -> np.ndarray:
         """Free-surface elevation eta [m] above the still-water level over points (M,3) at t [s]
@@ -294,6 +316,8 @@ class System(FluidEnvironment, OdeProblem):
         changed = False
         for g in movers:
             changed |= g.after_step(ev)
+        if changed:
+            self.forget_evaluation()
         return changed
 
     def discrete_state(self) -> dict[str, np.ndarray]:
@@ -303,6 +327,7 @@ class System(FluidEnvironment, OdeProblem):
         return out
 
     def set_discrete_state(self, state: dict[str, np.ndarray]) -> None:
+        self.forget_evaluation()
         for g in self.groups:
             g.set_discrete_state(state)
 
