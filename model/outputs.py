@@ -15,36 +15,57 @@ from model.system import System
 _LAYOUTS: "weakref.WeakKeyDictionary[System, tuple]" = weakref.WeakKeyDictionary()
 
 
+class _BodyTables:
+    """The per-system constants of :func:`body_arrays` (its bodies do not change): kinds and
+    node numbers in output order, and the point-mass / lumped bodies' index arrays."""
+
+    def __init__(self, system: System) -> None:
+        st = system.structure
+        b, nb = st.builder.bodies, st.nodal
+        kinds, ks = [], []
+        if b.n:
+            kinds.append(np.asarray(b.kind)); ks.append(np.asarray(b.node) + 1)
+        self.nodal = len(nb.node) > 0
+        if self.nodal:
+            self.node = np.asarray(nb.node)
+            self.parent = np.asarray(nb.parent)
+            self.half = 0.5 * np.asarray(nb.length)
+            self.point = np.asarray(nb.point)[:, None]
+            down = np.where(np.asarray(nb.kind) == "sock", -1.0, 1.0)
+            self.hanging = np.column_stack([np.zeros_like(down), np.zeros_like(down), down])
+            self.reach = (np.asarray(nb.line_length) + self.half)[:, None]
+            kinds.append(np.asarray(nb.kind)); ks.append(self.parent + 1)
+        self.any = bool(kinds)
+        if self.any:
+            self.kinds, self.ks = np.concatenate(kinds), np.concatenate(ks).astype(int)
+
+
+_TABLES: "weakref.WeakKeyDictionary[System, _BodyTables]" = weakref.WeakKeyDictionary()
+
+
 def body_arrays(system: System, x: np.ndarray, ev: Evaluation):
     """Every body (rigid first, then point-mass / lumped) as arrays: kinds (B,), node numbers
     k (B,), centres (B, 3) [m], unit axes (B, 3) from the attachment end toward the free end
     (down for a hanging sock) and bottom heights above the seabed (B,) [m]."""
-    st = system.structure
-    b, nb = st.builder.bodies, st.nodal
-    kinds, ks, cs, axs, cl = [], [], [], [], []
+    tab = _TABLES.get(system)
+    if tab is None:
+        tab = _TABLES[system] = _BodyTables(system)
+    if not tab.any:
+        return np.zeros(0, str), np.zeros(0, int), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0)
+    b = system.structure.builder.bodies
+    cs, axs, cl = [], [], []
     if b.n:
         rb = x[system.layout.s_rb].reshape(-1, 3)
         bottom = rb + np.einsum("bij,bj->bi", ev.R, b.bottom)
-        kinds.append(np.asarray(b.kind)); ks.append(np.asarray(b.node) + 1)
         cs.append(rb); axs.append(ev.R[:, :, 2]); cl.append(bottom[:, 2] + system.depth)
-    if len(nb.node):
+    if tab.nodal:
         pos = x[system.layout.s_pos].reshape(-1, 3)
-        parent = np.asarray(nb.parent)
-        half = 0.5 * np.asarray(nb.length)
-        point = np.asarray(nb.point)
-        down = np.where(np.asarray(nb.kind) == "sock", -1.0, 1.0)
-        d = pos[nb.node] - pos[parent]
-        ax = np.where(point[:, None], d / np.maximum(np.linalg.norm(d, axis=1), 1e-12)[:, None],
-                      np.column_stack([np.zeros_like(down), np.zeros_like(down), down]))
+        d = pos[tab.node] - pos[tab.parent]
+        ax = np.where(tab.point, d / np.maximum(np.linalg.norm(d, axis=1), 1e-12)[:, None], tab.hanging)
         # point mass: at its own node; lumped: hangs straight from its node
-        c = np.where(point[:, None], pos[nb.node],
-                     pos[parent] + ax * (np.asarray(nb.line_length) + half)[:, None])
-        kinds.append(np.asarray(nb.kind)); ks.append(parent + 1)
-        cs.append(c); axs.append(ax); cl.append(c[:, 2] + half * ax[:, 2] + system.depth)
-    if not kinds:
-        return np.zeros(0, str), np.zeros(0, int), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0)
-    return (np.concatenate(kinds), np.concatenate(ks).astype(int), np.vstack(cs), np.vstack(axs),
-            np.concatenate(cl))
+        c = np.where(tab.point, pos[tab.node], pos[tab.parent] + ax * tab.reach)
+        cs.append(c); axs.append(ax); cl.append(c[:, 2] + tab.half * ax[:, 2] + system.depth)
+    return tab.kinds, tab.ks, np.vstack(cs), np.vstack(axs), np.concatenate(cl)
 
 
 def body_frames(system: System, x: np.ndarray, ev: Evaluation) -> dict[tuple[str, int], tuple]:
