@@ -119,8 +119,8 @@ class Jacobian:
                 general: bool = False) -> tuple[Blocks, Evaluation]:
         """(Blocks of dQ/dq and dQ/du in reduced coordinates, evaluation). ``general``: every
         point through its G maps, no shortcut for plain nodes (reference for the tests)."""
-        if ev is None:
-            ev = self.sys.evaluate(t, x)
+        if ev is None:      # the solver's latest f is often at this very state
+            ev = self.sys.evaluation_at(t, x)
         jc = self._point_maps(ev)
         if general:
             jc.plain = np.zeros_like(jc.plain)
