@@ -1,8 +1,10 @@
-"""The compiled Jacobian assembly (``model.compiled.assembly``) against its numpy reference.
+"""The compiled Jacobian assembly (``model.compiled.assembly``) against its numpy reference,
+and the System's reuse of its latest evaluation (``System.evaluation_at``).
 
 The reference values are the numpy expressions ``model.jacobian`` uses on the numpy backend
 (a gather, a sign and ``np.bincount`` for the block sums; a concatenation and a gather for the
-CSR data), computed here on random inputs, empty inputs included.
+CSR data), computed here on random inputs, empty inputs included. A reused evaluation must be
+the one a fresh ``evaluate`` gives, bit for bit, and never outlive a change of the inputs.
 """
 from __future__ import annotations
 
@@ -116,10 +118,12 @@ def test_state_data_refuses_bad_shapes():
         asm.state_data(A3, A3, Xi, bcol, bj, Om, Qm, np.zeros(2, np.int64), np.zeros(2))
 
 
-def _jacobian(backend: str):
+def _jacobian(backend: str, waves: bool = False):
     import tomllib
     raw = tomllib.loads(load_scene("test_problem").source)
     raw.setdefault("solver", {})["backend"] = backend
+    if waves:
+        raw["wave"] = {"theory": "airy", "height": 2.0, "period": 7.0}
     sim = Simulator(scene_from_dict(raw))
     sim.initialize(0.0)
     return sim.system
@@ -144,3 +148,88 @@ def test_jacobian_uses_the_compiled_assembly_by_backend():
     J2 = fast.jac(0.5, x2)
     assert np.array_equal(J1.data, d1) and not np.shares_memory(J1.data, J2.data)
     assert not np.shares_memory(J1.indices, J2.indices)
+
+
+# ---------------------------------------------------------------- the reused evaluation
+def _same_evaluation(a, b) -> bool:
+    return (np.array_equal(a.dx, b.dx) and np.array_equal(a.point_force, b.point_force)
+            and np.array_equal(a.springs.tension, b.springs.tension))
+
+
+def test_evaluation_at_reuses_only_an_evaluation_of_the_same_inputs():
+    s = _jacobian("numpy", waves=True)
+    x = s.initial_state()
+    x[s.layout.s_vel] += 0.1
+    ev = s.evaluate(1.0, x)
+    assert s.evaluation_at(1.0, x.copy()) is ev            # equal values, another array
+    x2 = x.copy()
+    x2[0] += 1e-9
+    for t, xx in ((1.0 + 1e-12, x), (1.0, x2)):            # another time or state: fresh
+        assert s.evaluation_at(t, xx) is not ev
+    ev = s.evaluate(1.0, x)
+    x[0] += 1e-9                        # the caller changed its array in place since
+    assert s.evaluation_at(1.0, x) is not ev
+    x[0] -= 1e-9
+    # inputs and discrete state: each forgets it; the fresh evaluation equals a new one
+    changes = [lambda: s.set_current(0.3, 10.0), lambda: s.set_discrete_state(s.discrete_state()),
+               s.forget_evaluation]
+    for change in changes:
+        ev = s.evaluate(1.0, x)
+        change()
+        again = s.evaluation_at(1.0, x)
+        assert again is not ev and _same_evaluation(again, s.evaluate(1.0, x))
+    ev = s.evaluate(1.0, x)
+    with s.steady():                    # the static solve's fluid: the current alone
+        still = s.evaluation_at(1.0, x)
+        assert still is not ev and not np.array_equal(still.dx, ev.dx)
+    assert s.evaluation_at(1.0, x) is not still
+
+
+def test_evaluation_at_after_a_current_change_is_the_new_current():
+    s = _jacobian("numpy")
+    x = s.initial_state()
+    before = s.evaluate(0.0, x).dx.copy()
+    s.set_current(0.8, 45.0)
+    after = s.evaluation_at(0.0, x).dx
+    assert not np.array_equal(before, after)
+    assert np.array_equal(after, s.evaluate(0.0, x).dx)
+
+
+def test_jacobian_from_a_reused_evaluation_equals_a_fresh_one():
+    s = _jacobian("compiled")
+    x = s.initial_state()
+    x[s.layout.s_vel] += 0.2
+    s.evaluate(0.3, x)                  # as the solver's f at a Newton iterate
+    J_reused = s.jac(0.3, x)
+    s.forget_evaluation()
+    J_fresh = s.jac(0.3, x)
+    assert np.array_equal(J_reused.data, J_fresh.data)
+    assert np.array_equal(J_reused.indices, J_fresh.indices)
+
+
+def test_outputs_after_advance_equal_a_fresh_evaluation_bitwise():
+    import tomllib
+    raw = tomllib.loads(load_scene("cascapedia").source)
+    raw["wave"] = {"theory": "stokes2", "height": 3.0, "period": 8.5, "direction": 67.5}
+    sim = Simulator(scene_from_dict(raw))
+    sim.initialize(0.0)
+    s = sim.system
+    reused = []
+    evaluation_at = s.evaluation_at
+
+    def spy(t, x):
+        last = s._last
+        ev = evaluation_at(t, x)
+        reused.append(last is not None and ev is last[0])
+        return ev
+    s.evaluation_at = spy
+    t = 0.0
+    for _ in range(3):
+        sim.advance(t, 0.1)
+        t = sim.t
+        out = sim.outputs()
+        s.forget_evaluation()
+        fresh = sim.kind.compute_outputs(s, sim.x, sim.t)
+        assert out.keys() == fresh.keys()
+        assert all(out[k] == fresh[k] and type(out[k]) is type(fresh[k]) for k in out)
+    assert any(reused)      # Cascapedia projects its quaternions: the outputs took the solver's f
