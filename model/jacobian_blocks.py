@@ -32,7 +32,7 @@ class Blocks:
         self._offset: dict[int, int] = {}
         self.size = 0
         self.meta: list[tuple] = []
-        self.comps: list[np.ndarray] = []
+        self._pairs: list[tuple] = []           # (ci, cj) of each add, as given
 
     def add(self, kind: int, ci, cj, M: np.ndarray, sign: float = 1.0, r0: int = 0, c0: int = 0) -> None:
         off = self._offset.get(id(M))
@@ -42,9 +42,19 @@ class Blocks:
             self.size += M.size
         S, a, b = M.shape
         self.meta.append((kind, S, a, b, r0, c0, float(sign), off))
-        for c in (ci, cj):
-            c = np.asarray(c, np.int64)
-            self.comps.append(c if c.shape == (S,) else np.broadcast_to(c, (S,)))
+        # the components are read only when a pattern is built (rarely): not converted here
+        self._pairs.append((ci, cj))
+
+    @property
+    def comps(self) -> list[np.ndarray]:
+        """ci and cj of every add as int64 (S,) arrays (a scalar broadcast), in add order."""
+        out = []
+        for (ci, cj), m in zip(self._pairs, self.meta):
+            S = m[1]
+            for c in (ci, cj):
+                c = np.asarray(c, np.int64)
+                out.append(c if c.shape == (S,) else np.broadcast_to(c, (S,)))
+        return out
 
     def key(self) -> tuple:
         """Everything the pattern depends on: the layout of the adds and their components."""
