@@ -173,8 +173,8 @@ class System(FluidEnvironment, OdeProblem):
             g.add_forces(ev)
         ev.dx = dx = np.empty_like(x)
         dx[lay.s_pos] = x[lay.s_vel]
-        if self.line_added is None:
-            dx[lay.s_vel] = (Fn / ev.mass[:, None]).ravel()
+        if self.line_added is None:     # straight into dx (a contiguous slice): no temporary
+            np.divide(Fn, ev.mass[:, None], out=dx[lay.s_vel].reshape(N, 3))
         else:           # split line added mass: a 3x3 mass matrix per node
             A = self.line_added.matrices(ev.springs.tangent)
             if ev.wet is not None:
