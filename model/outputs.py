@@ -1,6 +1,7 @@
 """Output quantities read off one evaluation: anchor forces, positions, sock axes and clearance."""
 from __future__ import annotations
 
+import math
 import weakref
 
 import numpy as np
@@ -112,7 +113,7 @@ def compute_outputs(system: System, x: np.ndarray, t: float) -> dict[str, float 
             i_anchor += 1
             for c in range(3):
                 out[f"anchor[{i_anchor}].force[{c + 1}]"] = float(F[c])
-            out[f"anchor[{i_anchor}].tension"] = float(np.linalg.norm(F))
+            out[f"anchor[{i_anchor}].tension"] = math.sqrt(F.dot(F))   # = np.linalg.norm, bitwise
     out["mainline.tension_max"] = float(ev.springs.tension[:line.n_mainline_segments].max())
     names, gather = _output_layout(system, x, ev)
     kinds, ks, cs, axs, cl = body_arrays(system, x, ev)
