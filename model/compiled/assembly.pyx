@@ -25,13 +25,17 @@ def pair_sums(const double[::1] values, const long[::1] vsrc, const double[::1] 
     with nogil:
         if n:
             memset(&out[0], 0, n * sizeof(double))
-        for e in range(E):
-            if <size_t>tgt[e] >= <size_t>n:    # never taken for a Pattern: predicted, free
-                bad = e
-                break
-            if signed:
+        if signed:      # two loops: a test of `signed` per entry costs a third of the time
+            for e in range(E):
+                if <size_t>tgt[e] >= <size_t>n:    # never taken for a Pattern: predicted
+                    bad = e
+                    break
                 out[tgt[e]] += sign[e] * values[vsrc[e]]
-            else:
+        else:
+            for e in range(E):
+                if <size_t>tgt[e] >= <size_t>n:
+                    bad = e
+                    break
                 out[tgt[e]] += values[vsrc[e]]
     if bad >= 0:
         raise ValueError(f"pair_sums: targets must lie in [0, {n}), got {tgt[bad]} at entry {bad}")
