@@ -233,3 +233,47 @@ def test_outputs_after_advance_equal_a_fresh_evaluation_bitwise():
         assert out.keys() == fresh.keys()
         assert all(out[k] == fresh[k] and type(out[k]) is type(fresh[k]) for k in out)
     assert any(reused)      # Cascapedia projects its quaternions: the outputs took the solver's f
+
+
+# ---------------------------------------------------------------- rigid-body accelerations
+@pytest.mark.parametrize("wet_mass", [False, True], ids=["dry", "wet_body_mass"])
+def test_body_accelerations_equal_the_rigid_bodies_reference(wet_mass):
+    s = _jacobian("compiled", waves=True)
+    J, lay, B = s.jacobian, s.layout, s.layout.n_bodies
+    assert B > 0
+    rng = np.random.default_rng(17)
+    x = s.initial_state()
+    x[lay.s_vel] += rng.normal(scale=0.3, size=lay.s_vel.stop - lay.s_vel.start)
+    x[lay.s_omega] += rng.normal(scale=0.5, size=3 * B)
+    x[lay.s_vb] += rng.normal(scale=0.2, size=3 * B)
+    ev = s.evaluate(0.7, x)
+    if wet_mass:            # a free surface's wet added mass per body axis
+        ev.body_mass = rng.uniform(50.0, 500.0, (B, 3))
+    pat, _, _, _ = J._sums(0.7, x, ev)
+    Kb = rng.normal(size=(pat.U, 6, 6)) * 1e5        # random sums: every entry takes part
+    Cb = rng.normal(size=(pat.U, 6, 6)) * 1e2
+    scale = np.zeros((J.Nc, 6))
+    scale[:J.Nn, :3] = 1.0 / ev.mass[:, None]
+    Aq_ref, Au_ref = s.rigid.accelerations(ev, pat, Kb.copy(), Cb.copy(), scale)
+    Aq, Au = J._body_accelerations(ev, pat, Kb, Cb)
+    for A, ref in ((Aq, Aq_ref), (Au, Au_ref)):
+        assert np.abs(A - ref).max() <= 1e-12 * np.abs(ref).max()
+    # the node rows are plain products: exact
+    nodes = pat.ci < J.Nn
+    assert np.array_equal(Aq[nodes], Aq_ref[nodes]) and np.array_equal(Au[nodes], Au_ref[nodes])
+
+
+def test_body_accelerations_refuse_bad_indices():
+    z6, z3 = np.zeros((2, 6, 6)), np.zeros((1, 3))
+    R = np.eye(3)[None]
+    args = dict(node_inv_mass=np.ones(1), R=R, Dinv=np.ones((1, 3)), inertia=np.ones((1, 3)),
+                acc=z3, omega=z3)
+    with pytest.raises(ValueError, match="row component 5 of 2"):
+        asm.body_accelerations(z6, z6, np.array([0, 5]), args["node_inv_mass"], R, args["Dinv"],
+                               args["inertia"], z3, z3, np.array([1]), z6.copy(), z6.copy())
+    with pytest.raises(ValueError, match="diagonal pair 2 of 2"):
+        asm.body_accelerations(z6, z6, np.array([0, 1]), args["node_inv_mass"], R, args["Dinv"],
+                               args["inertia"], z3, z3, np.array([2]), z6.copy(), z6.copy())
+    with pytest.raises(ValueError, match="every body array needs 1 rows"):
+        asm.body_accelerations(z6, z6, np.array([0, 1]), args["node_inv_mass"], R, np.ones((2, 3)),
+                               args["inertia"], z3, z3, np.array([1]), z6.copy(), z6.copy())
