@@ -21,9 +21,12 @@ batches of small dense blocks between components (node: 3 reduced DOFs, body: 6)
 :class:`Blocks`. The index arrays that sum them into one w x w block per coupled component pair
 (w = 6 with rigid bodies, 3 without) and scatter those into the result (:class:`Pattern`) are
 built once per pattern and reused while it holds: contacts only change values, the pattern
-changes when blocks slip. With ``solver.backend = "compiled"`` the two passes over those index
-arrays (the block sums and the CSR data of df/dx) run in :mod:`model.compiled.assembly`; the
-numpy code here is their reference.
+changes when blocks slip. With ``solver.backend = "compiled"`` the block sums, the rigid
+bodies' M^-1 (``RigidBodies.accelerations``) and the CSR data of df/dx run in
+:mod:`model.compiled.assembly`; the numpy code is their reference. The evaluation a Jacobian
+needs is the System's latest one when that was made at the same state
+(:meth:`model.system.System.evaluation_at`): sdirk refreshes J at the Newton iterate it has just
+evaluated.
 """
 from __future__ import annotations
 
@@ -58,7 +61,7 @@ class Jacobian:
         self._maps_key: bytes | None = None
         self._dof = self._dof_table()
         self._state_maps = self._maps_of_state()
-        #: the compiled block sums and CSR gather (``model.compiled.assembly``), else numpy
+        #: the compiled block sums, body accelerations and CSR gather, else numpy
         self.compiled = system.backend == "compiled" and compiled.assembly is not None
 
     # ---------------------------------------------------------------- layout tables

@@ -192,7 +192,8 @@ class System(FluidEnvironment, OdeProblem):
     def evaluation_at(self, t: float, x: np.ndarray) -> Evaluation:
         """``evaluate(t, x)``, reusing the latest evaluation when it was made at this t [s] and
         state (same values), in the same current, waves and discrete state (a solver that
-        projects the state evaluates f at its accepted state: the outputs need no new f)."""
+        projects the state evaluates f at its accepted state: the outputs need no new f).
+        Callers read an evaluation, never change it: the next caller may get the same one."""
         last = self._last
         if last is not None:
             ev, x_then, current, waves = last
