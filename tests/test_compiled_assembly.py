@@ -248,6 +248,7 @@ def test_body_accelerations_equal_the_rigid_bodies_reference(wet_mass):
     x[lay.s_vb] += rng.normal(scale=0.2, size=3 * B)
     ev = s.evaluate(0.7, x)
     if wet_mass:            # a free surface's wet added mass per body axis
+        s.forget_evaluation()           # (this evaluation is changed: no one else may get it)
         ev.body_mass = rng.uniform(50.0, 500.0, (B, 3))
     pat, _, _, _ = J._sums(0.7, x, ev)
     Kb = rng.normal(size=(pat.U, 6, 6)) * 1e5        # random sums: every entry takes part
