@@ -21,7 +21,12 @@ batches of small dense blocks between components (node: 3 reduced DOFs, body: 6)
 :class:`Blocks`. The index arrays that sum them into one w x w block per coupled component pair
 (w = 6 with rigid bodies, 3 without) and scatter those into the result (:class:`Pattern`) are
 built once per pattern and reused while it holds: contacts only change values, the pattern
-changes when blocks slip.
+changes when blocks slip. With ``solver.backend = "compiled"`` the block sums, the rigid
+bodies' M^-1 (``RigidBodies.accelerations``) and the CSR data of df/dx run in
+:mod:`model.compiled.assembly`; the numpy code is their reference. The evaluation a Jacobian
+needs is the System's latest one when that was made at the same state
+(:meth:`model.system.System.evaluation_at`): sdirk refreshes J at the Newton iterate it has just
+evaluated.
 """
 from __future__ import annotations
 
@@ -30,9 +35,14 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sps
 
+from model import compiled
 from model.components.base import Evaluation
 from model.jacobian_blocks import MAX_PATTERNS, Blocks, JacobianContext, Pattern, csr_from_structure
 from model.rigid import qrate_jacobian, xi_matrix
+
+# empty inputs of the compiled kernels (no signs, no rigid bodies)
+_NO_SIGN = np.zeros(0)
+_NO_XI, _NO_OM, _NO_QM = np.zeros((0, 3, 4)), np.zeros((0, 4, 4)), np.zeros((0, 4, 3))
 
 
 class Jacobian:
@@ -51,6 +61,8 @@ class Jacobian:
         self._maps_key: bytes | None = None
         self._dof = self._dof_table()
         self._state_maps = self._maps_of_state()
+        #: the compiled block sums, body accelerations and CSR gather, else numpy
+        self.compiled = system.backend == "compiled" and compiled.assembly is not None
 
     # ---------------------------------------------------------------- layout tables
     def _dof_table(self) -> np.ndarray:
@@ -110,8 +122,8 @@ class Jacobian:
                 general: bool = False) -> tuple[Blocks, Evaluation]:
         """(Blocks of dQ/dq and dQ/du in reduced coordinates, evaluation). ``general``: every
         point through its G maps, no shortcut for plain nodes (reference for the tests)."""
-        if ev is None:
-            ev = self.sys.evaluate(t, x)
+        if ev is None:      # the solver's latest f is often at this very state
+            ev = self.sys.evaluation_at(t, x)
         jc = self._point_maps(ev)
         if general:
             jc.plain = np.zeros_like(jc.plain)
@@ -136,11 +148,17 @@ class Jacobian:
         """(pattern, dQ/dq and dQ/du summed per component pair (U,w,w) each, evaluation)."""
         blk, ev = self.collect(t, x, ev)
         pat = self._pattern(blk)
-        v = blk.vector()[pat.vsrc]
-        if pat.sign is not None:
-            v *= pat.sign
         w = self.w
-        KC = np.bincount(pat.tgt, v, pat.nsum).reshape(2, pat.U, w, w)
+        if self.compiled:
+            KC = np.empty(pat.nsum)
+            compiled.assembly.pair_sums(np.ascontiguousarray(blk.vector(), float), pat.vsrc,
+                                        _NO_SIGN if pat.sign is None else pat.sign, pat.tgt, KC)
+        else:
+            v = blk.vector()[pat.vsrc]
+            if pat.sign is not None:
+                v *= pat.sign
+            KC = np.bincount(pat.tgt, v, pat.nsum)
+        KC = KC.reshape(2, pat.U, w, w)
         return pat, KC[0], KC[1], ev
 
     def reduced(self, t: float, x: np.ndarray, ev: Evaluation | None = None):
@@ -163,18 +181,33 @@ class Jacobian:
             Kb *= inv
             Cb *= inv
             return pat, Kb, Cb, ev
-        scale = np.zeros((self.Nc, self.w))     # diagonal of M^-1 (body translations: rigid)
-        scale[:self.Nn, :3] = 1.0 / ev.mass[:, None]     # this state's (wet added mass)
-        if not self.B:
-            Aq, Au = scale[pat.ci][:, :, None] * Kb, scale[pat.ci][:, :, None] * Cb
+        if self.compiled and self.B:
+            Aq, Au = self._body_accelerations(ev, pat, Kb, Cb)
         else:
-            Aq, Au = sysm.rigid.accelerations(ev, pat, Kb, Cb, scale)
+            scale = np.zeros((self.Nc, self.w))     # diagonal of M^-1 (body translations: rigid)
+            scale[:self.Nn, :3] = 1.0 / ev.mass[:, None]     # this state's (wet added mass)
+            if not self.B:
+                Aq, Au = scale[pat.ci][:, :, None] * Kb, scale[pat.ci][:, :, None] * Cb
+            else:
+                Aq, Au = sysm.rigid.accelerations(ev, pat, Kb, Cb, scale)
         if ev.node_mass_inv is not None:       # split line added mass: 3x3 M^-1 per node
             rows = np.flatnonzero(pat.ci < self.Nn)
             Minv = ev.node_mass_inv[pat.ci[rows]]
             Aq[rows, :3] = Minv @ Kb[rows, :3]
             Au[rows, :3] = Minv @ Cb[rows, :3]
         return pat, Aq, Au, ev
+
+    def _body_accelerations(self, ev: Evaluation, pat: Pattern, Kb: np.ndarray, Cb: np.ndarray):
+        """The compiled ``RigidBodies.accelerations`` (its numpy code is the reference): the
+        same inputs, one pass over the pairs."""
+        lay, b, B = self.sys.layout, self.sys.rigid.data, self.B
+        Dinv = 1.0 / (b.mass[:, None] + b.added if ev.body_mass is None else ev.body_mass)
+        Aq, Au = np.empty_like(Kb), np.empty_like(Cb)
+        compiled.assembly.body_accelerations(
+            Kb, Cb, pat.ci, 1.0 / ev.mass, ev.R, np.ascontiguousarray(Dinv, float),
+            np.ascontiguousarray(b.inertia, float), ev.dx[lay.s_vb].reshape(B, 3),
+            ev.x[lay.s_omega].reshape(B, 3), pat.bdiag, Aq, Au)
+        return Aq, Au
 
     def acceleration(self, t: float, x: np.ndarray):
         """(dacc/dq_red, dacc/du) (nr x nr, CSR) with acc = M^-1 Q and the evaluation."""
@@ -187,6 +220,17 @@ class Jacobian:
         """Jacobian of f in the solver's state (quaternions), CSR (n x n)."""
         lay, B = self.sys.layout, self.B
         pat, Aq, Au, ev = self._accelerations(t, x)
+        if self.compiled:
+            if B:
+                quat = x[lay.s_quat].reshape(B, 4)
+                Xi = xi_matrix(quat)
+                Om, Qm = qrate_jacobian(quat, x[lay.s_omega].reshape(B, 3))
+            else:
+                Xi, Om, Qm = _NO_XI, _NO_OM, _NO_QM
+            data = np.empty(len(pat.csr[2]))
+            compiled.assembly.state_data(np.ascontiguousarray(Aq), np.ascontiguousarray(Au), Xi,
+                                         pat.bcol, pat.bj, Om, Qm, pat.csr[2], data)
+            return csr_from_structure(pat.csr, data)
         parts = [Aq.ravel()]
         if B:
             quat = x[lay.s_quat].reshape(B, 4)

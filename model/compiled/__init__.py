@@ -13,7 +13,7 @@ from types import ModuleType
 
 from model.errors import SceneError
 
-KERNELS = ("springs", "drag", "bodies", "blocktree")
+KERNELS = ("springs", "drag", "bodies", "blocktree", "assembly")
 MISSING: dict[str, str] = {}
 
 
@@ -29,6 +29,7 @@ springs = _load("springs")
 drag = _load("drag")
 bodies = _load("bodies")
 blocktree = _load("blocktree")
+assembly = _load("assembly")
 AVAILABLE = not MISSING
 
 
