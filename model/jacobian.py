@@ -181,33 +181,18 @@ class Jacobian:
             Kb *= inv
             Cb *= inv
             return pat, Kb, Cb, ev
-        if self.compiled and self.B:
-            Aq, Au = self._body_accelerations(ev, pat, Kb, Cb)
-        else:
-            scale = np.zeros((self.Nc, self.w))     # diagonal of M^-1 (body translations: rigid)
-            scale[:self.Nn, :3] = 1.0 / ev.mass[:, None]     # this state's (wet added mass)
-            if not self.B:
-                Aq, Au = scale[pat.ci][:, :, None] * Kb, scale[pat.ci][:, :, None] * Cb
-            else:
-                Aq, Au = sysm.rigid.accelerations(ev, pat, Kb, Cb, scale)
+        scale = np.zeros((self.Nc, self.w))     # diagonal of M^-1 (body translations: rigid)
+        scale[:self.Nn, :3] = 1.0 / ev.mass[:, None]     # this state's (wet added mass)
+        if not self.B:
+            Aq, Au = scale[pat.ci][:, :, None] * Kb, scale[pat.ci][:, :, None] * Cb
+        else:       # the bodies' rotating mass matrix (compiled under the compiled backend)
+            Aq, Au = sysm.rigid.accelerations(ev, pat, Kb, Cb, scale)
         if ev.node_mass_inv is not None:       # split line added mass: 3x3 M^-1 per node
             rows = np.flatnonzero(pat.ci < self.Nn)
             Minv = ev.node_mass_inv[pat.ci[rows]]
             Aq[rows, :3] = Minv @ Kb[rows, :3]
             Au[rows, :3] = Minv @ Cb[rows, :3]
         return pat, Aq, Au, ev
-
-    def _body_accelerations(self, ev: Evaluation, pat: Pattern, Kb: np.ndarray, Cb: np.ndarray):
-        """The compiled ``RigidBodies.accelerations`` (its numpy code is the reference): the
-        same inputs, one pass over the pairs."""
-        lay, b, B = self.sys.layout, self.sys.rigid.data, self.B
-        Dinv = 1.0 / (b.mass[:, None] + b.added if ev.body_mass is None else ev.body_mass)
-        Aq, Au = np.empty_like(Kb), np.empty_like(Cb)
-        compiled.assembly.body_accelerations(
-            Kb, Cb, pat.ci, 1.0 / ev.mass, ev.R, np.ascontiguousarray(Dinv, float),
-            np.ascontiguousarray(b.inertia, float), ev.dx[lay.s_vb].reshape(B, 3),
-            ev.x[lay.s_omega].reshape(B, 3), pat.bdiag, Aq, Au)
-        return Aq, Au
 
     def acceleration(self, t: float, x: np.ndarray):
         """(dacc/dq_red, dacc/du) (nr x nr, CSR) with acc = M^-1 Q and the evaluation."""

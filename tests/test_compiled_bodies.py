@@ -184,9 +184,6 @@ def _check_rigid(sim: Simulator, rng: np.random.Generator, trials: int = 3) -> N
         (Aq0, Au0), (Aq1, Au1) = _both(g, acc)
         assert _rel(Aq1, Aq0) < 1e-12 and _rel(Au1, Au0) < 1e-12
 
-        q0, q1 = _both(g, lambda gr: gr.quaternion_blocks(pat, Aq0, ev_f.x))
-        assert len(q0) == len(q1) == 3 and all(_rel(b, a) < 1e-12 for a, b in zip(q0, q1))
-
 
 @pytest.mark.parametrize("variant", ["cylinders", "spheres", "spheres_surface"])
 def test_rigid_bodies_and_touchdown_equal_the_numpy_reference(variant):
@@ -254,24 +251,6 @@ def test_lumped_bodies_equal_the_numpy_reference(surface):
         assert np.isfinite(v1).all() and _rel(v1, v0) < 1e-12
 
 
-def test_quaternion_blocks_give_the_state_jacobian():
-    """``RigidBodies.quaternion_blocks`` (compiled) in place of the quaternion columns and
-    rates that ``model.jacobian.Jacobian.__call__`` computes gives the same df/dx."""
-    from model.jacobian_blocks import csr_from_structure
-    sim = _simulator(_raw("test_problem", "rigid"), "compiled")
-    sysm, lay = sim.system, sim.system.layout
-    rng = np.random.default_rng(2)
-    x = sim.solver.x.copy()
-    x[lay.n_q:lay.s_z.start] += rng.standard_normal(lay.s_z.start - lay.n_q)
-    x = sysm.project(x)
-    pat, Aq, Au, _ = sysm.jacobian._accelerations(2.0, x)
-    Arot, Om, Qm = sysm.rigid.quaternion_blocks(pat, Aq, x)
-    data = np.concatenate([Aq.ravel(), Arot.ravel(), Au.ravel(), Om.ravel(), Qm.ravel(), np.ones(1)])
-    J = csr_from_structure(pat.csr, data[pat.csr[2]]).toarray()
-    J0 = sysm.jac(2.0, x).toarray()
-    assert _rel(J, J0) < 1e-12
-
-
 @pytest.mark.parametrize("scene,fidelity,sphere_buoys,surface", [
     ("test_problem", "rigid", True, True),
     ("test_problem", "point", False, None),
@@ -313,8 +292,6 @@ def test_kernels_accept_empty_arrays():
     kernels.point_blocks(F, F, F, i8, i8, e1, e1, e1, u8, e1, e1, e3, e3, e3)
     kernels.lumped_forces(F, F, i8, e1, e1, F)
     kernels.lumped_blocks(F, F, i8, e1, e1, e1, e3, e3)
-    kernels.quaternion_blocks(e6, i8, i8, np.empty((0, 4)), e2, np.empty((0, 6, 4)),
-                              np.empty((0, 4, 4)), np.empty((0, 4, 3)))
     assert np.array_equal(F, np.ones((2, 3)))     # nothing added
 
 

@@ -614,37 +614,3 @@ def lumped_blocks(const double[:, ::1] vel, const double[:, ::1] uf, const long[
 
 
 # ---------------------------------------------------------------------------- quaternion columns
-def quaternion_blocks(const double[:, :, ::1] Aq, const long[::1] bcol, const long[::1] bj,
-                      const double[:, ::1] quat, const double[:, ::1] omega,
-                      double[:, :, ::1] Arot, double[:, :, ::1] Om, double[:, :, ::1] Qm) -> None:
-    """The rotation columns of dacc/dq in quaternion columns, Arot[k] = Aq[bcol[k], :, 3:] Xi(q_bj[k])
-    (K,w,4), with dtheta = Xi dq, Xi = 2 [-x w z -y; -y -z w x; -z y -x w]; and the quaternion
-    rate's d(qdot)/dq = 1/2 Om(w) (B,4,4) and d(qdot)/dw = 1/2 Qm(q) (B,4,3)
-    (``model.rigid.xi_matrix``, ``qrate_jacobian``)."""
-    cdef Py_ssize_t k, K = bcol.shape[0], B = quat.shape[0], w = Aq.shape[1], b, p, r, c, m
-    cdef double X[12]
-    cdef double qw, qx, qy, qz, p_, r_, s_, acc
-    with nogil:
-        for k in range(K):
-            b, p = bj[k], bcol[k]
-            qw, qx, qy, qz = quat[b, 0], quat[b, 1], quat[b, 2], quat[b, 3]
-            X[0], X[1], X[2], X[3] = -2.0 * qx, 2.0 * qw, 2.0 * qz, -2.0 * qy
-            X[4], X[5], X[6], X[7] = -2.0 * qy, -2.0 * qz, 2.0 * qw, 2.0 * qx
-            X[8], X[9], X[10], X[11] = -2.0 * qz, 2.0 * qy, -2.0 * qx, 2.0 * qw
-            for r in range(w):
-                for c in range(4):
-                    acc = 0.0
-                    for m in range(3):
-                        acc += Aq[p, r, 3 + m] * X[4 * m + c]
-                    Arot[k, r, c] = acc
-        for b in range(B):
-            p_, r_, s_ = 0.5 * omega[b, 0], 0.5 * omega[b, 1], 0.5 * omega[b, 2]
-            Om[b, 0, 0], Om[b, 0, 1], Om[b, 0, 2], Om[b, 0, 3] = 0.0, -p_, -r_, -s_
-            Om[b, 1, 0], Om[b, 1, 1], Om[b, 1, 2], Om[b, 1, 3] = p_, 0.0, s_, -r_
-            Om[b, 2, 0], Om[b, 2, 1], Om[b, 2, 2], Om[b, 2, 3] = r_, -s_, 0.0, p_
-            Om[b, 3, 0], Om[b, 3, 1], Om[b, 3, 2], Om[b, 3, 3] = s_, r_, -p_, 0.0
-            qw, qx, qy, qz = 0.5 * quat[b, 0], 0.5 * quat[b, 1], 0.5 * quat[b, 2], 0.5 * quat[b, 3]
-            Qm[b, 0, 0], Qm[b, 0, 1], Qm[b, 0, 2] = -qx, -qy, -qz
-            Qm[b, 1, 0], Qm[b, 1, 1], Qm[b, 1, 2] = qw, -qz, qy
-            Qm[b, 2, 0], Qm[b, 2, 1], Qm[b, 2, 2] = qz, qw, -qx
-            Qm[b, 3, 0], Qm[b, 3, 1], Qm[b, 3, 2] = -qy, qx, qw

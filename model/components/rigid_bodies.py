@@ -304,16 +304,3 @@ class RigidBodies(ElementGroup):
         w = ev.x[lay.s_omega].reshape(B, 3)
         Au[pat.bdiag, 3:, 3:] += -Jinv[:, :, None] * (skew(w) * b.inertia[:, None, :] - skew(b.inertia * w))
         return Aq, Au
-
-    def quaternion_blocks(self, pat: "Pattern", Aq: np.ndarray,
-                          x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The state Jacobian's quaternion blocks: the rotation columns of ``Aq`` (U,w,w) in
-        quaternion columns, ``Aq[pat.bcol, :, 3:] @ Xi`` (K,w,4) (dtheta = Xi dq), and the
-        quaternion rate's d(qdot)/dq (B,4,4), d(qdot)/domega (B,4,3) at the state x."""
-        lay, B = self.layout, self.B
-        quat, omega = self.rows(x, lay.s_quat, 4), self.rows(x, lay.s_omega, 3)
-        if self.compiled:
-            out = (np.empty((len(pat.bcol), Aq.shape[1], 4)), np.empty((B, 4, 4)), np.empty((B, 4, 3)))
-            kernels.quaternion_blocks(Aq, pat.bcol, pat.bj, quat, omega, *out)
-            return out
-        return (Aq[pat.bcol, :, 3:] @ xi_matrix(quat)[pat.bj], *qrate_jacobian(quat, omega))
