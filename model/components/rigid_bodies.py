@@ -33,8 +33,7 @@ from model.components.base import ElementGroup, Evaluation
 from model.components.free_surface import bar_fraction, cylinder_extent, sphere_fraction
 from model.components.morison import cylinder_drag_jacobian, drag_from_coefficients
 from model.jacobian_blocks import C_, K_
-from model.rigid import (cross, matTvec, matvec, norm_rows, qrate_jacobian, quaternion_rate,
-                         rotation_matrices, skew, xi_matrix)
+from model.rigid import cross, matTvec, matvec, norm_rows, quaternion_rate, rotation_matrices, skew
 
 if TYPE_CHECKING:
     from model.jacobian_blocks import JacobianContext
