@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from model import compiled as kernels
 from model.errors import SceneError
 
 PROFILES = ("uniform", "power", "table")
@@ -93,6 +94,9 @@ class Current:
             check_table(self.table, self.depth)
             rows = sorted((float(z), float(u), float(d)) for z, u, d in self.table)
             object.__setattr__(self, "_rows", np.array(rows))
+            # the compiled kernel's columns: z [m], speed [m/s], direction [rad]
+            object.__setattr__(self, "_table_columns", tuple(np.ascontiguousarray(c) for c in (
+                self._rows[:, 0], self._rows[:, 1], np.radians(self._rows[:, 2]))))
 
     @property
     def direction(self) -> NDArray[np.float64]:
@@ -113,15 +117,32 @@ class Current:
         s = np.clip((z + h) / h, 0.0, 1.0)
         return U * s ** (1.0 / float(self.exponent))
 
-    def velocity(self, points: ArrayLike) -> NDArray[np.float64]:
+    def velocity(self, points: ArrayLike, compiled: bool = False) -> NDArray[np.float64]:
         """Current velocity [m/s] at ``points`` [m]: shape (3,) or (N, 3) -> the same shape,
-        the vertical component is zero."""
+        the vertical component is zero. ``compiled``: the kernels of ``model.compiled.waves``
+        for the power and table profiles (else the numpy reference)."""
         p = np.asarray(points, float)
         if p.shape[-1:] != (3,) or p.ndim not in (1, 2):
             raise ValueError(f"points must have shape (3,) or (N, 3), got {p.shape}")
+        if compiled and self.profile != "uniform":
+            return self._velocity_compiled(p)
         s = self.speed_at(p[..., 2])
         if self.profile == "table":
             b = np.radians(np.interp(p[..., 2], self._rows[:, 0], self._rows[:, 2]))
             return np.stack((s * np.cos(b), s * np.sin(b), np.zeros_like(s)), axis=-1)
         d = self.direction
         return np.stack((s * d[0], s * d[1], np.zeros_like(s)), axis=-1)
+
+    def _velocity_compiled(self, p: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``velocity`` by the compiled kernels (power and table profiles)."""
+        if kernels.waves is None:
+            kernels.require()
+        pts = np.ascontiguousarray(p.reshape(-1, 3))
+        out = np.empty(pts.shape)
+        if self.profile == "table":
+            kernels.waves.current_table(pts, *self._table_columns, out)
+        else:
+            d = self.direction
+            kernels.waves.current_power(pts, float(self.speed), float(d[0]), float(d[1]),
+                                        float(self.depth), 1.0 / float(self.exponent), out)
+        return out.reshape(p.shape)

@@ -3,7 +3,8 @@
 One base class for every scene kind (longline, net), so the fluid kinematics the forces see
 are the same code: ``fluid(points, t)`` gives the velocity and acceleration of the water at
 points, ``set_current`` changes the current (an FMI input), and ``steady()`` switches the waves
-off for the static solve (equilibrium under the current alone).
+off for the static solve (equilibrium under the current alone). ``solver.backend`` selects the
+compiled kernels (``model.compiled.waves``) or the numpy reference for the waves and the current.
 """
 from __future__ import annotations
 
@@ -22,6 +23,8 @@ class FluidEnvironment:
         env, w = scene.environment, scene.wave
         self.rho, self.g, self.depth = env.density, env.gravity, env.depth   # [kg/m3], [m/s2], [m]
         self.wave = wave_from_spec(w, env.depth, env.gravity)
+        self._compiled_fluid = scene.solver.backend == "compiled"
+        self.wave.use_compiled(self._compiled_fluid)
         self._has_waves = w.theory != "none"
         self.set_current(scene.current.speed, scene.current.direction)
 
@@ -47,17 +50,28 @@ class FluidEnvironment:
         return u, (np.zeros_like(u) if a is None else a)
 
     def _fluid(self, points: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray | None]:
-        """As ``fluid``; the acceleration is None without waves."""
+        """As ``fluid``; the acceleration is None without waves. ``points`` C-contiguous."""
+        u, a, _ = self.fluid_and_elevation(points, t, False)
+        return u, a
+
+    def fluid_and_elevation(self, points: np.ndarray, t: float, want_elevation: bool = True
+                            ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+        """Fluid velocity [m/s] and acceleration [m/s2] (N,3) at points (N,3) (C-contiguous
+        float64) and, when ``want_elevation``, the surface elevation eta [m] (N,) above them
+        (0 in still water and inside ``steady()``; one kernel call gives all three); the
+        acceleration is None without waves, eta None when not wanted."""
+        points = np.ascontiguousarray(points, dtype=float)
         if self._uniform_current is not None:
-            u = np.empty((len(points), 3))
-            u[:] = self._uniform_current
+            cur = self._uniform_current
         else:
-            u = self.current.velocity(points)
+            cur = self.current.velocity(points, compiled=self._compiled_fluid)
         if not self._has_waves:
-            return u, None
-        uw, aw = self.wave.kinematics(points, t)
-        u += uw
-        return u, aw
+            if cur.ndim == 1:
+                u = np.empty((len(points), 3))
+                u[:] = cur
+                cur = u
+            return cur, None, (np.zeros(len(points)) if want_elevation else None)
+        return self.wave.fluid_kinematics(points, t, cur, want_elevation)
 
     @contextmanager
     def steady(self):

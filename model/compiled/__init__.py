@@ -13,7 +13,7 @@ from types import ModuleType
 
 from model.errors import SceneError
 
-KERNELS = ("springs",)
+KERNELS = ("springs", "waves")
 MISSING: dict[str, str] = {}
 
 
@@ -26,6 +26,7 @@ def _load(name: str) -> ModuleType | None:
 
 
 springs = _load("springs")
+waves = _load("waves")
 AVAILABLE = not MISSING
 
 

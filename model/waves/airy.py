@@ -14,6 +14,11 @@ class AiryWave(Wave):
     """Linear wave theory, valid for small steepness (H/L << 1) in any depth."""
 
     theory = "airy"
+    has_compiled = True
+
+    def kernel_constants(self) -> tuple[float, ...]:
+        a = 0.5 * self.height
+        return a, a * self.omega, 0.0, 0.0, a * self.omega, 0.0, 0.0
 
     def _surface(self, theta: Array) -> tuple[Array, Array]:
         a = 0.5 * self.height

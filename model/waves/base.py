@@ -6,7 +6,9 @@ toward +y. The phase is θ = k (d·x) − ω t + φ0, so η(0, 0, 0) is the cres
 
 A subclass supplies two kernels working on flat (M,) arrays of the phase θ:
 ``_surface(θ) -> (η, ∂η/∂t)`` and ``_field(θ, z) -> (u, w, ∂u/∂t, ∂w/∂t, ∂u/∂z, ∂w/∂z)``
-with u the horizontal velocity along ``direction`` and z ∈ [−depth, 0].
+with u the horizontal velocity along ``direction`` and z ∈ [−depth, 0]. These are the reference;
+a theory with a compiled kernel (``model.compiled.waves``, ``has_compiled``) gives its constants in
+``kernel_constants()`` and runs it when :meth:`Wave.use_compiled` selected it.
 """
 from __future__ import annotations
 
@@ -16,6 +18,7 @@ from abc import ABC, abstractmethod
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from model import compiled as kernels
 from model.errors import SceneError, WaveError
 from model.waves.dispersion import wavenumber
 
@@ -91,6 +94,10 @@ class Wave(ABC):
     """
 
     theory: str = ""
+    #: whether the theory has a compiled kernel (``model.compiled.waves``)
+    has_compiled = False
+    #: whether it runs it: set from ``solver.backend`` by the fluid environment (:meth:`use_compiled`)
+    compiled = False
 
     def __init__(self, height: float, period: float, direction_deg: float, depth: float,
                  gravity: float = 9.81, ramp_time: float = 0.0, phase_deg: float = 0.0,
@@ -127,6 +134,20 @@ class Wave(ABC):
                 detail=f"H/L = {ratio:.4g} is {ratio / limit:.3g} times the breaking limit")
 
     # ---------------------------------------------------------------- kernels
+    def use_compiled(self, on: bool) -> None:
+        """Select the compiled kernel (True, where the theory has one) or the numpy reference."""
+        self.compiled = bool(on) and self.has_compiled
+        if self.compiled:
+            if kernels.waves is None:
+                kernels.require()
+            self._constants = tuple(float(v) for v in self.kernel_constants())
+
+    def kernel_constants(self) -> tuple[float, ...]:
+        """(e1, e1t, e2, e2t, a1, a2, f2) of ``model.compiled.waves.regular``: the unramped
+        η = e1 cos θ + e2 cos 2θ [m], ∂η/∂t = e1t sin θ + e2t sin 2θ [m/s], the velocity scales
+        a1, a2 [m/s] of the two orders and the second order's depth factor f2 [-]."""
+        raise NotImplementedError(f"{type(self).__name__} has no compiled kernel")
+
     @abstractmethod
     def _surface(self, theta: Array) -> tuple[Array, Array]:
         """(η [m], ∂η/∂t [m/s]) of the unramped wave at phases θ, shape (M,)."""
@@ -158,6 +179,14 @@ class Wave(ABC):
         time t [s], ramp included. ``x``, ``y``, ``t`` broadcast; the result has the broadcast
         shape (0-d array for scalars)."""
         x, y, t = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float), np.asarray(t, float))
+        if self.compiled:
+            e1, _, e2 = self._constants[:3]
+            out = np.empty(x.size)
+            kernels.waves.regular_surface(
+                np.ascontiguousarray(x).ravel(), np.ascontiguousarray(y).ravel(),
+                np.ascontiguousarray(t).ravel(), self.k, self.omega, self.direction[0],
+                self.direction[1], self.phase, self.ramp_time, e1, e2, out)
+            return out.reshape(x.shape)
         eta, _ = self._surface(self._theta(x, y, t).ravel())
         return self.ramp(t)[0] * eta.reshape(x.shape)
 
@@ -182,7 +211,44 @@ class Wave(ABC):
             return v[0], a[0]
         if p.ndim != 2 or p.shape[1] != 3:
             raise ValueError(f"points must have shape (3,) or (N, 3), got {p.shape}")
+        if self.compiled:
+            return self._compiled_kinematics(np.ascontiguousarray(p), float(t), mode, None)[:2]
         return self._kinematics(p, float(t), mode)
+
+    def fluid_kinematics(self, points: Array, t: float, current: Array,
+                         want_elevation: bool = False) -> tuple[Array, Array, Array | None]:
+        """Fluid velocity, current + wave [m/s], and local acceleration [m/s²] (M,3) at
+        ``points`` (M,3) [m], C-contiguous float64, in the wave's own stretching; ``current`` is
+        the (3,) velocity of a uniform current or the (M,3) one at the points (added to in place
+        and returned). Third: the ramped surface elevation η [m] above each point (M,) when
+        ``want_elevation`` (free in the compiled kernel), else None."""
+        t = float(t)
+        if self.compiled:
+            return self._compiled_kinematics(points, t, self.stretching, current)
+        vel, acc = self._kinematics(points, t, self.stretching)
+        if current.ndim == 1:
+            vel += current
+        else:
+            current += vel
+            vel = current
+        eta = self.elevation(points[:, 0], points[:, 1], t) if want_elevation else None
+        return vel, acc, eta
+
+    def _compiled_kinematics(self, p: Array, t: float, mode: str,
+                             current: Array | None) -> tuple[Array, Array, Array]:
+        """The compiled kernel on (M,3) contiguous points: (velocity, acceleration, η)."""
+        m = p.shape[0]
+        acc, eta = np.empty((m, 3)), np.empty(m)
+        if current is None or current.ndim == 1:
+            vel = np.empty((m, 3))
+            cx, cy = (0.0, 0.0) if current is None else (float(current[0]), float(current[1]))
+            add = False
+        else:
+            vel, cx, cy, add = current, 0.0, 0.0, True
+        kernels.waves.regular(p, t, self.k, self.omega, self.direction[0], self.direction[1],
+                              self.phase, self.depth, self.ramp_time, *self._constants,
+                              mode == "wheeler", add, cx, cy, vel, acc, eta)
+        return vel, acc, eta
 
     def _kinematics(self, p: Array, t: float, mode: str) -> tuple[Array, Array]:
         """Kernel on (N, 3) points and a scalar time."""

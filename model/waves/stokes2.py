@@ -57,6 +57,7 @@ class Stokes2Wave(Wave):
     """
 
     theory = "stokes2"
+    has_compiled = True
 
     def check(self) -> None:
         super().check()
@@ -81,6 +82,13 @@ class Stokes2Wave(Wave):
     def coefficients(self) -> dict[str, float]:
         """Fenton's A11, A22, B22, C0 for this wave's kd (see :func:`stokes2_coefficients`)."""
         return stokes2_coefficients(self.k * self.depth)
+
+    def kernel_constants(self) -> tuple[float, ...]:
+        eps, k, om = self.epsilon, self.k, self.omega
+        B22 = self.coefficients()["B22"]
+        csch, coth = _csch_coth(k * self.depth)
+        return (eps / k, om / k * eps, eps**2 * B22 / k, om / k * 2.0 * eps**2 * B22,
+                om / k * eps, om / k * 2.0 * eps**2, 0.75 * coth * csch * csch)
 
     def _surface(self, theta: Array) -> tuple[Array, Array]:
         eps, k, B22 = self.epsilon, self.k, self.coefficients()["B22"]

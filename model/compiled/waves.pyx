@@ -1,0 +1,198 @@
+"""Compiled kernels of ``model.waves`` and ``model.current`` (the numpy code there is the reference).
+
+Regular waves (Airy, second-order Stokes) in one loop over the points: phase, ramp, surface,
+Wheeler stretching or clip, velocity and local acceleration, plus the current. Per point one
+sin/cos pair and two exponentials: cosh and sinh of k(z+h) come from e^{k(z+h)-kh} and
+e^{-k(z+h)-kh}, the second harmonic's from their squares, cos 2θ and sin 2θ from cos θ, sin θ.
+The irregular sea (a sum of Airy components) takes each component's sin/cos once per point.
+
+NaN in a point propagates to its outputs (the comparisons are written so that NaN fails them),
+as in the numpy reference, so the solver sees a non-finite state.
+"""
+from libc.math cimport cos, sin, exp, expm1, pow, M_PI
+
+
+cdef inline double ramp_value(double t, double T, double *dr) noexcept nogil:
+    """r = ½(1 − cos(π t/T)) on 0 < t < T, 0 before, 1 after (1 for T = 0); dr/dt [1/s] into dr."""
+    cdef double s
+    if T == 0.0:
+        dr[0] = 0.0
+        return 1.0
+    s = t / T
+    if s < 0.0:
+        s = 0.0
+    elif s > 1.0:
+        s = 1.0
+    if t > 0.0 and t < T:
+        dr[0] = 0.5 * M_PI / T * sin(M_PI * s)
+    else:
+        dr[0] = 0.0
+    return 0.5 * (1.0 - cos(M_PI * s))
+
+
+def ramp(double t, double ramp_time):
+    """(r, dr/dt [1/s]) of the wave ramp at time t [s] (``model.waves.base.Wave.ramp``)."""
+    cdef double dr
+    cdef double r = ramp_value(t, ramp_time, &dr)
+    return r, dr
+
+
+def regular(const double[:, ::1] P, double t, double k, double omega, double dx, double dy,
+            double phase, double depth, double ramp_time, double e1, double e1t, double e2,
+            double e2t, double a1, double a2, double f2, bint wheeler, bint add, double cx,
+            double cy, double[:, ::1] vel, double[:, ::1] acc, double[::1] eta) -> None:
+    """Velocity [m/s] and local acceleration [m/s²] of a regular wave at the points P (M,3) [m]
+    and time t [s] into ``vel`` and ``acc`` (M,3), the ramped surface elevation [m] above each
+    point into ``eta`` (M,). ``vel`` gets the current: ``add`` True adds the wave to what is
+    there (a depth-dependent current), False writes (cx, cy, 0) [m/s] plus the wave.
+
+    The unramped wave (``model.waves.stokes2`` notation, θ = k (d·x) − ω t + φ0):
+    η = e1 cos θ + e2 cos 2θ, ∂η/∂t = e1t sin θ + e2t sin 2θ, and along the direction d
+    u = a1 C1 cos θ + a2 C2 cos 2θ, w = a1 S1 sin θ + a2 S2 sin 2θ with C1, S1 = cosh, sinh(kζ)/sinh(kh),
+    C2, S2 = f2 cosh, sinh(2kζ)/sinh(2kh), ζ = z + h. Airy: e2 = e2t = a2 = 0.
+    """
+    cdef Py_ssize_t i, M = P.shape[0]
+    cdef double h = depth, kh = k * depth, r, dr
+    cdef double den1 = -expm1(-2.0 * kh), den2 = -expm1(-4.0 * kh)
+    cdef double th, c, s, c2, s2, eta0, eta0t, et, ett, z, zs, dzs, q, ep, em, ep2, em2
+    cdef double C1, S1, C2, S2, u, w, ut, wt, uz, wz, du, dw
+    cdef bint second = a2 != 0.0 or e2 != 0.0
+    with nogil:
+        r = ramp_value(t, ramp_time, &dr)
+        for i in range(M):
+            th = k * (dx * P[i, 0] + dy * P[i, 1]) - omega * t + phase
+            c = cos(th)
+            s = sin(th)
+            if second:
+                c2 = c * c - s * s
+                s2 = 2.0 * s * c
+                eta0 = e1 * c + e2 * c2
+                eta0t = e1t * s + e2t * s2
+            else:
+                c2 = s2 = 0.0
+                eta0 = e1 * c
+                eta0t = e1t * s
+            et = r * eta0
+            eta[i] = et
+            z = P[i, 2]
+            if z < -h:
+                z = -h
+            if wheeler:
+                ett = dr * eta0 + r * eta0t
+                zs = h * (z + h) / (h + et) - h
+                if zs > 0.0:
+                    zs = 0.0
+                if z < et and z > -h:
+                    dzs = -(zs + h) / (h + et) * ett
+                else:
+                    dzs = 0.0
+            else:
+                zs = z
+                if zs > 0.0:
+                    zs = 0.0
+                dzs = 0.0
+            q = k * (zs + h)
+            ep = exp(q - kh)
+            em = exp(-q - kh)
+            C1 = (ep + em) / den1
+            S1 = (ep - em) / den1
+            u = a1 * C1 * c
+            w = a1 * S1 * s
+            ut = a1 * C1 * s
+            wt = a1 * S1 * c
+            uz = wt
+            wz = ut
+            if second:
+                ep2 = ep * ep
+                em2 = em * em
+                C2 = f2 * (ep2 + em2) / den2
+                S2 = f2 * (ep2 - em2) / den2
+                u = u + a2 * C2 * c2
+                w = w + a2 * S2 * s2
+                ut = ut + 2.0 * a2 * C2 * s2
+                wt = wt + 2.0 * a2 * S2 * c2
+                uz = wt
+                wz = ut
+            ut = omega * ut
+            wt = -omega * wt
+            uz = k * uz
+            wz = k * wz
+            du = r * (ut + uz * dzs) + dr * u
+            dw = r * (wt + wz * dzs) + dr * w
+            if add:
+                vel[i, 0] += r * u * dx
+                vel[i, 1] += r * u * dy
+                vel[i, 2] += r * w
+            else:
+                vel[i, 0] = cx + r * u * dx
+                vel[i, 1] = cy + r * u * dy
+                vel[i, 2] = r * w
+            acc[i, 0] = du * dx
+            acc[i, 1] = du * dy
+            acc[i, 2] = dw
+
+
+def regular_surface(const double[::1] x, const double[::1] y, const double[::1] t, double k,
+                    double omega, double dx, double dy, double phase, double ramp_time, double e1,
+                    double e2, double[::1] eta) -> None:
+    """Ramped surface elevation η [m] of a regular wave at (x[i], y[i]) [m], time t[i] [s]
+    (all (M,)) into ``eta`` (M,); η0 = e1 cos θ + e2 cos 2θ as in :func:`regular`."""
+    cdef Py_ssize_t i, M = x.shape[0]
+    cdef double th, c, s, r, dr
+    with nogil:
+        for i in range(M):
+            r = ramp_value(t[i], ramp_time, &dr)
+            th = k * (dx * x[i] + dy * y[i]) - omega * t[i] + phase
+            c = cos(th)
+            if e2 != 0.0:
+                s = sin(th)
+                eta[i] = r * (e1 * c + e2 * (c * c - s * s))
+            else:
+                eta[i] = r * (e1 * c)
+
+
+def current_power(const double[:, ::1] P, double speed, double dx, double dy, double depth,
+                  double inv_exponent, double[:, ::1] vel) -> None:
+    """Power-law current u = U ((z+h)/h)^(1/α) along (dx, dy), (z+h)/h clipped to [0, 1], into
+    ``vel`` (M,3) [m/s] at the points P (M,3) [m] (``model.current.Current``)."""
+    cdef Py_ssize_t i, M = P.shape[0]
+    cdef double s, u
+    with nogil:
+        for i in range(M):
+            s = (P[i, 2] + depth) / depth
+            if s < 0.0:
+                s = 0.0
+            elif s > 1.0:
+                s = 1.0
+            u = speed * pow(s, inv_exponent)
+            vel[i, 0] = u * dx
+            vel[i, 1] = u * dy
+            vel[i, 2] = 0.0
+
+
+def current_table(const double[:, ::1] P, const double[::1] zr, const double[::1] speed,
+                  const double[::1] direction_rad, double[:, ::1] vel) -> None:
+    """Depth-table current into ``vel`` (M,3) [m/s] at the points P (M,3) [m]: speed [m/s] and
+    direction [rad] interpolated linearly in z between the rows ``zr`` (increasing) [m], the end
+    rows held beyond (as ``numpy.interp``)."""
+    cdef Py_ssize_t i, j, M = P.shape[0], R = zr.shape[0]
+    cdef double z, f, u, b
+    with nogil:
+        for i in range(M):
+            z = P[i, 2]
+            if z <= zr[0]:
+                u, b = speed[0], direction_rad[0]
+            elif z >= zr[R - 1]:
+                u, b = speed[R - 1], direction_rad[R - 1]
+            elif z == z:
+                j = 0
+                while zr[j + 1] <= z:
+                    j += 1
+                f = (z - zr[j]) / (zr[j + 1] - zr[j])
+                u = speed[j] + f * (speed[j + 1] - speed[j])
+                b = direction_rad[j] + f * (direction_rad[j + 1] - direction_rad[j])
+            else:               # NaN
+                u = b = z
+            vel[i, 0] = u * cos(b)
+            vel[i, 1] = u * sin(b)
+            vel[i, 2] = 0.0
