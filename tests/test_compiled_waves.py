@@ -1,0 +1,220 @@
+"""The compiled wave and current kernels (``model.compiled.waves``) against the numpy reference.
+
+Random points over several wavelengths and from below the seabed to above the crest, every
+regular theory, both stretchings, ramp on (before, during, after) and off, headings all round;
+the current profiles; NaN, empty and single-point inputs. The compiled path must equal the numpy
+one to round-off (1e-13 of the largest value). ``tests/test_waves.py`` (closed forms, Fenton's
+table, PDE checks) is run a second time here with every regular wave on the compiled kernel.
+"""
+from __future__ import annotations
+
+import math
+import tomllib
+
+import numpy as np
+import pytest
+
+import test_waves
+from model import compiled
+from model.current import Current
+from model.scene import load_scene, scene_from_dict
+from model.simulator import Simulator
+from model.waves import IrregularWave, make_wave
+from model.waves.base import Wave
+
+TOL = 1e-13
+H, T, DEPTH = 3.0, 8.5, 22.0
+
+
+def close(a: np.ndarray, b: np.ndarray, tol: float = TOL) -> bool:
+    """|a - b| <= tol of the largest |b| (NaN fails)."""
+    scale = max(float(np.abs(b).max()) if b.size else 0.0, 1e-300)
+    return bool(np.all(np.abs(a - b) <= tol * scale))
+
+
+def random_points(rng: np.random.Generator, m: int, depth: float = DEPTH) -> np.ndarray:
+    """m points over ±3 wavelengths, z from 5 m below the seabed to 3 m above the crest, and
+    the special heights: seabed, still-water level, crest height."""
+    p = np.column_stack((rng.uniform(-300, 300, m), rng.uniform(-300, 300, m),
+                         rng.uniform(-depth - 5.0, 5.0, m)))
+    p[:6, 2] = [-depth, -depth - 1e-9, 0.0, H / 2, -depth - 100.0, 2 * H]
+    return p
+
+
+def both(wave: Wave, fn):
+    wave.use_compiled(False)
+    ref = fn()
+    wave.use_compiled(True)
+    assert wave.compiled
+    out = fn()
+    wave.use_compiled(False)
+    return ref, out
+
+
+@pytest.mark.parametrize("direction", [0.0, 67.5, 90.0, 180.0, 245.0, -30.0])
+@pytest.mark.parametrize("ramp_time", [0.0, 10.0])
+@pytest.mark.parametrize("stretching", ["wheeler", "clip"])
+@pytest.mark.parametrize("theory", ["airy", "stokes2"])
+def test_kinematics_equal_numpy(theory, stretching, ramp_time, direction):
+    rng = np.random.default_rng(11)
+    w = make_wave(theory, H, T, direction, DEPTH, ramp_time=ramp_time, phase_deg=37.0,
+                  stretching=stretching)
+    p = random_points(rng, 400)
+    for t in (-1.0, 0.0, 3.7, 10.0, 123.4):          # before, at the start, inside, end, after the ramp
+        (v0, a0), (v1, a1) = both(w, lambda: w.kinematics(p, t))
+        assert close(v1, v0) and close(a1, a0), (t, np.abs(v1 - v0).max(), np.abs(a1 - a0).max())
+        # the other stretching, asked for explicitly
+        other = "clip" if stretching == "wheeler" else "wheeler"
+        (v0, a0), (v1, a1) = both(w, lambda: w.kinematics(p, t, other))
+        assert close(v1, v0) and close(a1, a0), t
+
+
+@pytest.mark.parametrize("theory", ["airy", "stokes2"])
+def test_elevation_equal_numpy_and_broadcasts(theory):
+    rng = np.random.default_rng(3)
+    w = make_wave(theory, H, T, 67.5, DEPTH, ramp_time=8.0, phase_deg=-20.0)
+    x, y = rng.uniform(-200, 200, (2, 50))
+    tt = rng.uniform(-2.0, 30.0, 50)
+    for args in ((x, y, 4.2), (x[:, None], y[None, :], tt[None, :]), (1.5, -2.0, 5.0),
+                 (x, 0.0, tt), (np.zeros(0), np.zeros(0), 1.0)):
+        e0, e1 = both(w, lambda: w.elevation(*args))
+        assert e1.shape == e0.shape
+        assert close(e1, e0), args
+
+
+@pytest.mark.parametrize("theory", ["airy", "stokes2"])
+def test_surface_values_of_the_kernel(theory):
+    """The kernel's η at the crest, and its Wheeler velocity just under the crest equal to the
+    linear still-water-level value (independent closed forms, not the numpy path)."""
+    w = make_wave(theory, H, T, 0.0, DEPTH)
+    w.use_compiled(True)
+    eps, k = 0.5 * w.k * H, w.k
+    crest = H / 2 if theory == "airy" else (eps + eps**2 * w.coefficients()["B22"]) / k
+    assert w.elevation(0.0, 0.0, 0.0) == pytest.approx(crest, rel=1e-14)
+    v, _ = w.kinematics([0.0, 0.0, crest - 1e-9], 0.0)
+    kh = k * DEPTH
+    u_swl = 0.5 * H * w.omega / math.tanh(kh)           # first order at z' = 0
+    if theory == "stokes2":
+        u_swl += w.omega / k * 2 * eps**2 * 0.75 / math.tanh(kh) / math.sinh(kh)**2 \
+            * math.cosh(2 * kh) / math.sinh(2 * kh)
+    assert v[0] == pytest.approx(u_swl, rel=1e-7)
+
+
+@pytest.mark.parametrize("current_kind", ["uniform", "profile"])
+@pytest.mark.parametrize("theory", ["airy", "stokes2"])
+def test_fluid_kinematics_with_current(theory, current_kind):
+    rng = np.random.default_rng(5)
+    w = make_wave(theory, H, T, 30.0, DEPTH, ramp_time=5.0)
+    p = random_points(rng, 200)
+    cur = Current(0.4, 110.0, profile="power", depth=DEPTH)
+    base = np.array([0.1, -0.2, 0.0]) if current_kind == "uniform" else cur.velocity(p)
+
+    def run():
+        c = base if base.ndim == 1 else base.copy()
+        return w.fluid_kinematics(p, 2.1, c, want_elevation=True)
+
+    (v0, a0, e0), (v1, a1, e1) = both(w, run)
+    assert close(v1, v0) and close(a1, a0) and close(e1, e0)
+    wave_only = w.kinematics(p, 2.1)[0]
+    assert close(v1 - wave_only, np.broadcast_to(base, v1.shape), 1e-12)
+
+
+def test_compiled_wave_propagates_nan_and_handles_empty():
+    w = make_wave("stokes2", H, T, 10.0, DEPTH)
+    w.use_compiled(True)
+    v, a = w.kinematics(np.array([[0.0, 0.0, np.nan], [np.nan, 0.0, -3.0], [1.0, 2.0, -3.0]]), 1.0)
+    assert np.isnan(v[:2]).all() and np.isnan(a[:2]).all() and np.isfinite(v[2]).all()
+    v, a = w.kinematics(np.zeros((0, 3)), 1.0)
+    assert v.shape == a.shape == (0, 3)
+    v, a = w.kinematics([0.0, 0.0, -1.0], 1.0)
+    assert v.shape == a.shape == (3,)
+
+
+def test_ramp_kernel_equals_numpy_ramp():
+    w = make_wave("airy", 1.0, 6.0, 0.0, 20.0, ramp_time=7.0)
+    for t in (-3.0, 0.0, 1e-9, 2.0, 3.5, 6.999, 7.0, 50.0):
+        r0, dr0 = w.ramp(t)
+        r1, dr1 = compiled.waves.ramp(t, 7.0)
+        assert r1 == pytest.approx(float(r0), abs=1e-16) and dr1 == pytest.approx(float(dr0), abs=1e-16)
+    assert compiled.waves.ramp(3.0, 0.0) == (1.0, 0.0)
+
+
+@pytest.mark.parametrize("current", [
+    Current(0.5, 30.0, profile="power", exponent=7.0, depth=DEPTH),
+    Current(0.5, -100.0, profile="power", exponent=2.5, depth=DEPTH),
+    Current(0.0, 0.0, profile="table", depth=DEPTH,
+            table=((0.0, 0.6, 10.0), (-5.0, 0.4, 40.0), (-12.0, 0.3, 90.0), (-22.0, 0.0, 90.0))),
+    Current(0.0, 0.0, profile="table", depth=DEPTH, table=((-20.0, 0.1, 0.0), (-2.0, 0.2, 180.0))),
+], ids=["power7", "power2.5", "table4", "table2-increasing"])
+def test_current_kernels_equal_numpy(current):
+    rng = np.random.default_rng(9)
+    p = random_points(rng, 300)
+    p[6:10, 2] = [-5.0, -12.0, -20.0, -2.0]            # exactly on table rows
+    ref, out = current.velocity(p), current.velocity(p, compiled=True)
+    assert close(out, ref)
+    assert close(current.velocity(p[0], compiled=True), ref[0])
+    nan = current.velocity(np.array([[0.0, 0.0, np.nan]]), compiled=True)
+    assert np.isnan(nan[0, :2]).all()
+    assert current.velocity(np.zeros((0, 3)), compiled=True).shape == (0, 3)
+
+
+def test_irregular_sea_keeps_numpy_until_it_has_a_kernel():
+    sea = make_wave("jonswap", 0.0, 0.0, 0.0, DEPTH, Hs=2.0, Tp=8.0, seed=1)
+    assert isinstance(sea, IrregularWave)
+    sea.use_compiled(True)
+    assert sea.compiled == sea.has_compiled
+
+
+def _scene(backend: str, current: dict):
+    raw = tomllib.loads(load_scene("single_line").source)
+    raw["wave"] = {"theory": "stokes2", "height": 2.0, "period": 7.0, "direction": 30.0}
+    raw["current"] = current
+    raw.setdefault("solver", {})["backend"] = backend
+    sim = Simulator(scene_from_dict(raw))
+    sim.initialize(0.0)
+    return sim.system
+
+
+@pytest.mark.parametrize("current", [{"speed": 0.3, "direction": 20.0},
+                                     {"speed": 0.3, "direction": 20.0, "profile": "power"}],
+                         ids=["uniform", "power"])
+def test_environment_selects_the_backend(current):
+    ref, fast = _scene("numpy", current), _scene("compiled", current)
+    assert fast.wave.compiled and not ref.wave.compiled
+    rng = np.random.default_rng(2)
+    p = random_points(rng, 100, depth=float(ref.depth))
+    u0, a0, e0 = ref.fluid_and_elevation(p, 4.0)
+    u1, a1, e1 = fast.fluid_and_elevation(p, 4.0)
+    assert close(u1, u0) and close(a1, a0) and close(e1, e0)
+    assert close(e1, fast.wave.elevation(p[:, 0], p[:, 1], 4.0), 1e-15)
+    with fast.steady():
+        u, a, e = fast.fluid_and_elevation(p, 4.0)
+        assert a is None and not e.any() and close(u, fast.current.velocity(p))
+
+
+# ---------------------------------------------------------------- test_waves.py, compiled
+def _compiled_init(original):
+    def init(self, *args, **kwargs):
+        original(self, *args, **kwargs)
+        self.use_compiled(True)
+    return init
+
+
+@pytest.fixture(autouse=True)
+def _waves_on_the_compiled_kernel(request, monkeypatch):
+    """The tests imported from test_waves run with every regular wave on the compiled kernel."""
+    if request.node.function.__module__ == test_waves.__name__:
+        monkeypatch.setattr(Wave, "__init__", _compiled_init(Wave.__init__))
+    yield
+
+
+for _name in dir(test_waves):
+    if _name.startswith("test_"):
+        globals()[_name + "_compiled"] = getattr(test_waves, _name)
+
+
+def test_the_imported_waves_really_run_compiled(monkeypatch):
+    assert not make_wave("stokes2", 1.0, 6.0, 0.0, 20.0).compiled        # numpy unless selected
+    monkeypatch.setattr(Wave, "__init__", _compiled_init(Wave.__init__))   # as the fixture does
+    assert make_wave("stokes2", 1.0, 6.0, 0.0, 20.0).compiled
+    assert make_wave("airy", 1.0, 6.0, 0.0, 20.0).compiled
