@@ -53,7 +53,9 @@ def regular(const double[:, ::1] P, double t, double k, double omega, double dx,
     """
     cdef Py_ssize_t i, M = P.shape[0]
     cdef double h = depth, kh = k * depth, r, dr
-    cdef double den1 = -expm1(-2.0 * kh), den2 = -expm1(-4.0 * kh)
+    # 1/sinh(kh) and f2/sinh(2kh) with the factors e^{-kh}, e^{-2kh} moved into the exponentials
+    cdef double inv1 = 1.0 / -expm1(-2.0 * kh), inv2 = f2 / -expm1(-4.0 * kh), inv_he
+    cdef double e2kh = exp(-2.0 * kh)      # e^{kζ-kh} e^{-kζ-kh}
     cdef double th, c, s, c2, s2, eta0, eta0t, et, ett, z, zs, dzs, q, ep, em, ep2, em2
     cdef double C1, S1, C2, S2, u, w, ut, wt, uz, wz, du, dw
     cdef bint second = a2 != 0.0 or e2 != 0.0
@@ -79,11 +81,12 @@ def regular(const double[:, ::1] P, double t, double k, double omega, double dx,
                 z = -h
             if wheeler:
                 ett = dr * eta0 + r * eta0t
-                zs = h * (z + h) / (h + et) - h
+                inv_he = 1.0 / (h + et)
+                zs = h * (z + h) * inv_he - h
                 if zs > 0.0:
                     zs = 0.0
                 if z < et and z > -h:
-                    dzs = -(zs + h) / (h + et) * ett
+                    dzs = -(zs + h) * inv_he * ett
                 else:
                     dzs = 0.0
             else:
@@ -93,9 +96,9 @@ def regular(const double[:, ::1] P, double t, double k, double omega, double dx,
                 dzs = 0.0
             q = k * (zs + h)
             ep = exp(q - kh)
-            em = exp(-q - kh)
-            C1 = (ep + em) / den1
-            S1 = (ep - em) / den1
+            em = e2kh / ep if ep > 1e-290 else exp(-q - kh)     # deep water: ep underflows
+            C1 = (ep + em) * inv1
+            S1 = (ep - em) * inv1
             u = a1 * C1 * c
             w = a1 * S1 * s
             ut = a1 * C1 * s
@@ -105,8 +108,8 @@ def regular(const double[:, ::1] P, double t, double k, double omega, double dx,
             if second:
                 ep2 = ep * ep
                 em2 = em * em
-                C2 = f2 * (ep2 + em2) / den2
-                S2 = f2 * (ep2 - em2) / den2
+                C2 = (ep2 + em2) * inv2
+                S2 = (ep2 - em2) * inv2
                 u = u + a2 * C2 * c2
                 w = w + a2 * S2 * s2
                 ut = ut + 2.0 * a2 * C2 * s2
@@ -132,23 +135,26 @@ def regular(const double[:, ::1] P, double t, double k, double omega, double dx,
             acc[i, 2] = dw
 
 
-def regular_surface(const double[::1] x, const double[::1] y, const double[::1] t, double k,
+def regular_surface(const double[:] x, const double[:] y, const double[:] t, double k,
                     double omega, double dx, double dy, double phase, double ramp_time, double e1,
                     double e2, double[::1] eta) -> None:
     """Ramped surface elevation η [m] of a regular wave at (x[i], y[i]) [m], time t[i] [s]
-    (all (M,)) into ``eta`` (M,); η0 = e1 cos θ + e2 cos 2θ as in :func:`regular`."""
+    (all (M,), any strides: columns and broadcast views) into ``eta`` (M,);
+    η0 = e1 cos θ + e2 cos 2θ as in :func:`regular`."""
     cdef Py_ssize_t i, M = x.shape[0]
-    cdef double th, c, s, r, dr
+    cdef double th, c, s, r = 0.0, dr, t_last = 0.0
     with nogil:
         for i in range(M):
-            r = ramp_value(t[i], ramp_time, &dr)
+            if i == 0 or t[i] != t_last:        # one time for all points, usually
+                t_last = t[i]
+                r = ramp_value(t_last, ramp_time, &dr)
             th = k * (dx * x[i] + dy * y[i]) - omega * t[i] + phase
-            c = cos(th)
             if e2 != 0.0:
+                c = cos(th)
                 s = sin(th)
                 eta[i] = r * (e1 * c + e2 * (c * c - s * s))
             else:
-                eta[i] = r * (e1 * c)
+                eta[i] = r * (e1 * cos(th))
 
 
 def current_power(const double[:, ::1] P, double speed, double dx, double dy, double depth,

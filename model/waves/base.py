@@ -182,9 +182,8 @@ class Wave(ABC):
         if self.compiled:
             e1, _, e2 = self._constants[:3]
             out = np.empty(x.size)
-            kernels.waves.regular_surface(
-                np.ascontiguousarray(x).ravel(), np.ascontiguousarray(y).ravel(),
-                np.ascontiguousarray(t).ravel(), self.k, self.omega, self.direction[0],
+            kernels.waves.regular_surface(                 # 1-D inputs: views, no copies
+                x.reshape(-1), y.reshape(-1), t.reshape(-1), self.k, self.omega, self.direction[0],
                 self.direction[1], self.phase, self.ramp_time, e1, e2, out)
             return out.reshape(x.shape)
         eta, _ = self._surface(self._theta(x, y, t).ravel())
