@@ -14,6 +14,7 @@ import tomllib
 import numpy as np
 import pytest
 
+import test_irregular_waves
 import test_waves
 from model import compiled
 from model.current import Current
@@ -158,11 +159,43 @@ def test_current_kernels_equal_numpy(current):
     assert current.velocity(np.zeros((0, 3)), compiled=True).shape == (0, 3)
 
 
-def test_irregular_sea_keeps_numpy_until_it_has_a_kernel():
-    sea = make_wave("jonswap", 0.0, 0.0, 0.0, DEPTH, Hs=2.0, Tp=8.0, seed=1)
-    assert isinstance(sea, IrregularWave)
-    sea.use_compiled(True)
-    assert sea.compiled == sea.has_compiled
+SEAS = {"long-crested": dict(Hs=3.0, Tp=8.5), "spread": dict(Hs=2.0, Tp=6.0, spreading=15.0, seed=3),
+        "deep": dict(Hs=0.3, Tp=2.5)}
+
+
+@pytest.mark.parametrize("ramp_time", [0.0, 10.0])
+@pytest.mark.parametrize("stretching", ["wheeler", "clip"])
+@pytest.mark.parametrize("sea", list(SEAS))
+def test_irregular_kinematics_equal_numpy_double(sea, stretching, ramp_time):
+    """The compiled sum (double) against the numpy double kernel to round-off of 200 terms, and
+    against the float32 one to its 1e-6."""
+    rng = np.random.default_rng(13)
+    w = make_wave("jonswap", 0.0, 0.0, 67.5, DEPTH, ramp_time=ramp_time, stretching=stretching,
+                  **SEAS[sea])
+    assert isinstance(w, IrregularWave)
+    assert sea != "deep" or w.wavenumbers.size > 0 and (w.wavenumbers * DEPTH).max() > 36.0
+    p = random_points(rng, 150)
+    for t in (-1.0, 3.7, 456.7):
+        w.precision = "double"
+        (v0, a0), (v1, a1) = both(w, lambda: w.kinematics(p, t))
+        assert close(v1, v0, 1e-12) and close(a1, a0, 1e-12), t
+        w.precision = "single"
+        (v0, a0), (v1, a1) = both(w, lambda: w.kinematics(p, t))
+        assert close(v1, v0, 2e-6) and close(a1, a0, 2e-6), t
+        e0, e1 = both(w, lambda: w.elevation(p[:, 0], p[:, 1], t))
+        assert close(e1, e0, 1e-12)
+        cur = np.array([0.2, 0.1, 0.0])
+        (v0, a0, e0), (v1, a1, e1) = both(w, lambda: w.fluid_kinematics(p, t, cur, True))
+        assert close(v1, v0, 2e-6) and close(a1, a0, 2e-6) and close(e1, e0, 1e-12)
+
+
+def test_irregular_compiled_nan_and_empty():
+    w = make_wave("jonswap", 0.0, 0.0, 0.0, DEPTH, Hs=2.0, Tp=8.0)
+    w.use_compiled(True)
+    v, a = w.kinematics(np.array([[0.0, 0.0, np.nan], [1.0, 2.0, -3.0]]), 1.0)
+    assert np.isnan(v[0]).all() and np.isnan(a[0]).all() and np.isfinite(v[1]).all()
+    assert w.kinematics(np.zeros((0, 3)), 1.0)[0].shape == (0, 3)
+    assert w.elevation(np.zeros(0), np.zeros(0), 1.0).shape == (0,)
 
 
 def _scene(backend: str, current: dict):
@@ -192,7 +225,7 @@ def test_environment_selects_the_backend(current):
         assert a is None and not e.any() and close(u, fast.current.velocity(p))
 
 
-# ---------------------------------------------------------------- test_waves.py, compiled
+# ------------------------------------------------ test_waves.py and test_irregular_waves.py, compiled
 def _compiled_init(original):
     def init(self, *args, **kwargs):
         original(self, *args, **kwargs)
@@ -200,21 +233,40 @@ def _compiled_init(original):
     return init
 
 
+IMPORTED = (test_waves.__name__, test_irregular_waves.__name__)
+
+
 @pytest.fixture(autouse=True)
 def _waves_on_the_compiled_kernel(request, monkeypatch):
-    """The tests imported from test_waves run with every regular wave on the compiled kernel."""
-    if request.node.function.__module__ == test_waves.__name__:
+    """The tests imported below run with every wave on the compiled kernel."""
+    if request.node.function.__module__ in IMPORTED:
         monkeypatch.setattr(Wave, "__init__", _compiled_init(Wave.__init__))
+        monkeypatch.setattr(IrregularWave, "__init__", _compiled_init(IrregularWave.__init__))
     yield
 
 
-for _name in dir(test_waves):
-    if _name.startswith("test_"):
-        globals()[_name + "_compiled"] = getattr(test_waves, _name)
+@pytest.fixture(scope="module")
+def record():
+    """test_irregular_waves' 3-hour record, elevation by the compiled kernel."""
+    m = test_irregular_waves
+    sea = m.JonswapWave(m.HS, m.TP, m.H, gamma=3.3, seed=11)
+    sea.use_compiled(True)
+    assert sea.compiled
+    t = np.arange(0.0, m.DURATION, m.DT)
+    return sea, t, sea.elevation(0.0, 0.0, t)
+
+
+for _module in (test_waves, test_irregular_waves):
+    for _name in dir(_module):
+        _test = getattr(_module, _name)
+        if _name.startswith("test_") and not any(m.name == "slow" for m in getattr(_test, "pytestmark", [])):
+            globals()[_name + "_compiled"] = _test
 
 
 def test_the_imported_waves_really_run_compiled(monkeypatch):
     assert not make_wave("stokes2", 1.0, 6.0, 0.0, 20.0).compiled        # numpy unless selected
     monkeypatch.setattr(Wave, "__init__", _compiled_init(Wave.__init__))   # as the fixture does
+    monkeypatch.setattr(IrregularWave, "__init__", _compiled_init(IrregularWave.__init__))
     assert make_wave("stokes2", 1.0, 6.0, 0.0, 20.0).compiled
     assert make_wave("airy", 1.0, 6.0, 0.0, 20.0).compiled
+    assert make_wave("jonswap", 0.0, 0.0, 0.0, 20.0, Hs=1.0, Tp=6.0).compiled

@@ -9,7 +9,7 @@ The irregular sea (a sum of Airy components) takes each component's sin/cos once
 NaN in a point propagates to its outputs (the comparisons are written so that NaN fails them),
 as in the numpy reference, so the solver sees a non-finite state.
 """
-from libc.math cimport cos, sin, exp, expm1, pow, M_PI
+from libc.math cimport cos, sin, exp, expm1, nearbyint, pow, M_PI
 
 
 cdef inline double ramp_value(double t, double T, double *dr) noexcept nogil:
@@ -202,3 +202,116 @@ def current_table(const double[:, ::1] P, const double[::1] zr, const double[::1
             vel[i, 0] = u * cos(b)
             vel[i, 1] = u * sin(b)
             vel[i, 2] = 0.0
+
+
+def irregular(const double[:, ::1] P, double t, const double[:, ::1] comp, Py_ssize_t n_shallow,
+              double depth, double ramp_time, bint wheeler, bint add, double cx, double cy,
+              double[:, ::1] vel, double[:, ::1] acc, double[::1] eta, double[:, ::1] work) -> None:
+    """Velocity [m/s] and local acceleration [m/s²] of a sum of Airy components at the points
+    P (M,3) [m] and time t [s] into ``vel``, ``acc`` (M,3), the ramped elevation [m] above each
+    point into ``eta`` (M,); the current as in :func:`regular`. Double precision throughout.
+
+    ``comp`` (17, N): per component j the rows kx, ky [rad/m], φ, ω [rad/s], k [rad/m], a [m],
+    a ω [m/s], e^{−2kh} (0 for the deep ones j >= ``n_shallow``), then with A = a ω/(1 − e^{−2kh})
+    and the heading (dx, dy): A dx, A dy (cosh·cos), A (sinh·sin), A k dx, A k dy, −A ω (sinh·cos),
+    A ω dx, A ω dy, A k (cosh·sin) — the columns of ``model.waves.irregular``'s products.
+    Each component's sin/cos is taken once per point (kept in ``work`` (3, N)), for the surface
+    (Wheeler) and the field; cosh, sinh(k(z+h))/sinh(kh) from e^{kz} and e^{−2kh}/e^{kz}.
+    """
+    cdef Py_ssize_t i, j, M = P.shape[0], N = comp.shape[1]
+    cdef double h = depth, r, dr, x, y, z, zs, dzs, et, ett, eta0, eta0t, inv_he, th, c, s
+    cdef double e1, e2, ch, sh, vx, vy, vz, axx, ayy, azz, zx, zy, zz, du
+    cdef double two_pi = 2.0 * M_PI
+    cdef const double[::1] kx = comp[0], ky = comp[1], phi = comp[2], om = comp[3], kk = comp[4]
+    cdef const double[::1] amp = comp[5], aws = comp[6], e2h = comp[7]
+    cdef const double[::1] cc_x = comp[8], cc_y = comp[9], ss_z = comp[10]
+    cdef const double[::1] sc_x = comp[11], sc_y = comp[12], sc_z = comp[13]
+    cdef const double[::1] cs_x = comp[14], cs_y = comp[15], cs_z = comp[16]
+    cdef double[::1] b = work[0], cw = work[1], sw = work[2]
+    with nogil:
+        r = ramp_value(t, ramp_time, &dr)
+        for j in range(N):              # time part of the phase, reduced to [−π, π]
+            th = phi[j] - om[j] * t
+            b[j] = th - two_pi * nearbyint(th / two_pi)
+        for i in range(M):
+            x, y = P[i, 0], P[i, 1]
+            eta0 = eta0t = 0.0
+            for j in range(N):
+                th = kx[j] * x + ky[j] * y + b[j]
+                c = cos(th)
+                s = sin(th)
+                cw[j] = c
+                sw[j] = s
+                eta0 = eta0 + amp[j] * c
+                eta0t = eta0t + aws[j] * s
+            et = r * eta0
+            eta[i] = et
+            z = P[i, 2]
+            if z < -h:
+                z = -h
+            if wheeler:
+                ett = dr * eta0 + r * eta0t
+                inv_he = 1.0 / (h + et)
+                zs = h * (z + h) * inv_he - h
+                if zs > 0.0:
+                    zs = 0.0
+                if z < et and z > -h:
+                    dzs = -(zs + h) * inv_he * ett
+                else:
+                    dzs = 0.0
+            else:
+                zs = z
+                if zs > 0.0:
+                    zs = 0.0
+                dzs = 0.0
+            vx = vy = vz = axx = ayy = azz = zx = zy = zz = 0.0
+            for j in range(N):
+                e1 = exp(kk[j] * zs)
+                if j < n_shallow:
+                    e2 = e2h[j] / e1
+                    ch = e1 + e2
+                    sh = e1 - e2
+                else:
+                    ch = sh = e1
+                c = cw[j]
+                s = sw[j]
+                vx = vx + cc_x[j] * (ch * c)
+                vy = vy + cc_y[j] * (ch * c)
+                vz = vz + ss_z[j] * (sh * s)
+                zx = zx + sc_x[j] * (sh * c)
+                zy = zy + sc_y[j] * (sh * c)
+                azz = azz + sc_z[j] * (sh * c)
+                axx = axx + cs_x[j] * (ch * s)
+                ayy = ayy + cs_y[j] * (ch * s)
+                zz = zz + cs_z[j] * (ch * s)
+            # acceleration r (∂u/∂t + ∂u/∂z dzs/dt) + r' u; velocity r u
+            acc[i, 0] = r * (axx + zx * dzs) + dr * vx
+            acc[i, 1] = r * (ayy + zy * dzs) + dr * vy
+            acc[i, 2] = r * (azz + zz * dzs) + dr * vz
+            if add:
+                vel[i, 0] += r * vx
+                vel[i, 1] += r * vy
+                vel[i, 2] += r * vz
+            else:
+                vel[i, 0] = cx + r * vx
+                vel[i, 1] = cy + r * vy
+                vel[i, 2] = r * vz
+
+
+def irregular_surface(const double[:] x, const double[:] y, const double[:] t,
+                      const double[:, ::1] comp, double ramp_time, double[::1] eta) -> None:
+    """Ramped elevation η = r Σ a_j cos θ_j [m] at (x[i], y[i]) [m], time t[i] [s] (any strides)
+    into ``eta`` (M,); ``comp`` as in :func:`irregular`."""
+    cdef Py_ssize_t i, j, M = x.shape[0], N = comp.shape[1]
+    cdef double r = 0.0, dr, t_last = 0.0, e, xi, yi, ti
+    cdef const double[::1] kx = comp[0], ky = comp[1], phi = comp[2], om = comp[3], amp = comp[5]
+    with nogil:
+        for i in range(M):
+            xi, yi, ti = x[i], y[i], t[i]
+            if i == 0 or ti != t_last:
+                t_last = ti
+                r = ramp_value(ti, ramp_time, &dr)
+            e = 0.0
+            for j in range(N):
+                e = e + amp[j] * cos(kx[j] * xi + ky[j] * yi - om[j] * ti + phi[j])
+            eta[i] = r * e

@@ -8,7 +8,9 @@ wavenumber k_j from the linear dispersion relation, heading β_j and phase φ_j:
 and each component's velocity is the Airy one (``model.waves.airy``). Wheeler stretching maps
 z ∈ [−h, η] onto [−h, 0] with the total η, and the ramp multiplies the whole sea, as for the
 regular theories. The sum is evaluated directly, vectorised over points × components (the
-cost against a space-time grid is measured in ``benchmarks/irregular_waves.py``).
+cost against a space-time grid is measured in ``benchmarks/irregular_waves.py``). The compiled
+kernel (``model.compiled.waves.irregular``, selected by :meth:`Wave.use_compiled`) is always in
+double precision and takes each component's sin/cos once per point.
 """
 from __future__ import annotations
 
@@ -17,6 +19,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
+from model import compiled as kernels
 from model.errors import WaveError
 from model.waves.base import (Array, Field, Wave, check_stretching, finite_positive, finite_real,
                               wheeler_heights)
@@ -44,6 +47,7 @@ class IrregularWave(Wave):
 
     theory = "components"
     precision = "single"
+    has_compiled = True
 
     def __init__(self, amplitudes: ArrayLike, omegas: ArrayLike, headings_rad: ArrayLike,
                  phases_rad: ArrayLike, depth: float, gravity: float = 9.81, ramp_time: float = 0.0,
@@ -90,6 +94,11 @@ class IrregularWave(Wave):
         self._coef_cs = np.column_stack((aw * w * dx, aw * w * dy, aw * k))    # ch·sin
         self._coef_ss = aw                                                      # sh·sin
         self._aw_surface = a * w
+        # rows of the compiled kernel (``model.compiled.waves.irregular``)
+        e2h = np.where(kh < DEEP_KH, np.exp(-2.0 * kh), 0.0)
+        self._components = np.ascontiguousarray(np.vstack((
+            self._kx, self._ky, self.phases, w, k, a, self._aw_surface, e2h,
+            self._coef_cc.T, self._coef_ss[None, :], self._coef_sc.T, self._coef_cs.T)))
         self._cast = {name: {key: np.ascontiguousarray(v, dtype) for key, v in (
             ("cc", self._coef_cc), ("sc", self._coef_sc), ("cs", self._coef_cs), ("ss", self._coef_ss),
             ("a", a), ("aw", self._aw_surface), ("k", k))} for name, dtype in PRECISIONS.items()}
@@ -105,6 +114,10 @@ class IrregularWave(Wave):
     def m0(self) -> float:
         """Variance of the elevation Σ a_j²/2 [m²]."""
         return 0.5 * float(np.sum(self.amplitudes**2))
+
+    def kernel_constants(self) -> tuple[float, ...]:
+        """The compiled kernel takes the component rows built by ``_prepare``: no scalars."""
+        return ()
 
     # the regular kernels do not apply: the sea is evaluated per point below
     def _surface(self, theta: Array) -> tuple[Array, Array]:
@@ -124,6 +137,10 @@ class IrregularWave(Wave):
         broadcast and the result has their broadcast shape."""
         x, y, t = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float), np.asarray(t, float))
         out = np.empty(x.size)
+        if self.compiled:
+            kernels.waves.irregular_surface(x.reshape(-1), y.reshape(-1), t.reshape(-1),
+                                            self._components, self.ramp_time, out)
+            return out.reshape(x.shape)
         xf, yf, tf = x.ravel(), y.ravel(), t.ravel()
         chunk = max(1, 2_000_000 // self.amplitudes.size)     # bounded memory for long records
         for i in range(0, x.size, chunk):
@@ -157,6 +174,22 @@ class IrregularWave(Wave):
         vel0, acc0, vz0 = self._field_at(c, s, zs, co)
         acc = r * (acc0 + vz0 * dzs_dt[:, None]) + dr * vel0
         return r * vel0, acc
+
+    def _compiled_kinematics(self, p: Array, t: float, mode: str,
+                             current: Array | None) -> tuple[Array, Array, Array]:
+        """The compiled kernel on (M,3) contiguous points: (velocity, acceleration, η)."""
+        m = p.shape[0]
+        acc, eta = np.empty((m, 3)), np.empty(m)
+        if current is None or current.ndim == 1:
+            vel = np.empty((m, 3))
+            cx, cy = (0.0, 0.0) if current is None else (float(current[0]), float(current[1]))
+            add = False
+        else:
+            vel, cx, cy, add = current, 0.0, 0.0, True
+        kernels.waves.irregular(p, t, self._components, self._n_shallow, self.depth, self.ramp_time,
+                                mode == "wheeler", add, cx, cy, vel, acc, eta,
+                                np.empty((3, self.amplitudes.size)))
+        return vel, acc, eta
 
     def _field_at(self, c: Array, s: Array, zs: Array, co: dict) -> tuple[Array, Array, Array]:
         """Unramped velocity, ∂/∂t and ∂/∂z of it, each (M, 3) float64, from cos θ, sin θ (M, N)
