@@ -189,6 +189,41 @@ def test_irregular_kinematics_equal_numpy_double(sea, stretching, ramp_time):
         assert close(v1, v0, 2e-6) and close(a1, a0, 2e-6) and close(e1, e0, 1e-12)
 
 
+def test_vector_sincos_and_exp_equal_libm():
+    """The irregular kernel's own sin/cos and exp polynomials against numpy's libm to a few ulp:
+    quadrant boundaries, both signs, up to the 1e5 rad beyond which the kernel calls libm."""
+    rng = np.random.default_rng(4)
+    x = np.concatenate((rng.uniform(-10, 10, 4000), rng.uniform(-1e5, 1e5, 4000),
+                        np.arange(-8, 9) * (math.pi / 4), [0.0, -0.0, 1e-300, math.pi / 2 * 3]))
+    x = x[: x.size // 2 * 2]
+    s, c = np.empty_like(x), np.empty_like(x)
+    compiled.waves.vector_sincos(x, s, c)
+    assert np.abs(s - np.sin(x)).max() < 4e-16 and np.abs(c - np.cos(x)).max() < 4e-16
+    e = np.concatenate((-rng.uniform(0, 700, 4000), [0.0, -1e-300, -0.5 * math.log(2), -708.0]))
+    out = np.empty_like(e)
+    compiled.waves.vector_exp(e, out)
+    assert np.abs(out / np.exp(e) - 1.0).max() < 4e-16
+    deep = np.array([-709.0, -1e4])
+    compiled.waves.vector_exp(deep, out[:2])
+    assert 0.0 < out[0] < 1e-300 and 0.0 < out[1] < 1e-300     # clamped, never 0 (e^{-2kh}/e^{kz})
+    nan = np.array([np.nan, 1.0])
+    compiled.waves.vector_sincos(nan, s[:2], c[:2])
+    assert np.isnan(s[0]) and np.isnan(c[0]) and s[1] == pytest.approx(math.sin(1.0), abs=4e-16)
+    compiled.waves.vector_exp(np.array([np.nan, -1.0]), out[:2])
+    assert np.isnan(out[0])
+    with pytest.raises(ValueError):
+        compiled.waves.vector_exp(np.zeros(3), np.zeros(3))
+
+
+def test_irregular_far_from_the_origin_uses_full_reduction():
+    """Points where k·x exceeds 1e5 rad (the kernel's libm branch) equal the numpy kernel."""
+    w = make_wave("jonswap", 0.0, 0.0, 20.0, DEPTH, Hs=2.0, Tp=8.0)
+    w.precision = "double"
+    p = np.array([[2e5, 1e5, -3.0], [-3e5, 0.0, -10.0], [10.0, 0.0, -1.0]])
+    (v0, a0), (v1, a1) = both(w, lambda: w.kinematics(p, 7.0))
+    assert close(v1, v0, 1e-10) and close(a1, a0, 1e-10)
+
+
 def test_irregular_compiled_nan_and_empty():
     w = make_wave("jonswap", 0.0, 0.0, 0.0, DEPTH, Hs=2.0, Tp=8.0)
     w.use_compiled(True)

@@ -204,46 +204,184 @@ def current_table(const double[:, ::1] P, const double[::1] zr, const double[::1
             vel[i, 2] = 0.0
 
 
-def irregular(const double[:, ::1] P, double t, const double[:, ::1] comp, Py_ssize_t n_shallow,
+cdef extern from *:
+    """
+    /* The irregular sea's per-point sums, two components at a time (SSE2 vectors through GCC's
+       vector extensions, so the build needs no -march): sin/cos and exp by polynomials on
+       reduced arguments, as accurate as libm to a few ulp. */
+    #include <math.h>
+    #include <string.h>
+    typedef double v2d __attribute__((vector_size(16), aligned(8)));
+    typedef long long v2i __attribute__((vector_size(16), aligned(8)));
+
+    static inline v2d wv_ld(const double *p) { v2d v; memcpy(&v, p, sizeof v); return v; }
+    static inline void wv_st(double *p, v2d v) { memcpy(p, &v, sizeof v); }
+    static inline v2d wv_set(double a) { v2d v = {a, a}; return v; }
+    static inline v2d wv_sel(v2i m, v2d a, v2d b) { return (v2d)(((v2i)a & m) | ((v2i)b & ~m)); }
+    /* round to nearest (ties to even) for |x| < 2^51, in the current rounding mode */
+    static inline v2d wv_round(v2d x) { const v2d big = wv_set(6755399441055744.0); return (x + big) - big; }
+
+    /* sin and cos: x = q pi/2 + r, |r| <= pi/4 (Cody-Waite, exact for |q| < 2^20), fdlibm's
+       minimax polynomials of __kernel_sin/__kernel_cos, then the quadrant q mod 4. */
+    static inline void wv_sincos(v2d x, v2d *s, v2d *c) {
+        v2d q = wv_round(x * 0.63661977236758134308);
+        v2d r = ((x - q * 1.57079632673412561417e+00) - q * 6.07710050630396597660e-11)
+                - q * 2.02226624871116645580e-21;
+        v2d z = r * r;
+        v2d sp = r + r * z * (-1.66666666666666324348e-01 + z * (8.33333333332248946124e-03
+                 + z * (-1.98412698298579493134e-04 + z * (2.75573137070700676789e-06
+                 + z * (-2.50507602534068634195e-08 + z * 1.58969099521155010221e-10)))));
+        v2d cp = 1.0 - 0.5 * z + z * z * (4.16666666666666019037e-02 + z * (-1.38888888888741095749e-03
+                 + z * (2.48015872894767294178e-05 + z * (-2.75573143513906633035e-07
+                 + z * (2.08757232129817482790e-09 + z * -1.13596475577881948265e-11)))));
+        v2d q4 = q - 4.0 * wv_round(q * 0.25 - 0.375);          /* q mod 4 in {0, 1, 2, 3} */
+        v2i odd = (q4 == 1.0) | (q4 == 3.0);
+        v2d ss = wv_sel(odd, cp, sp), cc = wv_sel(odd, sp, cp);
+        *s = wv_sel(q4 >= 2.0, -ss, ss);
+        *c = wv_sel((q4 == 1.0) | (q4 == 2.0), -cc, cc);
+    }
+
+    /* e^x for x <= 0, x clamped to >= -708 (e^-708 ~ 3e-308 stands for anything smaller):
+       x = n ln2 + r, |r| <= ln2/2, Taylor to r^13 (4e-18), times 2^n built in the exponent bits. */
+    static inline v2d wv_exp(v2d x) {
+        x = wv_sel(x < -708.0, wv_set(-708.0), x);
+        v2d n = wv_round(x * 1.44269504088896338700);
+        v2d r = (x - n * 6.93147180369123816490e-01) - n * 1.90821492927058770002e-10;
+        v2d p = 1.0 + r * (1.0 + r * (1.0 / 2 + r * (1.0 / 6 + r * (1.0 / 24 + r * (1.0 / 120
+                + r * (1.0 / 720 + r * (1.0 / 5040 + r * (1.0 / 40320 + r * (1.0 / 362880
+                + r * (1.0 / 3628800 + r * (1.0 / 39916800 + r * (1.0 / 479001600
+                + r * (1.0 / 6227020800.0)))))))))))));
+        v2d e = n + (4503599627370496.0 + 1023.0);              /* low mantissa bits: n + 1023 */
+        return p * (v2d)((v2i)e << 52);
+    }
+
+    static inline double wv_hsum(v2d v) { return v[0] + v[1]; }
+
+    /* One point: comp rows (17, np) (np even, zero-padded), work (2, np); writes the unramped
+       eta0, eta0_t, then (after the caller's stretching) the field. */
+    static void wv_irregular_surface_pass(double x, double y, const double *comp, long np,
+                                          const double *b, double *cw, double *sw,
+                                          double *eta0, double *eta0t) {
+        const double *kx = comp, *ky = comp + np, *amp = comp + 5 * np, *aws = comp + 6 * np;
+        v2d e = wv_set(0.0), et = wv_set(0.0), big = wv_set(0.0), s, c, th;
+        long j;
+        for (j = 0; j < np; j += 2) {
+            th = wv_ld(kx + j) * x + wv_ld(ky + j) * y + wv_ld(b + j);
+            big = wv_sel((th > 1e5) | (th < -1e5), wv_set(1.0), big);
+            wv_sincos(th, &s, &c);
+            wv_st(cw + j, c);
+            wv_st(sw + j, s);
+            e += wv_ld(amp + j) * c;
+            et += wv_ld(aws + j) * s;
+        }
+        if (big[0] != 0.0 || big[1] != 0.0) {       /* far from the origin: libm's full reduction */
+            double e1 = 0.0, e2 = 0.0;
+            for (j = 0; j < np; j++) {
+                double t1 = kx[j] * x + ky[j] * y + b[j];
+                cw[j] = cos(t1);
+                sw[j] = sin(t1);
+                e1 += amp[j] * cw[j];
+                e2 += aws[j] * sw[j];
+            }
+            *eta0 = e1;
+            *eta0t = e2;
+            return;
+        }
+        *eta0 = wv_hsum(e);
+        *eta0t = wv_hsum(et);
+    }
+
+    static void wv_irregular_field_pass(double zs, const double *comp, long np, const double *cw,
+                                        const double *sw, double *out9) {
+        const double *kk = comp + 4 * np, *e2h = comp + 7 * np;
+        const double *row[9];
+        v2d acc[9];
+        long j, m;
+        for (m = 0; m < 9; m++) { row[m] = comp + (8 + m) * np; acc[m] = wv_set(0.0); }
+        for (j = 0; j < np; j += 2) {
+            v2d e1 = wv_exp(wv_ld(kk + j) * zs);
+            v2d e2 = wv_ld(e2h + j) / e1;                 /* e^{-k(z+2h)}; 0 for the deep ones */
+            v2d ch = e1 + e2, sh = e1 - e2, c = wv_ld(cw + j), s = wv_ld(sw + j);
+            v2d chc = ch * c, shs = sh * s, shc = sh * c, chs = ch * s;
+            acc[0] += wv_ld(row[0] + j) * chc;
+            acc[1] += wv_ld(row[1] + j) * chc;
+            acc[2] += wv_ld(row[2] + j) * shs;
+            acc[3] += wv_ld(row[3] + j) * shc;
+            acc[4] += wv_ld(row[4] + j) * shc;
+            acc[5] += wv_ld(row[5] + j) * shc;
+            acc[6] += wv_ld(row[6] + j) * chs;
+            acc[7] += wv_ld(row[7] + j) * chs;
+            acc[8] += wv_ld(row[8] + j) * chs;
+        }
+        for (m = 0; m < 9; m++) out9[m] = wv_hsum(acc[m]);
+    }
+
+    /* for the tests: the vector sin/cos and exp on arrays of even length */
+    static void wv_sincos_array(const double *x, double *s, double *c, long n) {
+        v2d vs, vc;
+        for (long j = 0; j < n; j += 2) { wv_sincos(wv_ld(x + j), &vs, &vc); wv_st(s + j, vs); wv_st(c + j, vc); }
+    }
+    static void wv_exp_array(const double *x, double *e, long n) {
+        for (long j = 0; j < n; j += 2) wv_st(e + j, wv_exp(wv_ld(x + j)));
+    }
+    """
+    void wv_irregular_surface_pass(double x, double y, const double *comp, long np, const double *b,
+                                   double *cw, double *sw, double *eta0, double *eta0t) nogil
+    void wv_irregular_field_pass(double zs, const double *comp, long np, const double *cw,
+                                 const double *sw, double *out9) nogil
+    void wv_sincos_array(const double *x, double *s, double *c, long n) nogil
+    void wv_exp_array(const double *x, double *e, long n) nogil
+
+
+def vector_sincos(const double[::1] x, double[::1] s, double[::1] c) -> None:
+    """sin, cos of x (even length) by the irregular kernel's vector polynomials (for the tests)."""
+    if x.shape[0] % 2 or s.shape[0] != x.shape[0] or c.shape[0] != x.shape[0]:
+        raise ValueError("x, s, c: one even length")
+    if x.shape[0]:
+        wv_sincos_array(&x[0], &s[0], &c[0], x.shape[0])
+
+
+def vector_exp(const double[::1] x, double[::1] e) -> None:
+    """e^x for x <= 0 (even length; clamped at -708) by the irregular kernel's polynomial."""
+    if x.shape[0] % 2 or e.shape[0] != x.shape[0]:
+        raise ValueError("x, e: one even length")
+    if x.shape[0]:
+        wv_exp_array(&x[0], &e[0], x.shape[0])
+
+
+def irregular(const double[:, ::1] P, double t, const double[:, ::1] comp,
               double depth, double ramp_time, bint wheeler, bint add, double cx, double cy,
               double[:, ::1] vel, double[:, ::1] acc, double[::1] eta, double[:, ::1] work) -> None:
     """Velocity [m/s] and local acceleration [m/s²] of a sum of Airy components at the points
     P (M,3) [m] and time t [s] into ``vel``, ``acc`` (M,3), the ramped elevation [m] above each
     point into ``eta`` (M,); the current as in :func:`regular`. Double precision throughout.
 
-    ``comp`` (17, N): per component j the rows kx, ky [rad/m], φ, ω [rad/s], k [rad/m], a [m],
-    a ω [m/s], e^{−2kh} (0 for the deep ones j >= ``n_shallow``), then with A = a ω/(1 − e^{−2kh})
-    and the heading (dx, dy): A dx, A dy (cosh·cos), A (sinh·sin), A k dx, A k dy, −A ω (sinh·cos),
-    A ω dx, A ω dy, A k (cosh·sin) — the columns of ``model.waves.irregular``'s products.
-    Each component's sin/cos is taken once per point (kept in ``work`` (3, N)), for the surface
-    (Wheeler) and the field; cosh, sinh(k(z+h))/sinh(kh) from e^{kz} and e^{−2kh}/e^{kz}.
+    ``comp`` (17, N), N even (zero-amplitude components pad it): per component j the rows kx, ky
+    [rad/m], φ, ω [rad/s], k [rad/m], a [m], a ω [m/s], e^{−2kh} (0 where k h is so large that
+    e^{−k(z+2h)} is below round-off), then with A = a ω/(1 − e^{−2kh}) and the heading (dx, dy):
+    A dx, A dy (cosh·cos), A (sinh·sin), A k dx, A k dy, −A ω (sinh·cos), A ω dx, A ω dy, A k
+    (cosh·sin) — the columns of ``model.waves.irregular``'s products. Each component's sin/cos is
+    taken once per point (kept in ``work`` (3, N)) for the surface (Wheeler) and the field;
+    cosh, sinh(k(z+h))/sinh(kh) from e^{kz} and e^{−2kh}/e^{kz}.
     """
     cdef Py_ssize_t i, j, M = P.shape[0], N = comp.shape[1]
-    cdef double h = depth, r, dr, x, y, z, zs, dzs, et, ett, eta0, eta0t, inv_he, th, c, s
-    cdef double e1, e2, ch, sh, vx, vy, vz, axx, ayy, azz, zx, zy, zz, du
+    cdef double h = depth, r, dr, z, zs, dzs, et, ett, eta0, eta0t, inv_he, th
     cdef double two_pi = 2.0 * M_PI
-    cdef const double[::1] kx = comp[0], ky = comp[1], phi = comp[2], om = comp[3], kk = comp[4]
-    cdef const double[::1] amp = comp[5], aws = comp[6], e2h = comp[7]
-    cdef const double[::1] cc_x = comp[8], cc_y = comp[9], ss_z = comp[10]
-    cdef const double[::1] sc_x = comp[11], sc_y = comp[12], sc_z = comp[13]
-    cdef const double[::1] cs_x = comp[14], cs_y = comp[15], cs_z = comp[16]
-    cdef double[::1] b = work[0], cw = work[1], sw = work[2]
+    cdef double f[9]
+    cdef const double[::1] phi = comp[2], om = comp[3]
+    cdef double[::1] b = work[0]
+    if N % 2 or work.shape[1] != N or work.shape[0] < 3:
+        raise ValueError("comp (17, N) with N even and work (3, N)")
+    if M == 0 or N == 0:
+        return
     with nogil:
         r = ramp_value(t, ramp_time, &dr)
         for j in range(N):              # time part of the phase, reduced to [−π, π]
             th = phi[j] - om[j] * t
             b[j] = th - two_pi * nearbyint(th / two_pi)
         for i in range(M):
-            x, y = P[i, 0], P[i, 1]
-            eta0 = eta0t = 0.0
-            for j in range(N):
-                th = kx[j] * x + ky[j] * y + b[j]
-                c = cos(th)
-                s = sin(th)
-                cw[j] = c
-                sw[j] = s
-                eta0 = eta0 + amp[j] * c
-                eta0t = eta0t + aws[j] * s
+            wv_irregular_surface_pass(P[i, 0], P[i, 1], &comp[0, 0], N, &work[0, 0], &work[1, 0],
+                                      &work[2, 0], &eta0, &eta0t)
             et = r * eta0
             eta[i] = et
             z = P[i, 2]
@@ -264,38 +402,20 @@ def irregular(const double[:, ::1] P, double t, const double[:, ::1] comp, Py_ss
                 if zs > 0.0:
                     zs = 0.0
                 dzs = 0.0
-            vx = vy = vz = axx = ayy = azz = zx = zy = zz = 0.0
-            for j in range(N):
-                e1 = exp(kk[j] * zs)
-                if j < n_shallow:
-                    e2 = e2h[j] / e1
-                    ch = e1 + e2
-                    sh = e1 - e2
-                else:
-                    ch = sh = e1
-                c = cw[j]
-                s = sw[j]
-                vx = vx + cc_x[j] * (ch * c)
-                vy = vy + cc_y[j] * (ch * c)
-                vz = vz + ss_z[j] * (sh * s)
-                zx = zx + sc_x[j] * (sh * c)
-                zy = zy + sc_y[j] * (sh * c)
-                azz = azz + sc_z[j] * (sh * c)
-                axx = axx + cs_x[j] * (ch * s)
-                ayy = ayy + cs_y[j] * (ch * s)
-                zz = zz + cs_z[j] * (ch * s)
+            wv_irregular_field_pass(zs, &comp[0, 0], N, &work[1, 0], &work[2, 0], f)
+            # f: u dx, u dy, w; u_z dx, u_z dy, w_t; u_t dx, u_t dy, w_z (unramped)
             # acceleration r (∂u/∂t + ∂u/∂z dzs/dt) + r' u; velocity r u
-            acc[i, 0] = r * (axx + zx * dzs) + dr * vx
-            acc[i, 1] = r * (ayy + zy * dzs) + dr * vy
-            acc[i, 2] = r * (azz + zz * dzs) + dr * vz
+            acc[i, 0] = r * (f[6] + f[3] * dzs) + dr * f[0]
+            acc[i, 1] = r * (f[7] + f[4] * dzs) + dr * f[1]
+            acc[i, 2] = r * (f[5] + f[8] * dzs) + dr * f[2]
             if add:
-                vel[i, 0] += r * vx
-                vel[i, 1] += r * vy
-                vel[i, 2] += r * vz
+                vel[i, 0] += r * f[0]
+                vel[i, 1] += r * f[1]
+                vel[i, 2] += r * f[2]
             else:
-                vel[i, 0] = cx + r * vx
-                vel[i, 1] = cy + r * vy
-                vel[i, 2] = r * vz
+                vel[i, 0] = cx + r * f[0]
+                vel[i, 1] = cy + r * f[1]
+                vel[i, 2] = r * f[2]
 
 
 def irregular_surface(const double[:] x, const double[:] y, const double[:] t,

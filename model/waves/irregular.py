@@ -96,9 +96,10 @@ class IrregularWave(Wave):
         self._aw_surface = a * w
         # rows of the compiled kernel (``model.compiled.waves.irregular``)
         e2h = np.where(kh < DEEP_KH, np.exp(-2.0 * kh), 0.0)
-        self._components = np.ascontiguousarray(np.vstack((
-            self._kx, self._ky, self.phases, w, k, a, self._aw_surface, e2h,
-            self._coef_cc.T, self._coef_ss[None, :], self._coef_sc.T, self._coef_cs.T)))
+        rows = np.vstack((self._kx, self._ky, self.phases, w, k, a, self._aw_surface, e2h,
+                          self._coef_cc.T, self._coef_ss[None, :], self._coef_sc.T, self._coef_cs.T))
+        # an even count (the kernel takes two at a time): a zero component pads it
+        self._components = np.ascontiguousarray(np.pad(rows, ((0, 0), (0, rows.shape[1] % 2))))
         self._cast = {name: {key: np.ascontiguousarray(v, dtype) for key, v in (
             ("cc", self._coef_cc), ("sc", self._coef_sc), ("cs", self._coef_cs), ("ss", self._coef_ss),
             ("a", a), ("aw", self._aw_surface), ("k", k))} for name, dtype in PRECISIONS.items()}
@@ -186,9 +187,9 @@ class IrregularWave(Wave):
             add = False
         else:
             vel, cx, cy, add = current, 0.0, 0.0, True
-        kernels.waves.irregular(p, t, self._components, self._n_shallow, self.depth, self.ramp_time,
+        kernels.waves.irregular(p, t, self._components, self.depth, self.ramp_time,
                                 mode == "wheeler", add, cx, cy, vel, acc, eta,
-                                np.empty((3, self.amplitudes.size)))
+                                np.empty((3, self._components.shape[1])))
         return vel, acc, eta
 
     def _field_at(self, c: Array, s: Array, zs: Array, co: dict) -> tuple[Array, Array, Array]:
