@@ -1,10 +1,12 @@
 """Compiled kernels of ``model.waves`` and ``model.current`` (the numpy code there is the reference).
 
-Regular waves (Airy, second-order Stokes) in one loop over the points: phase, ramp, surface,
-Wheeler stretching or clip, velocity and local acceleration, plus the current. Per point one
-sin/cos pair and two exponentials: cosh and sinh of k(z+h) come from e^{k(z+h)-kh} and
-e^{-k(z+h)-kh}, the second harmonic's from their squares, cos 2θ and sin 2θ from cos θ, sin θ.
-The irregular sea (a sum of Airy components) takes each component's sin/cos once per point.
+Regular waves (Airy, second-order Stokes) in one pass over the points, two at a time: phase,
+ramp, surface, Wheeler stretching or clip, velocity and local acceleration, plus the current. Per
+point one sin/cos pair and one exponential: cosh and sinh of k(z+h) come from e^{k(z+h)-kh} and
+e^{-k(z+h)-kh} = e^{-2kh}/e^{k(z+h)-kh}, the second harmonic's from their squares, cos 2θ and
+sin 2θ from cos θ, sin θ. The irregular sea (a sum of Airy components) takes each component's
+sin/cos once per point, two components at a time. sin/cos and exp there are polynomials on
+reduced arguments (the C block below), as accurate as libm to a few ulp.
 
 NaN in a point propagates to its outputs (the comparisons are written so that NaN fails them),
 as in the numpy reference, so the solver sees a non-finite state.
@@ -37,176 +39,9 @@ def ramp(double t, double ramp_time):
     return r, dr
 
 
-def regular(const double[:, ::1] P, double t, double k, double omega, double dx, double dy,
-            double phase, double depth, double ramp_time, double e1, double e1t, double e2,
-            double e2t, double a1, double a2, double f2, bint wheeler, bint add, double cx,
-            double cy, double[:, ::1] vel, double[:, ::1] acc, double[::1] eta) -> None:
-    """Velocity [m/s] and local acceleration [m/s²] of a regular wave at the points P (M,3) [m]
-    and time t [s] into ``vel`` and ``acc`` (M,3), the ramped surface elevation [m] above each
-    point into ``eta`` (M,). ``vel`` gets the current: ``add`` True adds the wave to what is
-    there (a depth-dependent current), False writes (cx, cy, 0) [m/s] plus the wave.
-
-    The unramped wave (``model.waves.stokes2`` notation, θ = k (d·x) − ω t + φ0):
-    η = e1 cos θ + e2 cos 2θ, ∂η/∂t = e1t sin θ + e2t sin 2θ, and along the direction d
-    u = a1 C1 cos θ + a2 C2 cos 2θ, w = a1 S1 sin θ + a2 S2 sin 2θ with C1, S1 = cosh, sinh(kζ)/sinh(kh),
-    C2, S2 = f2 cosh, sinh(2kζ)/sinh(2kh), ζ = z + h. Airy: e2 = e2t = a2 = 0.
-    """
-    cdef Py_ssize_t i, M = P.shape[0]
-    cdef double h = depth, kh = k * depth, r, dr
-    # 1/sinh(kh) and f2/sinh(2kh) with the factors e^{-kh}, e^{-2kh} moved into the exponentials
-    cdef double inv1 = 1.0 / -expm1(-2.0 * kh), inv2 = f2 / -expm1(-4.0 * kh), inv_he
-    cdef double e2kh = exp(-2.0 * kh)      # e^{kζ-kh} e^{-kζ-kh}
-    cdef double th, c, s, c2, s2, eta0, eta0t, et, ett, z, zs, dzs, q, ep, em, ep2, em2
-    cdef double C1, S1, C2, S2, u, w, ut, wt, uz, wz, du, dw
-    cdef bint second = a2 != 0.0 or e2 != 0.0
-    with nogil:
-        r = ramp_value(t, ramp_time, &dr)
-        for i in range(M):
-            th = k * (dx * P[i, 0] + dy * P[i, 1]) - omega * t + phase
-            c = cos(th)
-            s = sin(th)
-            if second:
-                c2 = c * c - s * s
-                s2 = 2.0 * s * c
-                eta0 = e1 * c + e2 * c2
-                eta0t = e1t * s + e2t * s2
-            else:
-                c2 = s2 = 0.0
-                eta0 = e1 * c
-                eta0t = e1t * s
-            et = r * eta0
-            eta[i] = et
-            z = P[i, 2]
-            if z < -h:
-                z = -h
-            if wheeler:
-                ett = dr * eta0 + r * eta0t
-                inv_he = 1.0 / (h + et)
-                zs = h * (z + h) * inv_he - h
-                if zs > 0.0:
-                    zs = 0.0
-                if z < et and z > -h:
-                    dzs = -(zs + h) * inv_he * ett
-                else:
-                    dzs = 0.0
-            else:
-                zs = z
-                if zs > 0.0:
-                    zs = 0.0
-                dzs = 0.0
-            q = k * (zs + h)
-            ep = exp(q - kh)
-            em = e2kh / ep if ep > 1e-290 else exp(-q - kh)     # deep water: ep underflows
-            C1 = (ep + em) * inv1
-            S1 = (ep - em) * inv1
-            u = a1 * C1 * c
-            w = a1 * S1 * s
-            ut = a1 * C1 * s
-            wt = a1 * S1 * c
-            uz = wt
-            wz = ut
-            if second:
-                ep2 = ep * ep
-                em2 = em * em
-                C2 = (ep2 + em2) * inv2
-                S2 = (ep2 - em2) * inv2
-                u = u + a2 * C2 * c2
-                w = w + a2 * S2 * s2
-                ut = ut + 2.0 * a2 * C2 * s2
-                wt = wt + 2.0 * a2 * S2 * c2
-                uz = wt
-                wz = ut
-            ut = omega * ut
-            wt = -omega * wt
-            uz = k * uz
-            wz = k * wz
-            du = r * (ut + uz * dzs) + dr * u
-            dw = r * (wt + wz * dzs) + dr * w
-            if add:
-                vel[i, 0] += r * u * dx
-                vel[i, 1] += r * u * dy
-                vel[i, 2] += r * w
-            else:
-                vel[i, 0] = cx + r * u * dx
-                vel[i, 1] = cy + r * u * dy
-                vel[i, 2] = r * w
-            acc[i, 0] = du * dx
-            acc[i, 1] = du * dy
-            acc[i, 2] = dw
-
-
-def regular_surface(const double[:] x, const double[:] y, const double[:] t, double k,
-                    double omega, double dx, double dy, double phase, double ramp_time, double e1,
-                    double e2, double[::1] eta) -> None:
-    """Ramped surface elevation η [m] of a regular wave at (x[i], y[i]) [m], time t[i] [s]
-    (all (M,), any strides: columns and broadcast views) into ``eta`` (M,);
-    η0 = e1 cos θ + e2 cos 2θ as in :func:`regular`."""
-    cdef Py_ssize_t i, M = x.shape[0]
-    cdef double th, c, s, r = 0.0, dr, t_last = 0.0
-    with nogil:
-        for i in range(M):
-            if i == 0 or t[i] != t_last:        # one time for all points, usually
-                t_last = t[i]
-                r = ramp_value(t_last, ramp_time, &dr)
-            th = k * (dx * x[i] + dy * y[i]) - omega * t[i] + phase
-            if e2 != 0.0:
-                c = cos(th)
-                s = sin(th)
-                eta[i] = r * (e1 * c + e2 * (c * c - s * s))
-            else:
-                eta[i] = r * (e1 * cos(th))
-
-
-def current_power(const double[:, ::1] P, double speed, double dx, double dy, double depth,
-                  double inv_exponent, double[:, ::1] vel) -> None:
-    """Power-law current u = U ((z+h)/h)^(1/α) along (dx, dy), (z+h)/h clipped to [0, 1], into
-    ``vel`` (M,3) [m/s] at the points P (M,3) [m] (``model.current.Current``)."""
-    cdef Py_ssize_t i, M = P.shape[0]
-    cdef double s, u
-    with nogil:
-        for i in range(M):
-            s = (P[i, 2] + depth) / depth
-            if s < 0.0:
-                s = 0.0
-            elif s > 1.0:
-                s = 1.0
-            u = speed * pow(s, inv_exponent)
-            vel[i, 0] = u * dx
-            vel[i, 1] = u * dy
-            vel[i, 2] = 0.0
-
-
-def current_table(const double[:, ::1] P, const double[::1] zr, const double[::1] speed,
-                  const double[::1] direction_rad, double[:, ::1] vel) -> None:
-    """Depth-table current into ``vel`` (M,3) [m/s] at the points P (M,3) [m]: speed [m/s] and
-    direction [rad] interpolated linearly in z between the rows ``zr`` (increasing) [m], the end
-    rows held beyond (as ``numpy.interp``)."""
-    cdef Py_ssize_t i, j, M = P.shape[0], R = zr.shape[0]
-    cdef double z, f, u, b
-    with nogil:
-        for i in range(M):
-            z = P[i, 2]
-            if z <= zr[0]:
-                u, b = speed[0], direction_rad[0]
-            elif z >= zr[R - 1]:
-                u, b = speed[R - 1], direction_rad[R - 1]
-            elif z == z:
-                j = 0
-                while zr[j + 1] <= z:
-                    j += 1
-                f = (z - zr[j]) / (zr[j + 1] - zr[j])
-                u = speed[j] + f * (speed[j + 1] - speed[j])
-                b = direction_rad[j] + f * (direction_rad[j + 1] - direction_rad[j])
-            else:               # NaN
-                u = b = z
-            vel[i, 0] = u * cos(b)
-            vel[i, 1] = u * sin(b)
-            vel[i, 2] = 0.0
-
-
 cdef extern from *:
     """
-    /* The irregular sea's per-point sums, two components at a time (SSE2 vectors through GCC's
+    /* Two lanes at a time (two points of a regular wave, two components of an irregular sea; SSE2 vectors through GCC's
        vector extensions, so the build needs no -march): sin/cos and exp by polynomials on
        reduced arguments, as accurate as libm to a few ulp. */
     #include <math.h>
@@ -316,6 +151,69 @@ cdef extern from *:
         for (m = 0; m < 9; m++) out9[m] = wv_hsum(acc[m]);
     }
 
+    /* Regular wave, two points at a time: prm = k, omega, dx, dy, phase, h, r, dr, e1, e1t, e2, e2t,
+       a1, a2, inv1 = 1/(1 - e^{-2kh}), inv2 = f2/(1 - e^{-4kh}), e^{-2kh}, cx, cy; P, vel, acc (2,3). */
+    static void wv_regular_pair(const double *P, double t, const double *prm, int wheeler, int add,
+                                double *vel, double *acc, double *eta) {
+        const double k = prm[0], om = prm[1], dx = prm[2], dy = prm[3], ph = prm[4], h = prm[5];
+        const double r = prm[6], dr = prm[7], e1 = prm[8], e1t = prm[9], e2 = prm[10], e2t = prm[11];
+        const double a1 = prm[12], a2 = prm[13], inv1 = prm[14], inv2 = prm[15], e2kh = prm[16];
+        const double kh = k * h;
+        v2d x = {P[0], P[3]}, y = {P[1], P[4]}, z = {P[2], P[5]}, s, c, zs, dzs;
+        v2d th = k * (dx * x + dy * y) - om * t + ph;
+        wv_sincos(th, &s, &c);
+        v2d c2 = c * c - s * s, s2 = 2.0 * s * c;
+        v2d eta0 = e1 * c + e2 * c2, eta0t = e1t * s + e2t * s2;    /* Airy: e2 = e2t = 0 */
+        v2d et = r * eta0;
+        z = wv_sel(z < -h, wv_set(-h), z);                          /* NaN stays NaN */
+        if (wheeler) {
+            v2d ett = dr * eta0 + r * eta0t, inv_he = 1.0 / (h + et);
+            zs = h * (z + h) * inv_he - h;
+            zs = wv_sel(zs > 0.0, wv_set(0.0), zs);
+            dzs = wv_sel((z < et) & (z > -h), -(zs + h) * inv_he * ett, wv_set(0.0));
+        } else {
+            zs = wv_sel(z > 0.0, wv_set(0.0), z);
+            dzs = wv_set(0.0);
+        }
+        v2d q = k * (zs + h);
+        v2d ep = wv_exp(q - kh);                                      /* e^{kζ-kh} */
+        v2d em = wv_sel(q - kh < -708.0, wv_set(0.0), e2kh / ep);     /* e^{-kζ-kh} */
+        v2d C1 = (ep + em) * inv1, S1 = (ep - em) * inv1;
+        v2d ep2 = ep * ep, em2 = em * em;
+        v2d C2 = (ep2 + em2) * inv2, S2 = (ep2 - em2) * inv2;
+        v2d u = a1 * C1 * c + a2 * C2 * c2, w = a1 * S1 * s + a2 * S2 * s2;
+        v2d ut = om * (a1 * C1 * s + 2.0 * a2 * C2 * s2), wt = -om * (a1 * S1 * c + 2.0 * a2 * S2 * c2);
+        v2d uz = k * (a1 * S1 * c + 2.0 * a2 * S2 * c2), wz = k * (a1 * C1 * s + 2.0 * a2 * C2 * s2);
+        v2d du = r * (ut + uz * dzs) + dr * u, dw = r * (wt + wz * dzs) + dr * w;
+        v2d vx = r * u * dx, vy = r * u * dy, vz = r * w;
+        for (int l = 0; l < 2; l++) {
+            eta[l] = et[l];
+            if (add) {
+                vel[3 * l] += vx[l]; vel[3 * l + 1] += vy[l]; vel[3 * l + 2] += vz[l];
+            } else {
+                vel[3 * l] = prm[17] + vx[l]; vel[3 * l + 1] = prm[18] + vy[l]; vel[3 * l + 2] = vz[l];
+            }
+            acc[3 * l] = du[l] * dx; acc[3 * l + 1] = du[l] * dy; acc[3 * l + 2] = dw[l];
+        }
+    }
+
+    static void wv_regular(const double *P, long M, double t, const double *prm, int wheeler,
+                           int add, double *vel, double *acc, double *eta) {
+        long i;
+        for (i = 0; i + 1 < M; i += 2)
+            wv_regular_pair(P + 3 * i, t, prm, wheeler, add, vel + 3 * i, acc + 3 * i, eta + i);
+        if (i < M) {            /* the last of an odd count, paired with itself */
+            double p2[6], v2[6], a2[6], e2[2];
+            for (int m = 0; m < 3; m++) {
+                p2[m] = p2[3 + m] = P[3 * i + m];
+                v2[m] = v2[3 + m] = vel[3 * i + m];
+            }
+            wv_regular_pair(p2, t, prm, wheeler, add, v2, a2, e2);
+            for (int m = 0; m < 3; m++) { vel[3 * i + m] = v2[m]; acc[3 * i + m] = a2[m]; }
+            eta[i] = e2[0];
+        }
+    }
+
     /* for the tests: the vector sin/cos and exp on arrays of even length */
     static void wv_sincos_array(const double *x, double *s, double *c, long n) {
         v2d vs, vc;
@@ -329,8 +227,114 @@ cdef extern from *:
                                    double *cw, double *sw, double *eta0, double *eta0t) nogil
     void wv_irregular_field_pass(double zs, const double *comp, long np, const double *cw,
                                  const double *sw, double *out9) nogil
+    void wv_regular(const double *P, long M, double t, const double *prm, int wheeler, int add,
+                    double *vel, double *acc, double *eta) nogil
     void wv_sincos_array(const double *x, double *s, double *c, long n) nogil
     void wv_exp_array(const double *x, double *e, long n) nogil
+
+
+def regular(const double[:, ::1] P, double t, double k, double omega, double dx, double dy,
+            double phase, double depth, double ramp_time, double e1, double e1t, double e2,
+            double e2t, double a1, double a2, double f2, bint wheeler, bint add, double cx,
+            double cy, double[:, ::1] vel, double[:, ::1] acc, double[::1] eta) -> None:
+    """Velocity [m/s] and local acceleration [m/s²] of a regular wave at the points P (M,3) [m]
+    and time t [s] into ``vel`` and ``acc`` (M,3), the ramped surface elevation [m] above each
+    point into ``eta`` (M,). ``vel`` gets the current: ``add`` True adds the wave to what is
+    there (a depth-dependent current), False writes (cx, cy, 0) [m/s] plus the wave.
+
+    The unramped wave (``model.waves.stokes2`` notation, θ = k (d·x) − ω t + φ0):
+    η = e1 cos θ + e2 cos 2θ, ∂η/∂t = e1t sin θ + e2t sin 2θ, and along the direction d
+    u = a1 C1 cos θ + a2 C2 cos 2θ, w = a1 S1 sin θ + a2 S2 sin 2θ with C1, S1 = cosh, sinh(kζ)/sinh(kh),
+    C2, S2 = f2 cosh, sinh(2kζ)/sinh(2kh), ζ = z + h. Airy: e2 = e2t = a2 = 0.
+    Per point one sin/cos pair and one exponential: e^{-kζ-kh} = e^{-2kh}/e^{kζ-kh}, the second
+    harmonic's from their squares and cos 2θ, sin 2θ from cos θ, sin θ.
+    """
+    cdef Py_ssize_t M = P.shape[0]
+    cdef double kh = k * depth, r, dr
+    cdef double prm[19]
+    if vel.shape[0] != M or acc.shape[0] != M or eta.shape[0] != M:
+        raise ValueError("vel, acc (M,3) and eta (M,) for M points")
+    if M == 0:
+        return
+    r = ramp_value(t, ramp_time, &dr)
+    prm[0], prm[1], prm[2], prm[3], prm[4], prm[5] = k, omega, dx, dy, phase, depth
+    prm[6], prm[7], prm[8], prm[9], prm[10], prm[11] = r, dr, e1, e1t, e2, e2t
+    prm[12], prm[13] = a1, a2
+    prm[14] = 1.0 / -expm1(-2.0 * kh)
+    prm[15] = f2 / -expm1(-4.0 * kh)
+    prm[16] = exp(-2.0 * kh)
+    prm[17], prm[18] = cx, cy
+    with nogil:
+        wv_regular(&P[0, 0], M, t, prm, wheeler, add, &vel[0, 0], &acc[0, 0], &eta[0])
+
+
+def regular_surface(const double[:] x, const double[:] y, const double[:] t, double k,
+                    double omega, double dx, double dy, double phase, double ramp_time, double e1,
+                    double e2, double[::1] eta) -> None:
+    """Ramped surface elevation η [m] of a regular wave at (x[i], y[i]) [m], time t[i] [s]
+    (all (M,), any strides: columns and broadcast views) into ``eta`` (M,);
+    η0 = e1 cos θ + e2 cos 2θ as in :func:`regular`."""
+    cdef Py_ssize_t i, M = x.shape[0]
+    cdef double th, c, s, r = 0.0, dr, t_last = 0.0
+    with nogil:
+        for i in range(M):
+            if i == 0 or t[i] != t_last:        # one time for all points, usually
+                t_last = t[i]
+                r = ramp_value(t_last, ramp_time, &dr)
+            th = k * (dx * x[i] + dy * y[i]) - omega * t[i] + phase
+            if e2 != 0.0:
+                c = cos(th)
+                s = sin(th)
+                eta[i] = r * (e1 * c + e2 * (c * c - s * s))
+            else:
+                eta[i] = r * (e1 * cos(th))
+
+
+def current_power(const double[:, ::1] P, double speed, double dx, double dy, double depth,
+                  double inv_exponent, double[:, ::1] vel) -> None:
+    """Power-law current u = U ((z+h)/h)^(1/α) along (dx, dy), (z+h)/h clipped to [0, 1], into
+    ``vel`` (M,3) [m/s] at the points P (M,3) [m] (``model.current.Current``)."""
+    cdef Py_ssize_t i, M = P.shape[0]
+    cdef double s, u
+    with nogil:
+        for i in range(M):
+            s = (P[i, 2] + depth) / depth
+            if s < 0.0:
+                s = 0.0
+            elif s > 1.0:
+                s = 1.0
+            u = speed * pow(s, inv_exponent)
+            vel[i, 0] = u * dx
+            vel[i, 1] = u * dy
+            vel[i, 2] = 0.0
+
+
+def current_table(const double[:, ::1] P, const double[::1] zr, const double[::1] speed,
+                  const double[::1] direction_rad, double[:, ::1] vel) -> None:
+    """Depth-table current into ``vel`` (M,3) [m/s] at the points P (M,3) [m]: speed [m/s] and
+    direction [rad] interpolated linearly in z between the rows ``zr`` (increasing) [m], the end
+    rows held beyond (as ``numpy.interp``)."""
+    cdef Py_ssize_t i, j, M = P.shape[0], R = zr.shape[0]
+    cdef double z, f, u, b
+    with nogil:
+        for i in range(M):
+            z = P[i, 2]
+            if z <= zr[0]:
+                u, b = speed[0], direction_rad[0]
+            elif z >= zr[R - 1]:
+                u, b = speed[R - 1], direction_rad[R - 1]
+            elif z == z:
+                j = 0
+                while zr[j + 1] <= z:
+                    j += 1
+                f = (z - zr[j]) / (zr[j + 1] - zr[j])
+                u = speed[j] + f * (speed[j + 1] - speed[j])
+                b = direction_rad[j] + f * (direction_rad[j + 1] - direction_rad[j])
+            else:               # NaN
+                u = b = z
+            vel[i, 0] = u * cos(b)
+            vel[i, 1] = u * sin(b)
+            vel[i, 2] = 0.0
 
 
 def vector_sincos(const double[::1] x, double[::1] s, double[::1] c) -> None:
