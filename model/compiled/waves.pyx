@@ -272,16 +272,19 @@ def regular_surface(const double[:] x, const double[:] y, const double[:] t, dou
                     double omega, double dx, double dy, double phase, double ramp_time, double e1,
                     double e2, double[::1] eta) -> None:
     """Ramped surface elevation η [m] of a regular wave at (x[i], y[i]) [m], time t[i] [s]
-    (all (M,), any strides: columns and broadcast views) into ``eta`` (M,);
-    η0 = e1 cos θ + e2 cos 2θ as in :func:`regular`."""
-    cdef Py_ssize_t i, M = x.shape[0]
-    cdef double th, c, s, r = 0.0, dr, t_last = 0.0
+    (all (M,), any strides: columns and broadcast views; ``t`` of length 1: one time for every
+    point) into ``eta`` (M,); η0 = e1 cos θ + e2 cos 2θ as in :func:`regular`."""
+    cdef Py_ssize_t i, M = x.shape[0], it = 0 if t.shape[0] == 1 else 1
+    cdef double th, c, s, r = 0.0, dr, t_last = 0.0, ti
+    if y.shape[0] != M or eta.shape[0] != M or (it and t.shape[0] != M):
+        raise ValueError("x, y, eta (M,) and t (M,) or (1,)")
     with nogil:
         for i in range(M):
-            if i == 0 or t[i] != t_last:        # one time for all points, usually
-                t_last = t[i]
-                r = ramp_value(t_last, ramp_time, &dr)
-            th = k * (dx * x[i] + dy * y[i]) - omega * t[i] + phase
+            ti = t[i * it]
+            if i == 0 or ti != t_last:        # one time for all points, usually
+                t_last = ti
+                r = ramp_value(ti, ramp_time, &dr)
+            th = k * (dx * x[i] + dy * y[i]) - omega * ti + phase
             if e2 != 0.0:
                 c = cos(th)
                 s = sin(th)
@@ -424,14 +427,17 @@ def irregular(const double[:, ::1] P, double t, const double[:, ::1] comp,
 
 def irregular_surface(const double[:] x, const double[:] y, const double[:] t,
                       const double[:, ::1] comp, double ramp_time, double[::1] eta) -> None:
-    """Ramped elevation η = r Σ a_j cos θ_j [m] at (x[i], y[i]) [m], time t[i] [s] (any strides)
-    into ``eta`` (M,); ``comp`` as in :func:`irregular`."""
-    cdef Py_ssize_t i, j, M = x.shape[0], N = comp.shape[1]
+    """Ramped elevation η = r Σ a_j cos θ_j [m] at (x[i], y[i]) [m], time t[i] [s] (any strides;
+    ``t`` of length 1: one time for every point) into ``eta`` (M,); ``comp`` as in
+    :func:`irregular`."""
+    cdef Py_ssize_t i, j, M = x.shape[0], N = comp.shape[1], it = 0 if t.shape[0] == 1 else 1
     cdef double r = 0.0, dr, t_last = 0.0, e, xi, yi, ti
     cdef const double[::1] kx = comp[0], ky = comp[1], phi = comp[2], om = comp[3], amp = comp[5]
+    if y.shape[0] != M or eta.shape[0] != M or (it and t.shape[0] != M):
+        raise ValueError("x, y, eta (M,) and t (M,) or (1,)")
     with nogil:
         for i in range(M):
-            xi, yi, ti = x[i], y[i], t[i]
+            xi, yi, ti = x[i], y[i], t[i * it]
             if i == 0 or ti != t_last:
                 t_last = ti
                 r = ramp_value(ti, ramp_time, &dr)

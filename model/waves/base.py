@@ -178,16 +178,29 @@ class Wave(ABC):
         """Free-surface elevation η [m] above the SWL at horizontal position (x, y) [m] and
         time t [s], ramp included. ``x``, ``y``, ``t`` broadcast; the result has the broadcast
         shape (0-d array for scalars)."""
-        x, y, t = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float), np.asarray(t, float))
         if self.compiled:
-            e1, _, e2 = self._constants[:3]
-            out = np.empty(x.size)
-            kernels.waves.regular_surface(                 # 1-D inputs: views, no copies
-                x.reshape(-1), y.reshape(-1), t.reshape(-1), self.k, self.omega, self.direction[0],
-                self.direction[1], self.phase, self.ramp_time, e1, e2, out)
-            return out.reshape(x.shape)
+            return self.compiled_elevation(x, y, t)
+        x, y, t = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float), np.asarray(t, float))
         eta, _ = self._surface(self._theta(x, y, t).ravel())
         return self.ramp(t)[0] * eta.reshape(x.shape)
+
+    def compiled_elevation(self, x: ArrayLike, y: ArrayLike, t: ArrayLike) -> Array:
+        """``elevation`` by the compiled kernel (the theory must have one)."""
+        x, y, t = np.asarray(x, float), np.asarray(y, float), np.asarray(t, float)
+        if x.ndim == 1 and y.shape == x.shape and t.ndim == 0:     # points at one time: no copies
+            shape, t = x.shape, t.reshape(1)
+        else:
+            x, y, t = np.broadcast_arrays(x, y, t)
+            shape, x, y, t = x.shape, x.reshape(-1), y.reshape(-1), t.reshape(-1)
+        out = np.empty(x.size)
+        self.surface_kernel(x, y, t, out)
+        return out.reshape(shape)
+
+    def surface_kernel(self, x: Array, y: Array, t: Array, out: Array) -> None:
+        """The compiled elevation at 1-D x, y [m], t [s] ((M,) or (1,)) into ``out`` (M,)."""
+        e1, _, e2 = self._constants[:3]
+        kernels.waves.regular_surface(x, y, t, self.k, self.omega, self.direction[0],
+                                      self.direction[1], self.phase, self.ramp_time, e1, e2, out)
 
     def kinematics(self, points: ArrayLike, t: float, stretching: str | None = None) -> tuple[Array, Array]:
         """Fluid particle velocity [m/s] and local acceleration ∂u/∂t [m/s²] at ``points`` [m].

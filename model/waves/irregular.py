@@ -136,12 +136,10 @@ class IrregularWave(Wave):
     def elevation(self, x: ArrayLike, y: ArrayLike, t: ArrayLike) -> Array:
         """Free-surface elevation η [m] at (x, y) [m] and time t [s], ramp included; the inputs
         broadcast and the result has their broadcast shape."""
+        if self.compiled:
+            return self.compiled_elevation(x, y, t)
         x, y, t = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float), np.asarray(t, float))
         out = np.empty(x.size)
-        if self.compiled:
-            kernels.waves.irregular_surface(x.reshape(-1), y.reshape(-1), t.reshape(-1),
-                                            self._components, self.ramp_time, out)
-            return out.reshape(x.shape)
         xf, yf, tf = x.ravel(), y.ravel(), t.ravel()
         chunk = max(1, 2_000_000 // self.amplitudes.size)     # bounded memory for long records
         for i in range(0, x.size, chunk):
@@ -175,6 +173,9 @@ class IrregularWave(Wave):
         vel0, acc0, vz0 = self._field_at(c, s, zs, co)
         acc = r * (acc0 + vz0 * dzs_dt[:, None]) + dr * vel0
         return r * vel0, acc
+
+    def surface_kernel(self, x: Array, y: Array, t: Array, out: Array) -> None:
+        kernels.waves.irregular_surface(x, y, t, self._components, self.ramp_time, out)
 
     def _compiled_kinematics(self, p: Array, t: float, mode: str,
                              current: Array | None) -> tuple[Array, Array, Array]:
