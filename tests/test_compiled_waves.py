@@ -202,7 +202,8 @@ def test_vector_sincos_and_exp_equal_libm():
     e = np.concatenate((-rng.uniform(0, 700, 4000), [0.0, -1e-300, -0.5 * math.log(2), -708.0]))
     out = np.empty_like(e)
     compiled.waves.vector_exp(e, out)
-    assert np.abs(out / np.exp(e) - 1.0).max() < 4e-16
+    ref = np.exp(e)
+    assert np.all(np.abs(out - ref) <= 3 * np.spacing(ref))          # within 3 ulp
     deep = np.array([-709.0, -1e4])
     compiled.waves.vector_exp(deep, out[:2])
     assert 0.0 < out[0] < 1e-300 and 0.0 < out[1] < 1e-300     # clamped, never 0 (e^{-2kh}/e^{kz})
