@@ -156,6 +156,27 @@ cdef extern from *:
         for (m = 0; m < 9; m++) out9[m] = wv_hsum(acc[m]);
     }
 
+    /* Unramped elevation sum_j a_j cos(theta_j) at (x, y), time t: comp rows as above. */
+    static double wv_irregular_eta(double x, double y, double t, const double *comp, long np) {
+        const double *kx = comp, *ky = comp + np, *phi = comp + 2 * np, *om = comp + 3 * np;
+        const double *amp = comp + 5 * np;
+        v2d e = wv_set(0.0), big = wv_set(0.0), s, c, th;
+        long j;
+        for (j = 0; j < np; j += 2) {
+            th = wv_ld(kx + j) * x + wv_ld(ky + j) * y - wv_ld(om + j) * t + wv_ld(phi + j);
+            big = wv_sel((th > 1e5) | (th < -1e5), wv_set(1.0), big);
+            wv_sincos(th, &s, &c);
+            e += wv_ld(amp + j) * c;
+        }
+        if (big[0] != 0.0 || big[1] != 0.0) {       /* far from the origin or late: libm */
+            double e1 = 0.0;
+            for (j = 0; j < np; j++)
+                e1 += amp[j] * cos(kx[j] * x + ky[j] * y - om[j] * t + phi[j]);
+            return e1;
+        }
+        return wv_hsum(e);
+    }
+
     /* Regular wave, two points at a time: prm = k, omega, dx, dy, phase, h, r, dr, e1, e1t, e2, e2t,
        a1, a2, inv1 = 1/(1 - e^{-2kh}), inv2 = f2/(1 - e^{-4kh}), e^{-2kh}, cx, cy; P, vel, acc (2,3). */
     static void wv_regular_pair(const double *P, double t, const double *prm, int wheeler, int add,
@@ -232,6 +253,7 @@ cdef extern from *:
                                    double *cw, double *sw, double *eta0, double *eta0t) nogil
     void wv_irregular_field_pass(double zs, const double *comp, long np, const double *cw,
                                  const double *sw, double *out9) nogil
+    double wv_irregular_eta(double x, double y, double t, const double *comp, long np) nogil
     void wv_regular(const double *P, long M, double t, const double *prm, int wheeler, int add,
                     double *vel, double *acc, double *eta) nogil
     void wv_sincos_array(const double *x, double *s, double *c, long n) nogil
@@ -435,18 +457,19 @@ def irregular_surface(const double[:] x, const double[:] y, const double[:] t,
     """Ramped elevation η = r Σ a_j cos θ_j [m] at (x[i], y[i]) [m], time t[i] [s] (any strides;
     ``t`` of length 1: one time for every point) into ``eta`` (M,); ``comp`` as in
     :func:`irregular`."""
-    cdef Py_ssize_t i, j, M = x.shape[0], N = comp.shape[1], it = 0 if t.shape[0] == 1 else 1
-    cdef double r = 0.0, dr, t_last = 0.0, e, xi, yi, ti
-    cdef const double[::1] kx = comp[0], ky = comp[1], phi = comp[2], om = comp[3], amp = comp[5]
+    cdef Py_ssize_t i, M = x.shape[0], N = comp.shape[1], it = 0 if t.shape[0] == 1 else 1
+    cdef double r = 0.0, dr, t_last = 0.0, ti
     if y.shape[0] != M or eta.shape[0] != M or (it and t.shape[0] != M):
         raise ValueError("x, y, eta (M,) and t (M,) or (1,)")
+    if N % 2:
+        raise ValueError("comp (17, N) with N even")
+    if M == 0 or N == 0:
+        eta[:] = 0.0
+        return
     with nogil:
         for i in range(M):
-            xi, yi, ti = x[i], y[i], t[i * it]
+            ti = t[i * it]
             if i == 0 or ti != t_last:
                 t_last = ti
                 r = ramp_value(ti, ramp_time, &dr)
-            e = 0.0
-            for j in range(N):
-                e = e + amp[j] * cos(kx[j] * xi + ky[j] * yi - om[j] * ti + phi[j])
-            eta[i] = r * e
+            eta[i] = r * wv_irregular_eta(x[i], y[i], ti, &comp[0, 0], N)
