@@ -244,6 +244,15 @@ def _scene(backend: str, current: dict):
     return sim.system
 
 
+def test_compiled_waves_are_the_default():
+    raw = tomllib.loads(load_scene("single_line").source)
+    raw["wave"] = {"theory": "airy", "height": 1.0, "period": 7.0}
+    raw.get("solver", {}).pop("backend", None)
+    sim = Simulator(scene_from_dict(raw))
+    sim.initialize(0.0)
+    assert sim.system.backend == "compiled" and sim.system.wave.compiled
+
+
 @pytest.mark.parametrize("current", [{"speed": 0.3, "direction": 20.0},
                                      {"speed": 0.3, "direction": 20.0, "profile": "power"}],
                          ids=["uniform", "power"])

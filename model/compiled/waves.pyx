@@ -260,35 +260,40 @@ cdef extern from *:
     void wv_exp_array(const double *x, double *e, long n) nogil
 
 
-def regular(const double[:, ::1] P, double t, double k, double omega, double dx, double dy,
-            double phase, double depth, double ramp_time, double e1, double e1t, double e2,
-            double e2t, double a1, double a2, double f2, bint wheeler, bint add, double cx,
-            double cy, double[:, ::1] vel, double[:, ::1] acc, double[::1] eta) -> None:
+def regular(const double[:, ::1] P, double t, const double[::1] wave, bint wheeler, bint add,
+            double cx, double cy, double[:, ::1] vel, double[:, ::1] acc, double[::1] eta) -> None:
     """Velocity [m/s] and local acceleration [m/s²] of a regular wave at the points P (M,3) [m]
     and time t [s] into ``vel`` and ``acc`` (M,3), the ramped surface elevation [m] above each
     point into ``eta`` (M,). ``vel`` gets the current: ``add`` True adds the wave to what is
     there (a depth-dependent current), False writes (cx, cy, 0) [m/s] plus the wave.
 
-    The unramped wave (``model.waves.stokes2`` notation, θ = k (d·x) − ω t + φ0):
-    η = e1 cos θ + e2 cos 2θ, ∂η/∂t = e1t sin θ + e2t sin 2θ, and along the direction d
-    u = a1 C1 cos θ + a2 C2 cos 2θ, w = a1 S1 sin θ + a2 S2 sin 2θ with C1, S1 = cosh, sinh(kζ)/sinh(kh),
-    C2, S2 = f2 cosh, sinh(2kζ)/sinh(2kh), ζ = z + h. Airy: e2 = e2t = a2 = 0.
-    Per point one sin/cos pair and one exponential: e^{-kζ-kh} = e^{-2kh}/e^{kζ-kh}, the second
-    harmonic's from their squares and cos 2θ, sin 2θ from cos θ, sin θ.
+    ``wave`` (14,): k [rad/m], ω [rad/s], direction dx, dy, phase φ0 [rad], depth h [m], ramp
+    time [s], then e1, e1t, e2, e2t, a1, a2, f2 (``Wave.kernel_constants``). The unramped wave
+    (``model.waves.stokes2`` notation, θ = k (d·x) − ω t + φ0): η = e1 cos θ + e2 cos 2θ,
+    ∂η/∂t = e1t sin θ + e2t sin 2θ, and along the direction d u = a1 C1 cos θ + a2 C2 cos 2θ,
+    w = a1 S1 sin θ + a2 S2 sin 2θ with C1, S1 = cosh, sinh(kζ)/sinh(kh), C2, S2 = f2 cosh,
+    sinh(2kζ)/sinh(2kh), ζ = z + h. Airy: e2 = e2t = a2 = 0. Per point one sin/cos pair and one
+    exponential: e^{-kζ-kh} = e^{-2kh}/e^{kζ-kh}, the second harmonic's from their squares and
+    cos 2θ, sin 2θ from cos θ, sin θ.
     """
-    cdef Py_ssize_t M = P.shape[0]
-    cdef double kh = k * depth, r, dr
+    cdef Py_ssize_t M = P.shape[0], m
+    cdef double kh, r, dr
     cdef double prm[19]
+    if wave.shape[0] != 14:
+        raise ValueError("wave: the 14 parameters k, omega, dx, dy, phase, depth, ramp_time, e1 .. f2")
     if vel.shape[0] != M or acc.shape[0] != M or eta.shape[0] != M:
         raise ValueError("vel, acc (M,3) and eta (M,) for M points")
     if M == 0:
         return
-    r = ramp_value(t, ramp_time, &dr)
-    prm[0], prm[1], prm[2], prm[3], prm[4], prm[5] = k, omega, dx, dy, phase, depth
-    prm[6], prm[7], prm[8], prm[9], prm[10], prm[11] = r, dr, e1, e1t, e2, e2t
-    prm[12], prm[13] = a1, a2
+    kh = wave[0] * wave[5]
+    r = ramp_value(t, wave[6], &dr)
+    for m in range(6):
+        prm[m] = wave[m]
+    prm[6], prm[7] = r, dr
+    for m in range(6):
+        prm[8 + m] = wave[7 + m]
     prm[14] = 1.0 / -expm1(-2.0 * kh)
-    prm[15] = f2 / -expm1(-4.0 * kh)
+    prm[15] = wave[13] / -expm1(-4.0 * kh)
     prm[16] = exp(-2.0 * kh)
     prm[17], prm[18] = cx, cy
     with nogil:

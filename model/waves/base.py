@@ -141,6 +141,9 @@ class Wave(ABC):
             if kernels.waves is None:
                 kernels.require()
             self._constants = tuple(float(v) for v in self.kernel_constants())
+            # the parameters of model.compiled.waves.regular (regular theories), packed once
+            self._kernel_wave = None if not self._constants else np.array([self.k, self.omega, *self.direction, self.phase, self.depth,
+                                          self.ramp_time, *self._constants], float)
 
     def kernel_constants(self) -> tuple[float, ...]:
         """(e1, e1t, e2, e2t, a1, a2, f2) of ``model.compiled.waves.regular``: the unramped
@@ -257,9 +260,7 @@ class Wave(ABC):
             add = False
         else:
             vel, cx, cy, add = current, 0.0, 0.0, True
-        kernels.waves.regular(p, t, self.k, self.omega, self.direction[0], self.direction[1],
-                              self.phase, self.depth, self.ramp_time, *self._constants,
-                              mode == "wheeler", add, cx, cy, vel, acc, eta)
+        kernels.waves.regular(p, t, self._kernel_wave, mode == "wheeler", add, cx, cy, vel, acc, eta)
         return vel, acc, eta
 
     def _kinematics(self, p: Array, t: float, mode: str) -> tuple[Array, Array]:
