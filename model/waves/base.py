@@ -142,8 +142,9 @@ class Wave(ABC):
                 kernels.require()
             self._constants = tuple(float(v) for v in self.kernel_constants())
             # the parameters of model.compiled.waves.regular (regular theories), packed once
-            self._kernel_wave = None if not self._constants else np.array([self.k, self.omega, *self.direction, self.phase, self.depth,
-                                          self.ramp_time, *self._constants], float)
+            self._kernel_wave = None if not self._constants else np.array(
+                [self.k, self.omega, *self.direction, self.phase, self.depth, self.ramp_time,
+                 *self._constants], float)
 
     def kernel_constants(self) -> tuple[float, ...]:
         """(e1, e1t, e2, e2t, a1, a2, f2) of ``model.compiled.waves.regular``: the unramped
@@ -260,8 +261,14 @@ class Wave(ABC):
             add = False
         else:
             vel, cx, cy, add = current, 0.0, 0.0, True
-        kernels.waves.regular(p, t, self._kernel_wave, mode == "wheeler", add, cx, cy, vel, acc, eta)
+        self.kinematics_kernel(p, t, mode == "wheeler", add, cx, cy, vel, acc, eta)
         return vel, acc, eta
+
+    def kinematics_kernel(self, p: Array, t: float, wheeler: bool, add: bool, cx: float, cy: float,
+                          vel: Array, acc: Array, eta: Array) -> None:
+        """The compiled kinematics (``model.compiled.waves.regular``, its arguments) into the
+        output arrays."""
+        kernels.waves.regular(p, t, self._kernel_wave, wheeler, add, cx, cy, vel, acc, eta)
 
     def _kinematics(self, p: Array, t: float, mode: str) -> tuple[Array, Array]:
         """Kernel on (N, 3) points and a scalar time."""

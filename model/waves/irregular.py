@@ -42,7 +42,8 @@ class IrregularWave(Wave):
     when not given), ``period`` = Tp [s], ``omega``, ``k``, ``wavelength`` of the peak,
     ``direction`` the mean heading; and the components ``amplitudes``, ``omegas``, ``wavenumbers``,
     ``headings`` [rad], ``phases`` [rad], all (N,). ``precision`` ("single" | "double", see
-    :data:`PRECISIONS`) is the kinematics kernel's; the elevation is always in double.
+    :data:`PRECISIONS`) is the numpy kinematics kernel's (the compiled one and the elevation are
+    always in double).
     """
 
     theory = "components"
@@ -177,21 +178,10 @@ class IrregularWave(Wave):
     def surface_kernel(self, x: Array, y: Array, t: Array, out: Array) -> None:
         kernels.waves.irregular_surface(x, y, t, self._components, self.ramp_time, out)
 
-    def _compiled_kinematics(self, p: Array, t: float, mode: str,
-                             current: Array | None) -> tuple[Array, Array, Array]:
-        """The compiled kernel on (M,3) contiguous points: (velocity, acceleration, η)."""
-        m = p.shape[0]
-        acc, eta = np.empty((m, 3)), np.empty(m)
-        if current is None or current.ndim == 1:
-            vel = np.empty((m, 3))
-            cx, cy = (0.0, 0.0) if current is None else (float(current[0]), float(current[1]))
-            add = False
-        else:
-            vel, cx, cy, add = current, 0.0, 0.0, True
-        kernels.waves.irregular(p, t, self._components, self.depth, self.ramp_time,
-                                mode == "wheeler", add, cx, cy, vel, acc, eta,
-                                np.empty((3, self._components.shape[1])))
-        return vel, acc, eta
+    def kinematics_kernel(self, p: Array, t: float, wheeler: bool, add: bool, cx: float, cy: float,
+                          vel: Array, acc: Array, eta: Array) -> None:
+        kernels.waves.irregular(p, t, self._components, self.depth, self.ramp_time, wheeler, add,
+                                cx, cy, vel, acc, eta, np.empty((3, self._components.shape[1])))
 
     def _field_at(self, c: Array, s: Array, zs: Array, co: dict) -> tuple[Array, Array, Array]:
         """Unramped velocity, ∂/∂t and ∂/∂z of it, each (M, 3) float64, from cos θ, sin θ (M, N)
