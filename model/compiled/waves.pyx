@@ -41,8 +41,8 @@ def ramp(double t, double ramp_time):
 
 cdef extern from *:
     """
-    /* Two lanes at a time (two points of a regular wave, two components of an irregular sea; SSE2 vectors through GCC's
-       vector extensions, so the build needs no -march): sin/cos and exp by polynomials on
+    /* Two lanes at a time (two points of a regular wave, two components of an irregular sea;
+       SSE2 vectors through GCC's vector extensions, so the build needs no -march): sin/cos and exp by polynomials on
        reduced arguments, as accurate as libm to a few ulp. */
     #include <math.h>
     #include <string.h>
@@ -243,7 +243,11 @@ cdef extern from *:
     /* for the tests: the vector sin/cos and exp on arrays of even length */
     static void wv_sincos_array(const double *x, double *s, double *c, long n) {
         v2d vs, vc;
-        for (long j = 0; j < n; j += 2) { wv_sincos(wv_ld(x + j), &vs, &vc); wv_st(s + j, vs); wv_st(c + j, vc); }
+        for (long j = 0; j < n; j += 2) {
+            wv_sincos(wv_ld(x + j), &vs, &vc);
+            wv_st(s + j, vs);
+            wv_st(c + j, vc);
+        }
     }
     static void wv_exp_array(const double *x, double *e, long n) {
         for (long j = 0; j < n; j += 2) wv_st(e + j, wv_exp(wv_ld(x + j)));
