@@ -13,7 +13,7 @@ from types import ModuleType
 
 from model.errors import SceneError
 
-KERNELS = ("springs", "drag", "bodies", "blocktree", "assembly")
+KERNELS = ("springs", "drag", "bodies", "blocktree", "assembly", "waves")
 MISSING: dict[str, str] = {}
 
 
@@ -30,6 +30,7 @@ drag = _load("drag")
 bodies = _load("bodies")
 blocktree = _load("blocktree")
 assembly = _load("assembly")
+waves = _load("waves")
 AVAILABLE = not MISSING
 
 
