@@ -125,6 +125,8 @@ def solver_specs(scene) -> list[VariableSpec]:
             _P("solver.max_step", _SOL("max_step"), "largest internal step", sol.max_step, [("solver", "max_step")]),
             _P("solver.fixed_step", _SOL("fixed_step"), "fixed internal step of sdirk (0 = adaptive)",
                sol.fixed_step, [("solver", "fixed_step")]),
+            _P("solver.backend", _SOL("backend"), "numerical kernels: compiled (the default) or numpy (the "
+               "reference)", sol.backend, [("solver", "backend")]),
             _P("init.static", schema.INIT.field("static"), "solve the static equilibrium during initialization",
                scene.init_static, [("init", "static")])]
 

@@ -66,3 +66,15 @@ def test_f_and_jacobian_equal_the_numpy_reference(name, waves):
         assert _rel(f1, f0) < 1e-10, (name, trial)
         J0, J1 = ref.system.jac(t, x), fast.system.jac(t, x)
         assert _rel(J1.toarray(), J0.toarray()) < 1e-10, (name, trial)
+
+
+def test_the_backend_is_a_parameter_and_a_bad_word_is_refused():
+    from model.errors import SceneError
+    sim = Simulator(load_scene("single_line"))
+    sim.set("solver.backend", "numpy")
+    sim.initialize(0.0)
+    assert sim.system.backend == "numpy" and not any(g.compiled for g in sim.system.groups)
+    sim = Simulator(load_scene("single_line"))
+    with pytest.raises(SceneError, match="solver.backend.*'compiled', 'numpy'"):
+        sim.set("solver.backend", "fast")
+        sim.initialize(0.0)
