@@ -87,7 +87,7 @@ class SDIRK(Solver):
     tableau = ESDIRK32
     error_order = 2
     options = ("fixed_step", "newton_tol", "max_newton", "jac_rate", "jac_h_ratio", "linear_solver",
-               "newton_refresh")
+               "newton_refresh", "newton_growth")
     SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 5.0
     KEEP_H = (1.0, 1.2)     # growth inside this band is skipped: the LU stays valid
     NONFINITE_FACTOR = 0.25
@@ -95,7 +95,7 @@ class SDIRK(Solver):
     def __init__(self, problem, t0: float, x0: np.ndarray, *, fixed_step: float | None = None,
                  newton_tol: float | None = None, max_newton: int = 7, jac_rate: float = 0.5,
                  jac_h_ratio: float = 10.0, linear_solver: str = "auto", newton_refresh: int = 3,
-                 **kw: Any) -> None:
+                 newton_growth: float = 1.1, **kw: Any) -> None:
         if fixed_step is not None and not (np.isfinite(fixed_step) and fixed_step > 0):
             raise SceneError("solver.fixed_step", fixed_step, "None or a finite float > 0 [s]")
         if fixed_step is not None:
@@ -114,6 +114,11 @@ class SDIRK(Solver):
         if not (isinstance(newton_refresh, (int, np.integer)) and newton_refresh >= 0):
             raise SceneError("solver.newton_refresh", newton_refresh, "an integer >= 0")
         self.newton_refresh = int(newton_refresh)
+        if not (isinstance(newton_growth, (int, float, np.integer, np.floating))
+                and newton_growth >= 1):
+            raise SceneError("solver.newton_growth", newton_growth, "a float >= 1 (inf: no bound)")
+        self.newton_growth = float(newton_growth)
+        self._h_newton = np.inf     # bound [s] on h after a Newton failure (inf: none)
         self.nrefresh = 0           # Jacobians re-evaluated inside Newton (diagnostic)
         self.gamma = float(self.tableau.A[-1, -1])
         self.err_norm = 0.0         # last filtered error norm (diagnostic in fixed-step mode)
@@ -173,6 +178,7 @@ class SDIRK(Solver):
         self.njev += 1
         self.nrefresh += 1
         self._jac_current = False       # J no longer belongs to the step start
+        self._h_jac = h
         if not np.all(np.isfinite(J.data)):
             return False
         self._J = J
@@ -201,18 +207,21 @@ class SDIRK(Solver):
         self._lu = splu(sps.csc_matrix(M))
 
     # ---- one step -------------------------------------------------------------------------
-    def _fixed_h(self, t_limit: float) -> float:
+    def _equal_h(self, h: float, t_limit: float) -> float:
+        """The largest step <= h [s] that splits the way to t_limit into equal steps."""
         if t_limit == np.inf:
-            return self.fixed_step
+            return h
         remaining = t_limit - self.t
-        # equal steps <= fixed_step; the 1e-9 keeps round-off from adding a step
-        return remaining / max(1.0, np.ceil(remaining / self.fixed_step * (1 - 1e-9)))
+        # the 1e-9 keeps round-off from adding a step
+        return remaining / max(1.0, np.ceil(remaining / h * (1 - 1e-9)))
 
     def _step_impl(self, t_limit: float) -> None:
         fixed = self.fixed_step is not None
         t, x = self.t, self.x
-        h_abs = self._fixed_h(t_limit) if fixed else min(self.h_abs, self.max_step)
-        h_proposed, rejected = h_abs, False
+        h_proposed, rejected = self.fixed_step if fixed else min(self.h_abs, self.max_step), False
+        # equal steps to the advance() target: one factorization serves them all, where
+        # clipping the last one would refactor twice per target
+        h_abs = self._equal_h(h_proposed, t_limit)
         while True:
             h, t_new, clipped = self.clip(h_abs, t_limit)
             if h < self.h_min(t):
@@ -239,10 +248,14 @@ class SDIRK(Solver):
                 if self.nrefresh > refreshed:
                     # J was taken at an iterate of the failed attempt: the retry starts fresh
                     self._need_jac = True
-                if not fresh:
+                if not fresh and self.nrefresh == refreshed:
                     self._need_jac = True   # retry the same h with a fresh Jacobian
                 else:
+                    # fresh Jacobians (at the start or at iterates) did not converge: smaller h,
+                    # and a bound that keeps the next steps from walking back into the failure
                     h_abs, rejected = 0.5 * h, True
+                    if np.isfinite(self.newton_growth) and not fixed:
+                        self._h_newton = h_abs
                 continue
             x_new = self._x_stage
             err = self._lu.solve(h * (self.tableau.e @ K))    # stiff-aware filter M^{-1}
@@ -262,6 +275,11 @@ class SDIRK(Solver):
             h_abs = h * max(self.MIN_FACTOR, self.SAFETY * err_norm ** (-1.0 / 3.0))
             rejected = True
         h_next = self._next_h(h, err_norm, rejected, clipped, h_proposed)
+        if np.isfinite(self._h_newton):
+            # the bound grows only after a step Newton took easily (no refresh, fast rate)
+            easy = self.nrefresh == refreshed and rate <= self.jac_rate
+            self._h_newton = max(self._h_newton, h) * (self.newton_growth if easy else 1.0)
+            h_next = min(h_next, self._h_newton)
         if rate > self.jac_rate or not (1 / self.jac_h_ratio <= h_next / self._h_jac
                                         <= self.jac_h_ratio):
             self._need_jac = True
@@ -324,7 +342,8 @@ class SDIRK(Solver):
                         if not self._refresh_jacobian(t + tab.c[i] * h, Y, h):
                             self._worst, self._why = 0, "Jacobian singular or not finite at an iterate"
                             return False, K, rate_max
-                        dn_old, k, eta = np.inf, 0, 1.0
+                        # the rate that decides J's reuse is the new J's
+                        dn_old, k, eta, rate_max = np.inf, 0, 1.0, 0.0
                         continue
                     self._worst = int(np.argmax(np.abs(dY) / scale))
                     self._why = (f"Newton not converging (rate {rate:.2f})" if failing
@@ -357,13 +376,15 @@ class SDIRK(Solver):
                 "need_jac": float(self._need_jac), "has_jac": float(self._J is not None),
                 "jac_data": J.data.copy(), "jac_indices": J.indices.copy(),
                 "jac_indptr": J.indptr.copy(), "err_norm": self.err_norm,
-                "nnewton_fail": float(self.nnewton_fail), "nrefresh": float(self.nrefresh)}
+                "nnewton_fail": float(self.nnewton_fail), "nrefresh": float(self.nrefresh),
+                "h_newton": self._h_newton}
 
     def _set_extra(self, s: dict[str, Any]) -> None:
         self._eta, self._h_jac = float(s["eta"]), float(s["h_jac"])
         self._jac_current, self._need_jac = bool(s["jac_current"]), bool(s["need_jac"])
         self.err_norm, self.nnewton_fail = float(s["err_norm"]), int(s["nnewton_fail"])
         self.nrefresh = int(s.get("nrefresh", 0))      # (absent from older saved states)
+        self._h_newton = float(s.get("h_newton", np.inf))
         self._J = sps.csr_matrix((np.array(s["jac_data"], dtype=float),
                                  np.array(s["jac_indices"]), np.array(s["jac_indptr"])),
                                 shape=(self.n, self.n)) if s["has_jac"] else None
