@@ -9,9 +9,11 @@ with omega*h >> 1 (omega ~ 1e3 rad/s, h ~ 0.1 s) are damped, not resolved. Order
 
 Linear algebra: all implicit stages share M = I - h*gamma*J, so M is factored once per step size
 (``scipy.sparse.linalg.splu``) and reused for every stage and Newton iteration; J is kept across
-steps until Newton converges slowly (rate > ``jac_rate``), h drifts by more than
-``jac_h_ratio`` from the h at which J was taken, or the discrete state changes. On Newton
-failure J is re-evaluated at the step start, then h is halved. When the problem describes its
+steps until Newton converges slowly with it (rate > ``jac_rate``: the rate of the J in use, so a
+J re-evaluated inside a step, below, that then converges fast is kept for the next steps), h
+drifts by more than ``jac_h_ratio`` from the h at which J was taken, or the discrete state
+changes. On Newton failure with a J from an earlier step, J is re-evaluated at the step start
+and the same h tried again; otherwise h is halved. When the problem describes its
 Jacobian as a chain with leaves (``linear_layout``: a longline's main-line nodes with bodies,
 point masses and block sliders hanging off them) M is factored by :class:`BlockTreeLU`
 (leaves eliminated in batch, banded LAPACK on the chain); when it describes its state as
@@ -28,6 +30,18 @@ refactored, up to ``newton_refresh`` times per step attempt (default 3), before 
 rejected and h halved (the retry starts from a Jacobian at the step start; its effect on
 Cascapedia is in benchmarks/README.md, and tests/test_solvers.py StiffRotor shows the mechanism
 against a closed form).
+
+Step bound after a Newton failure: where Newton, not the error, limits h (the sock lines
+snatching taut/slack at Cascapedia's wave crests, the error estimate far below tolerance), the
+error controller would grow h back by up to ``MAX_FACTOR`` after the halved step succeeds, and
+Newton would fail again: a reject-halve-regrow cycle costing a rejected attempt (and up to
+``newton_refresh`` Jacobians) every few steps. So a halving for Newton also bounds the following
+steps by the halved h; the bound grows by ``newton_growth`` (default 1.1) after each step Newton
+took easily (no refresh, rate <= ``jac_rate``) and stays put otherwise (``newton_growth`` inf:
+no bound). tests/test_solvers_newton.py holds the rule to closed forms.
+
+Equal steps: the way to each ``advance`` target is split into equal steps <= the proposed h, so
+one factorization of M serves the whole interval (a clipped last step would need two).
 
 Error control: the embedded difference is filtered with M^{-1} (Shampine; Hairer & Wanner,
 Solving ODEs II, sec. IV.8), which leaves non-stiff components unchanged and damps stiff ones,
@@ -80,7 +94,8 @@ class SDIRK(Solver):
     problem has a ``linear_layout`` and its Jacobian fits it, else :class:`SecondOrderLU` when
     it has a ``second_order_layout``, else SuperLU; "superlu"),
     ``newton_refresh`` (Jacobians re-evaluated inside Newton per step attempt before a rejection,
-    default 3; 0 = plain simplified Newton).
+    default 3; 0 = plain simplified Newton), ``newton_growth`` (factor >= 1 by which the step
+    bound after a Newton failure grows per easy step, default 1.1; inf = no bound).
     """
 
     name = "sdirk"
@@ -279,7 +294,9 @@ class SDIRK(Solver):
             # the bound grows only after a step Newton took easily (no refresh, fast rate)
             easy = self.nrefresh == refreshed and rate <= self.jac_rate
             self._h_newton = max(self._h_newton, h) * (self.newton_growth if easy else 1.0)
-            h_next = min(h_next, self._h_newton)
+            if h_next > self._h_newton:
+                # growth inside the KEEP_H band waits for the next one: the LU stays valid
+                h_next = h if h < self._h_newton <= self.KEEP_H[1] * h else self._h_newton
         if rate > self.jac_rate or not (1 / self.jac_h_ratio <= h_next / self._h_jac
                                         <= self.jac_h_ratio):
             self._need_jac = True
