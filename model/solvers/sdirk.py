@@ -327,9 +327,12 @@ class SDIRK(Solver):
         eta = max(self._eta, EPS) ** 0.8
         rate_max = 0.0
         refreshes = self.newton_refresh
+        Y = x
         for i in range(1, tab.stages):
             base = x + h * (tab.A[i, :i] @ K[:i])
-            Y = base + hg * K[i - 1]        # predictor: previous stage slope
+            # predictor: the last stage value (Y = x for the first). Extrapolation with a stage
+            # slope (base + h gamma K[i-1]) or over the last step measured worse where lines
+            # snatch taut/slack: more refreshes and rejections (benchmarks/README.md)
             dn_old, converged, k = np.inf, False, 0
             while k < self.max_newton:
                 F = self.fun(t + tab.c[i] * h, Y)
