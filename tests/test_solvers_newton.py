@@ -6,6 +6,8 @@ import numpy as np
 import pytest
 
 from model.errors import SceneError
+from model.scene import load_scene
+from model.simulator import Simulator
 from model.solvers import make_solver
 from model.solvers.base import OdeProblem
 from model.solvers.sdirk import ESDIRK32
@@ -145,3 +147,41 @@ def test_state_round_trip_carries_the_newton_step_bound():
 def test_newton_growth_is_checked(bad):
     with pytest.raises(SceneError, match="solver.newton_growth"):
         make_solver("sdirk", StiffRotor(), 0.0, StiffRotor().exact(0.0), newton_growth=bad)
+
+
+class Drift(OdeProblem):
+    """x' = (1, 2): constant slope, so the slope extrapolation of every stage is exact."""
+    n = 2
+
+    def fun(self, t, x):
+        return np.array([1.0, 2.0])
+
+    def jac(self, t, x):
+        return np.zeros((2, 2))
+
+
+def test_the_predictor_is_the_slope_extrapolation_or_the_last_stage_value():
+    """On x' = const the slope predictor is the exact stage value: Newton stops at its first
+    correction (dY = 0), one f per stage; started from the last stage value it needs a
+    correction and a second iteration in the first stage; the later ones accept their first
+    correction, the contraction measured in the first being ~0 (the exact step either way)."""
+    fev = {}
+    for pred in ("slope", "stage"):
+        s = make_solver("sdirk", Drift(), 0.0, np.zeros(2), fixed_step=0.1, predictor=pred)
+        n0 = s.nfev
+        s.advance(0.1)
+        fev[pred] = s.nfev - n0
+        np.testing.assert_allclose(s.x, [0.1, 0.2], rtol=1e-14)
+    assert fev["slope"] == 3 and fev["stage"] == 4
+
+
+def test_auto_predictor_follows_the_problem_structure():
+    """"stage" for a longline (a chain layout: the shipped test problem), "slope" for a net and
+    for a problem without layouts."""
+    for scene, predictor in (("test_problem", "stage"), ("net_20x20", "slope")):
+        sim = Simulator(load_scene(scene))
+        sim.initialize(0.0)
+        assert sim.solver.predictor == predictor
+    assert make_solver("sdirk", Drift(), 0.0, np.zeros(2)).predictor == "slope"
+    with pytest.raises(SceneError, match="solver.predictor"):
+        make_solver("sdirk", Drift(), 0.0, np.zeros(2), predictor="euler")

@@ -40,6 +40,13 @@ steps by the halved h; the bound grows by ``newton_growth`` (default 1.1) after 
 took easily (no refresh, rate <= ``jac_rate``) and stays put otherwise (``newton_growth`` inf:
 no bound). tests/test_solvers_newton.py holds the rule to closed forms.
 
+Predictor: Newton starts each stage from the last stage value ("stage") or from the extrapolation
+with the previous stage slope ("slope"). Where short tension-only lines snatch (a longline's
+sock lines) Newton started from the extrapolation needs more Jacobian refreshes and rejections;
+on a net it saves iterations. So
+"auto" takes "stage" for problems with a ``linear_layout`` (longlines), "slope" otherwise
+(measured: benchmarks/README.md).
+
 Equal steps: the way to each ``advance`` target is split into equal steps <= the proposed h, so
 one factorization of M serves the whole interval (a clipped last step would need two).
 
@@ -53,6 +60,10 @@ is O(h^3); on an undamped oscillator of angular frequency w [rad/s] it is mostly
 damping, a relative amplitude loss of about 0.16 (w h)^3 per period (the method's stability
 function; tests/test_solvers.py), and components with w h >> 1 are damped to ~0 within a few
 steps.
+
+The module is longer than 400 lines because the step, its Newton iteration and the rules that
+reuse J and bound h share one state (saved bitwise by ``get_state``); split across modules, that
+state would have to cross module borders.
 """
 from __future__ import annotations
 
@@ -95,14 +106,17 @@ class SDIRK(Solver):
     it has a ``second_order_layout``, else SuperLU; "superlu"),
     ``newton_refresh`` (Jacobians re-evaluated inside Newton per step attempt before a rejection,
     default 3; 0 = plain simplified Newton), ``newton_growth`` (factor >= 1 by which the step
-    bound after a Newton failure grows per easy step, default 1.1; inf = no bound).
+    bound after a Newton failure grows per easy step, default 1.1; inf = no bound),
+    ``predictor`` (Newton's start for each stage: "stage" the last stage value, x for the first;
+    "slope" the extrapolation base + h gamma K[i-1]; "auto", the default: "stage" when the
+    problem has a ``linear_layout``, else "slope").
     """
 
     name = "sdirk"
     tableau = ESDIRK32
     error_order = 2
     options = ("fixed_step", "newton_tol", "max_newton", "jac_rate", "jac_h_ratio", "linear_solver",
-               "newton_refresh", "newton_growth")
+               "newton_refresh", "newton_growth", "predictor")
     SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 5.0
     KEEP_H = (1.0, 1.2)     # growth inside this band is skipped: the LU stays valid
     NONFINITE_FACTOR = 0.25
@@ -110,7 +124,7 @@ class SDIRK(Solver):
     def __init__(self, problem, t0: float, x0: np.ndarray, *, fixed_step: float | None = None,
                  newton_tol: float | None = None, max_newton: int = 7, jac_rate: float = 0.5,
                  jac_h_ratio: float = 10.0, linear_solver: str = "auto", newton_refresh: int = 3,
-                 newton_growth: float = 1.1, **kw: Any) -> None:
+                 newton_growth: float = 1.1, predictor: str = "auto", **kw: Any) -> None:
         if fixed_step is not None and not (np.isfinite(fixed_step) and fixed_step > 0):
             raise SceneError("solver.fixed_step", fixed_step, "None or a finite float > 0 [s]")
         if fixed_step is not None:
@@ -134,6 +148,11 @@ class SDIRK(Solver):
             raise SceneError("solver.newton_growth", newton_growth, "a float >= 1 (inf: no bound)")
         self.newton_growth = float(newton_growth)
         self._h_newton = np.inf     # bound [s] on h after a Newton failure (inf: none)
+        if predictor not in ("auto", "stage", "slope"):
+            raise SceneError("solver.predictor", predictor, "one of 'auto', 'stage', 'slope'")
+        if predictor == "auto":     # a chain with leaves: a longline, whose short lines snatch
+            predictor = "stage" if problem.linear_layout() is not None else "slope"
+        self.predictor = predictor
         self.nrefresh = 0           # Jacobians re-evaluated inside Newton (diagnostic)
         self.gamma = float(self.tableau.A[-1, -1])
         self.err_norm = 0.0         # last filtered error norm (diagnostic in fixed-step mode)
@@ -330,9 +349,9 @@ class SDIRK(Solver):
         Y = x
         for i in range(1, tab.stages):
             base = x + h * (tab.A[i, :i] @ K[:i])
-            # predictor: the last stage value (Y = x for the first). Extrapolation with a stage
-            # slope (base + h gamma K[i-1]) or over the last step measured worse where lines
-            # snatch taut/slack: more refreshes and rejections (benchmarks/README.md)
+            if self.predictor == "slope":
+                Y = base + hg * K[i - 1]    # extrapolation with the previous stage slope
+            # else "stage": the last stage value (x for the first stage)
             dn_old, converged, k = np.inf, False, 0
             while k < self.max_newton:
                 F = self.fun(t + tab.c[i] * h, Y)
