@@ -7,6 +7,10 @@ Appl. Numer. Math. 44 (2003) 139-181, table of ARK3(2)4L[2]SA (also ARKODE's
 gamma = 0.4358665215, stiffly accurate (x_new is the last stage) and L-stable: axial line modes
 with omega*h >> 1 (omega ~ 1e3 rad/s, h ~ 0.1 s) are damped, not resolved. Order 3, embedded 2.
 
+The module is longer than 400 lines because the step, its Newton iteration and the rules that
+reuse J and bound h share one state (saved bitwise by ``get_state``); split across modules, that
+state would have to cross module borders.
+
 Linear algebra: all implicit stages share M = I - h*gamma*J, so M is factored once per step size
 (``scipy.sparse.linalg.splu``) and reused for every stage and Newton iteration; J is kept across
 steps until Newton converges slowly with it (rate > ``jac_rate``: the rate of the J in use, so a
@@ -60,10 +64,6 @@ is O(h^3); on an undamped oscillator of angular frequency w [rad/s] it is mostly
 damping, a relative amplitude loss of about 0.16 (w h)^3 per period (the method's stability
 function; tests/test_solvers.py), and components with w h >> 1 are damped to ~0 within a few
 steps.
-
-The module is longer than 400 lines because the step, its Newton iteration and the rules that
-reuse J and bound h share one state (saved bitwise by ``get_state``); split across modules, that
-state would have to cross module borders.
 """
 from __future__ import annotations
 
