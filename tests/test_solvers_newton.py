@@ -163,8 +163,8 @@ class Drift(OdeProblem):
 def test_the_predictor_is_the_slope_extrapolation_or_the_last_stage_value():
     """On x' = const the slope predictor is the exact stage value: Newton stops at its first
     correction (dY = 0), one f per stage; started from the last stage value it needs a
-    correction and a second iteration in the first stage; the later ones accept their first
-    correction, the contraction measured in the first being ~0 (the exact step either way)."""
+    correction and a second iteration in every stage (a stage started from the last stage
+    value does not accept its first correction), two f per stage; the exact step either way."""
     fev = {}
     for pred in ("slope", "stage"):
         s = make_solver("sdirk", Drift(), 0.0, np.zeros(2), fixed_step=0.1, predictor=pred)
@@ -172,7 +172,7 @@ def test_the_predictor_is_the_slope_extrapolation_or_the_last_stage_value():
         s.advance(0.1)
         fev[pred] = s.nfev - n0
         np.testing.assert_allclose(s.x, [0.1, 0.2], rtol=1e-14)
-    assert fev["slope"] == 3 and fev["stage"] == 4
+    assert fev["slope"] == 3 and fev["stage"] == 6
 
 
 def test_auto_predictor_follows_the_problem_structure():

@@ -107,7 +107,8 @@ class SDIRK(Solver):
     ``newton_refresh`` (Jacobians re-evaluated inside Newton per step attempt before a rejection,
     default 3; 0 = plain simplified Newton), ``newton_growth`` (factor >= 1 by which the step
     bound after a Newton failure grows per easy step, default 1.1; inf = no bound),
-    ``predictor`` (Newton's start for each stage: "stage" the last stage value, x for the first;
+    ``predictor`` (Newton's start for each stage: "stage" the last stage value, x for the first,
+    then at least two iterations per stage;
     "slope" the extrapolation base + h gamma K[i-1]; "auto", the default: "stage" when the
     problem has a ``linear_layout``, else "slope").
     """
@@ -389,7 +390,9 @@ class SDIRK(Solver):
                                  else "Newton max iter")
                     return False, K, rate_max
                 Y = Y + dY
-                if dn == 0 or eta * dn < tol:
+                # from the last stage value the first correction is large: the contraction of
+                # an earlier stage does not bound what remains of it, this stage's must
+                if dn == 0 or (eta * dn < tol and (k > 0 or self.predictor == "slope")):
                     converged = True
                     break
                 dn_old = dn
