@@ -7,11 +7,17 @@ Appl. Numer. Math. 44 (2003) 139-181, table of ARK3(2)4L[2]SA (also ARKODE's
 gamma = 0.4358665215, stiffly accurate (x_new is the last stage) and L-stable: axial line modes
 with omega*h >> 1 (omega ~ 1e3 rad/s, h ~ 0.1 s) are damped, not resolved. Order 3, embedded 2.
 
+The module is longer than 400 lines because the step, its Newton iteration and the rules that
+reuse J and bound h share one state (saved bitwise by ``get_state``); split across modules, that
+state would have to cross module borders.
+
 Linear algebra: all implicit stages share M = I - h*gamma*J, so M is factored once per step size
 (``scipy.sparse.linalg.splu``) and reused for every stage and Newton iteration; J is kept across
-steps until Newton converges slowly (rate > ``jac_rate``), h drifts by more than
-``jac_h_ratio`` from the h at which J was taken, or the discrete state changes. On Newton
-failure J is re-evaluated at the step start, then h is halved. When the problem describes its
+steps until Newton converges slowly with it (rate > ``jac_rate``: the rate of the J in use, so a
+J re-evaluated inside a step, below, that then converges fast is kept for the next steps), h
+drifts by more than ``jac_h_ratio`` from the h at which J was taken, or the discrete state
+changes. On Newton failure with a J from an earlier step, J is re-evaluated at the step start
+and the same h tried again; otherwise h is halved. When the problem describes its
 Jacobian as a chain with leaves (``linear_layout``: a longline's main-line nodes with bodies,
 point masses and block sliders hanging off them) M is factored by :class:`BlockTreeLU`
 (leaves eliminated in batch, banded LAPACK on the chain); when it describes its state as
@@ -28,6 +34,25 @@ refactored, up to ``newton_refresh`` times per step attempt (default 3), before 
 rejected and h halved (the retry starts from a Jacobian at the step start; its effect on
 Cascapedia is in benchmarks/README.md, and tests/test_solvers.py StiffRotor shows the mechanism
 against a closed form).
+
+Step bound after a Newton failure: where Newton, not the error, limits h (the sock lines
+snatching taut/slack at Cascapedia's wave crests, the error estimate far below tolerance), the
+error controller would grow h back by up to ``MAX_FACTOR`` after the halved step succeeds, and
+Newton would fail again: a reject-halve-regrow cycle costing a rejected attempt (and up to
+``newton_refresh`` Jacobians) every few steps. So a halving for Newton also bounds the following
+steps by the halved h; the bound grows by ``newton_growth`` (default 1.1) after each step Newton
+took easily (no refresh, rate <= ``jac_rate``) and stays put otherwise (``newton_growth`` inf:
+no bound). tests/test_solvers_newton.py holds the rule to closed forms.
+
+Predictor: Newton starts each stage from the last stage value ("stage") or from the extrapolation
+with the previous stage slope ("slope"). Where short tension-only lines snatch (a longline's
+sock lines) Newton started from the extrapolation needs more Jacobian refreshes and rejections;
+on a net it saves iterations. So
+"auto" takes "stage" for problems with a ``linear_layout`` (longlines), "slope" otherwise
+(measured: benchmarks/README.md).
+
+Equal steps: the way to each ``advance`` target is split into equal steps <= the proposed h, so
+one factorization of M serves the whole interval (a clipped last step would need two).
 
 Error control: the embedded difference is filtered with M^{-1} (Shampine; Hairer & Wanner,
 Solving ODEs II, sec. IV.8), which leaves non-stiff components unchanged and damps stiff ones,
@@ -80,14 +105,19 @@ class SDIRK(Solver):
     problem has a ``linear_layout`` and its Jacobian fits it, else :class:`SecondOrderLU` when
     it has a ``second_order_layout``, else SuperLU; "superlu"),
     ``newton_refresh`` (Jacobians re-evaluated inside Newton per step attempt before a rejection,
-    default 3; 0 = plain simplified Newton).
+    default 3; 0 = plain simplified Newton), ``newton_growth`` (factor >= 1 by which the step
+    bound after a Newton failure grows per easy step, default 1.1; inf = no bound),
+    ``predictor`` (Newton's start for each stage: "stage" the last stage value, x for the first,
+    then at least two iterations per stage;
+    "slope" the extrapolation base + h gamma K[i-1]; "auto", the default: "stage" when the
+    problem has a ``linear_layout``, else "slope").
     """
 
     name = "sdirk"
     tableau = ESDIRK32
     error_order = 2
     options = ("fixed_step", "newton_tol", "max_newton", "jac_rate", "jac_h_ratio", "linear_solver",
-               "newton_refresh")
+               "newton_refresh", "newton_growth", "predictor")
     SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 5.0
     KEEP_H = (1.0, 1.2)     # growth inside this band is skipped: the LU stays valid
     NONFINITE_FACTOR = 0.25
@@ -95,7 +125,7 @@ class SDIRK(Solver):
     def __init__(self, problem, t0: float, x0: np.ndarray, *, fixed_step: float | None = None,
                  newton_tol: float | None = None, max_newton: int = 7, jac_rate: float = 0.5,
                  jac_h_ratio: float = 10.0, linear_solver: str = "auto", newton_refresh: int = 3,
-                 **kw: Any) -> None:
+                 newton_growth: float = 1.1, predictor: str = "auto", **kw: Any) -> None:
         if fixed_step is not None and not (np.isfinite(fixed_step) and fixed_step > 0):
             raise SceneError("solver.fixed_step", fixed_step, "None or a finite float > 0 [s]")
         if fixed_step is not None:
@@ -114,6 +144,16 @@ class SDIRK(Solver):
         if not (isinstance(newton_refresh, (int, np.integer)) and newton_refresh >= 0):
             raise SceneError("solver.newton_refresh", newton_refresh, "an integer >= 0")
         self.newton_refresh = int(newton_refresh)
+        if not (isinstance(newton_growth, (int, float, np.integer, np.floating))
+                and newton_growth >= 1):
+            raise SceneError("solver.newton_growth", newton_growth, "a float >= 1 (inf: no bound)")
+        self.newton_growth = float(newton_growth)
+        self._h_newton = np.inf     # bound [s] on h after a Newton failure (inf: none)
+        if predictor not in ("auto", "stage", "slope"):
+            raise SceneError("solver.predictor", predictor, "one of 'auto', 'stage', 'slope'")
+        if predictor == "auto":     # a chain with leaves: a longline, whose short lines snatch
+            predictor = "stage" if problem.linear_layout() is not None else "slope"
+        self.predictor = predictor
         self.nrefresh = 0           # Jacobians re-evaluated inside Newton (diagnostic)
         self.gamma = float(self.tableau.A[-1, -1])
         self.err_norm = 0.0         # last filtered error norm (diagnostic in fixed-step mode)
@@ -173,6 +213,7 @@ class SDIRK(Solver):
         self.njev += 1
         self.nrefresh += 1
         self._jac_current = False       # J no longer belongs to the step start
+        self._h_jac = h
         if not np.all(np.isfinite(J.data)):
             return False
         self._J = J
@@ -201,18 +242,21 @@ class SDIRK(Solver):
         self._lu = splu(sps.csc_matrix(M))
 
     # ---- one step -------------------------------------------------------------------------
-    def _fixed_h(self, t_limit: float) -> float:
+    def _equal_h(self, h: float, t_limit: float) -> float:
+        """The largest step <= h [s] that splits the way to t_limit into equal steps."""
         if t_limit == np.inf:
-            return self.fixed_step
+            return h
         remaining = t_limit - self.t
-        # equal steps <= fixed_step; the 1e-9 keeps round-off from adding a step
-        return remaining / max(1.0, np.ceil(remaining / self.fixed_step * (1 - 1e-9)))
+        # the 1e-9 keeps round-off from adding a step
+        return remaining / max(1.0, np.ceil(remaining / h * (1 - 1e-9)))
 
     def _step_impl(self, t_limit: float) -> None:
         fixed = self.fixed_step is not None
         t, x = self.t, self.x
-        h_abs = self._fixed_h(t_limit) if fixed else min(self.h_abs, self.max_step)
-        h_proposed, rejected = h_abs, False
+        h_proposed, rejected = self.fixed_step if fixed else min(self.h_abs, self.max_step), False
+        # equal steps to the advance() target: one factorization serves them all, where
+        # clipping the last one would refactor twice per target
+        h_abs = self._equal_h(h_proposed, t_limit)
         while True:
             h, t_new, clipped = self.clip(h_abs, t_limit)
             if h < self.h_min(t):
@@ -239,10 +283,14 @@ class SDIRK(Solver):
                 if self.nrefresh > refreshed:
                     # J was taken at an iterate of the failed attempt: the retry starts fresh
                     self._need_jac = True
-                if not fresh:
+                if not fresh and self.nrefresh == refreshed:
                     self._need_jac = True   # retry the same h with a fresh Jacobian
                 else:
+                    # fresh Jacobians (at the start or at iterates) did not converge: smaller h,
+                    # and a bound that keeps the next steps from walking back into the failure
                     h_abs, rejected = 0.5 * h, True
+                    if np.isfinite(self.newton_growth) and not fixed:
+                        self._h_newton = h_abs
                 continue
             x_new = self._x_stage
             err = self._lu.solve(h * (self.tableau.e @ K))    # stiff-aware filter M^{-1}
@@ -262,6 +310,13 @@ class SDIRK(Solver):
             h_abs = h * max(self.MIN_FACTOR, self.SAFETY * err_norm ** (-1.0 / 3.0))
             rejected = True
         h_next = self._next_h(h, err_norm, rejected, clipped, h_proposed)
+        if np.isfinite(self._h_newton):
+            # the bound grows only after a step Newton took easily (no refresh, fast rate)
+            easy = self.nrefresh == refreshed and rate <= self.jac_rate
+            self._h_newton = max(self._h_newton, h) * (self.newton_growth if easy else 1.0)
+            if h_next > self._h_newton:
+                # growth inside the KEEP_H band waits for the next one: the LU stays valid
+                h_next = h if h < self._h_newton <= self.KEEP_H[1] * h else self._h_newton
         if rate > self.jac_rate or not (1 / self.jac_h_ratio <= h_next / self._h_jac
                                         <= self.jac_h_ratio):
             self._need_jac = True
@@ -292,9 +347,12 @@ class SDIRK(Solver):
         eta = max(self._eta, EPS) ** 0.8
         rate_max = 0.0
         refreshes = self.newton_refresh
+        Y = x
         for i in range(1, tab.stages):
             base = x + h * (tab.A[i, :i] @ K[:i])
-            Y = base + hg * K[i - 1]        # predictor: previous stage slope
+            if self.predictor == "slope":
+                Y = base + hg * K[i - 1]    # extrapolation with the previous stage slope
+            # else "stage": the last stage value (x for the first stage)
             dn_old, converged, k = np.inf, False, 0
             while k < self.max_newton:
                 F = self.fun(t + tab.c[i] * h, Y)
@@ -324,14 +382,17 @@ class SDIRK(Solver):
                         if not self._refresh_jacobian(t + tab.c[i] * h, Y, h):
                             self._worst, self._why = 0, "Jacobian singular or not finite at an iterate"
                             return False, K, rate_max
-                        dn_old, k, eta = np.inf, 0, 1.0
+                        # the rate that decides J's reuse is the new J's
+                        dn_old, k, eta, rate_max = np.inf, 0, 1.0, 0.0
                         continue
                     self._worst = int(np.argmax(np.abs(dY) / scale))
                     self._why = (f"Newton not converging (rate {rate:.2f})" if failing
                                  else "Newton max iter")
                     return False, K, rate_max
                 Y = Y + dY
-                if dn == 0 or eta * dn < tol:
+                # from the last stage value the first correction is large: the contraction of
+                # an earlier stage does not bound what remains of it, this stage's must
+                if dn == 0 or (eta * dn < tol and (k > 0 or self.predictor == "slope")):
                     converged = True
                     break
                 dn_old = dn
@@ -357,13 +418,15 @@ class SDIRK(Solver):
                 "need_jac": float(self._need_jac), "has_jac": float(self._J is not None),
                 "jac_data": J.data.copy(), "jac_indices": J.indices.copy(),
                 "jac_indptr": J.indptr.copy(), "err_norm": self.err_norm,
-                "nnewton_fail": float(self.nnewton_fail), "nrefresh": float(self.nrefresh)}
+                "nnewton_fail": float(self.nnewton_fail), "nrefresh": float(self.nrefresh),
+                "h_newton": self._h_newton}
 
     def _set_extra(self, s: dict[str, Any]) -> None:
         self._eta, self._h_jac = float(s["eta"]), float(s["h_jac"])
         self._jac_current, self._need_jac = bool(s["jac_current"]), bool(s["need_jac"])
         self.err_norm, self.nnewton_fail = float(s["err_norm"]), int(s["nnewton_fail"])
         self.nrefresh = int(s.get("nrefresh", 0))      # (absent from older saved states)
+        self._h_newton = float(s.get("h_newton", np.inf))
         self._J = sps.csr_matrix((np.array(s["jac_data"], dtype=float),
                                  np.array(s["jac_indices"]), np.array(s["jac_indptr"])),
                                 shape=(self.n, self.n)) if s["has_jac"] else None
