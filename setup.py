@@ -3,7 +3,8 @@
 Everything else is declared in ``pyproject.toml``; ``pip install -e .`` (``make``) runs this and
 puts the extensions next to their sources. Plain ``-O2``-level C without fast-math: the compiled
 kernels must agree with the numpy reference to round-off (``tests/test_compiled.py``), and
-without ``-march=native`` an FMU built here runs on any x86-64 machine.
+without ``-march=native`` an FMU built here runs on any x86-64 machine; ``-g0``: no debug
+information, which would make each extension (and every FMU carrying it) several times larger.
 """
 from pathlib import Path
 
@@ -12,7 +13,7 @@ from setuptools import Extension, setup
 
 HERE = Path(__file__).parent
 extensions = [
-    Extension(f"model.compiled.{p.stem}", [str(p.relative_to(HERE))], extra_compile_args=["-O3"])
+    Extension(f"model.compiled.{p.stem}", [str(p.relative_to(HERE))], extra_compile_args=["-O3", "-g0"])
     for p in sorted((HERE / "model" / "compiled").glob("*.pyx"))
 ]
 
