@@ -146,3 +146,22 @@ def test_a_data_file_outside_the_scene_folder_is_refused(tmp_path):
     scene.write_text('[wave]\ntheory = "measured"\nfile = "../eta.csv"\n')
     with pytest.raises(ValueError, match="relative to the scene's folder"):
         scene_data_files(scene)
+
+
+def test_the_fmu_carries_and_loads_the_compiled_kernels(test_problem_fmu):
+    """Every kernel of model.compiled travels inside the FMU as a built extension (its generated
+    C stays behind), and the FMU's own vendored copy is the one its model imports."""
+    import re
+    from model import compiled
+    with zipfile.ZipFile(test_problem_fmu) as z:
+        names = z.namelist()
+    for k in compiled.KERNELS:
+        assert any(re.fullmatch(rf"resources/aquamoor_\w+_model/compiled/{k}\.cpython-[^/]+\.so", n)
+                   for n in names), k
+    assert not any(n.endswith(".c") for n in names)
+    inst = Instance(test_problem_fmu, "kernels").init()
+    inst.step(1)
+    loaded = [m for name, m in sys.modules.items()
+              if re.fullmatch(r"aquamoor_test_problem_\w+_model\.compiled\.springs", name)]
+    assert loaded and all(m.__file__.endswith(".so") and "resources" in m.__file__ for m in loaded)
+    inst.free()
