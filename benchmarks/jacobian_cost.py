@@ -8,7 +8,9 @@ the scene's current (with the block-slip rounds, so the slipped blocks are in th
 velocities perturbed by 0.05 m/s, rad/s so no drag term is trivially zero, this times
 
 * ``f``: one evaluation of the right-hand side, for scale;
-* ``jac``: ``System.jac(t, x)`` (``model.jacobian.Jacobian``);
+* ``jac``: ``System.jac(t, x)`` (``model.jacobian.Jacobian``) at a state whose evaluation the
+  System already holds (``System.evaluation_at``, as after a solver's f at that state): without
+  it, add one ``f``;
 * ``acceleration``: its reduced-coordinate form, the static solver's Jacobian;
 * ``as_csr``: the implicit solvers' conversion of it (``model.solvers.base.as_csr``);
 * ``set_jacobian``: ``BlockTreeLU.set_jacobian`` of that CSR matrix;
@@ -25,6 +27,7 @@ import argparse
 import os
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -32,7 +35,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from model.scene import load_scene  # noqa: E402
+from model.scene import load_scene, scene_from_dict  # noqa: E402
 from model.simulator import Simulator  # noqa: E402
 from model.solvers.base import as_csr  # noqa: E402
 from model.solvers.blocktree import BlockTreeLU  # noqa: E402
@@ -46,7 +49,7 @@ T = 1.0       # [s] evaluation time
 def measure(jac, tree_cls, s, x, repeats: int) -> dict[str, float]:
     J = jac(T, x)
     Jr = as_csr(J, s.n)
-    tree = tree_cls(s.linear_layout(), s.n)
+    tree = tree_cls(s.linear_layout(), s.n, compiled=s.backend == "compiled")
     tree.set_jacobian(Jr)
     tree.factor(0.01)
     rhs = np.random.default_rng(0).standard_normal(s.n)
@@ -67,24 +70,32 @@ def main() -> None:
     ap.add_argument("-o", "--output", default=str(REPO / "benchmarks" / "results" / "jacobian_cost.md"))
     args = ap.parse_args()
 
-    sim = Simulator(load_scene("cascapedia"))
-    sim.initialize()
-    s = sim.system
-    lay = s.layout
-    x = sim.solver.x.copy()
-    x[lay.n_q:lay.s_z.start] += 0.05 * np.random.default_rng(1).standard_normal(lay.s_z.start - lay.n_q)
+    res, systems = {}, {}
+    load0 = os.getloadavg()
+    for backend in ("numpy", "compiled"):
+        raw = tomllib.loads(load_scene("cascapedia").source)
+        raw.setdefault("solver", {})["backend"] = backend
+        sim = Simulator(scene_from_dict(raw))
+        sim.initialize()
+        systems[backend] = sim.system
+        if backend == "numpy":
+            lay = sim.system.layout
+            x = sim.solver.x.copy()
+            x[lay.n_q:lay.s_z.start] += 0.05 * np.random.default_rng(1).standard_normal(lay.s_z.start - lay.n_q)
     head = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"],
                           capture_output=True, text=True).stdout.strip()
-
-    load0 = os.getloadavg()
-    a: dict = {}
-    for _ in range(args.rounds):
-        m = measure(s.jacobian, BlockTreeLU, s, x, args.repeats)
-        a = m if not a else {k: min(v, a[k]) if isinstance(v, float) else v for k, v in m.items()}
+    for _ in range(args.rounds):       # the two backends alternate, round by round
+        for backend, s in systems.items():
+            m = measure(s.jacobian, BlockTreeLU, s, x, args.repeats)
+            a = res.get(backend)
+            res[backend] = m if not a else {k: min(v, a[k]) if isinstance(v, float) else v for k, v in m.items()}
     load1 = os.getloadavg()
+    s, a = systems["compiled"], res["compiled"]
 
     keys = ["f", "jac", "acceleration", "as_csr", "set_jacobian", "factor", "solve"]
-    tot = a["jac"] + a["as_csr"] + a["set_jacobian"]
+    def tot(r):
+        return r["jac"] + r["as_csr"] + r["set_jacobian"]
+    n_ = res["numpy"]
     st = s.structure
     lines = [
         "# Cost of the analytic Jacobian on the Cascapedia scene",
@@ -98,16 +109,17 @@ def main() -> None:
         f"({st.builder.bodies.n} rigid socks, {lay.n_nodes} nodes of which {len(st.nodal.node)} "
         f"point-mass buoys, {int(st.blocks.slipped.sum())} slipped blocks), static equilibrium in the "
         f"scene's current, velocities perturbed. Process CPU time, best of {args.repeats} calls x "
-        f"{args.rounds} rounds, in ms. The current code only: a before/after comparison across the "
+        f"{args.rounds} rounds, in ms, the numpy reference and the compiled kernels (`solver.backend`) "
+        "side by side, the two alternating. A before/after comparison across the "
         "component redesign is `benchmarks/redesign_compare.py` (`results/redesign.md`).",
         "",
-        "| step | CPU [ms] |",
-        "|---|---:|",
+        "| step | numpy [ms] | compiled [ms] | numpy / compiled |",
+        "|---|---:|---:|---:|",
     ]
     for k in keys:
-        lines.append(f"| `{k}` | {a[k]:.3f} |")
+        lines.append(f"| `{k}` | {n_[k]:.3f} | {a[k]:.3f} | {n_[k] / a[k]:.1f} |")
     lines.append(f"| **jac + as_csr + set_jacobian** (per Jacobian update of the implicit solvers) | "
-                 f"**{tot:.3f}** |")
+                 f"**{tot(n_):.3f}** | **{tot(a):.3f}** | {tot(n_) / tot(a):.1f} |")
     lines += [
         "",
         f"Result: {a['format'].upper()} with {a['nnz']} stored entries (the pattern keeps every "

@@ -71,7 +71,7 @@ def line_data(sc, N: int | None = None):
     k_node = env.seabed_line_stiffness * l
     c_node = 2.0 * env.seabed_damping_ratio * math.sqrt(k_node * p.mass_per_length * l)
     return dict(L=L, N=N, d=p.diameter, m=p.mass_per_length, EA=p.EA, BA=c_seg * l,
-                Cdn=p.Cdn, Cdt=p.Cdt, Can=p.Ca, Cat=p.Ca, kbot=env.seabed_line_stiffness / p.diameter,
+                Cdn=p.Cdn, Cdt=p.Cdt, Can=p.Can, Cat=p.Cat, kbot=env.seabed_line_stiffness / p.diameter,
                 cbot=c_node / (p.diameter * l), depth=env.depth, rho=env.density, g=env.gravity,
                 A=sc.mainline.start.position, B=sc.mainline.end.position, zeta=p.damping_ratio)
 
