@@ -13,7 +13,7 @@ from types import ModuleType
 
 from model.errors import SceneError
 
-KERNELS = ("springs", "drag", "bodies", "blocktree", "assembly", "waves")
+KERNELS = ("springs", "drag", "bodies", "blocktree", "assembly", "waves", "net")
 MISSING: dict[str, str] = {}
 
 
@@ -31,6 +31,7 @@ bodies = _load("bodies")
 blocktree = _load("blocktree")
 assembly = _load("assembly")
 waves = _load("waves")
+net = _load("net")
 AVAILABLE = not MISSING
 
 

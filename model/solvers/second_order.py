@@ -19,7 +19,10 @@ sparse LU of ``model.compiled.blocktree`` (the fill-reducing order SuperLU picks
 pattern worked out once, numeric LU without row interchanges), instead of SuperLU's ordering,
 symbolic analysis and pivoting at every factorization. The reduced matrix of a net is close to
 ``I + a^2 K/m`` (tension stiffness: positive definite); a pivot below ``PIVOT_TOL`` of its row
-falls back to SuperLU for that matrix.
+falls back to SuperLU for that matrix. When m is a multiple of 3 (a net: three velocity
+components per knot, consecutive in ``v``) the unknowns are taken in 3 x 3 blocks: the order is
+the minimum degree order of the block graph and ``model.compiled.net``'s block LU and fused solve
+do the numeric work (a nearly singular diagonal block falls back to SuperLU likewise).
 """
 from __future__ import annotations
 
@@ -59,6 +62,7 @@ class SecondOrderLU:
         self.q, self.v, self.n = q, v, n
         self._qs, self._vs = _index(q), _index(v)
         self._pattern: tuple[np.ndarray, np.ndarray] | None = None
+        self._block = False     # compiled 3 x 3 block LU (set with the pattern maps)
 
     # ---- pattern maps (once per sparsity pattern) -----------------------------------------
     def _build_maps(self, J: sps.csr_matrix) -> None:
@@ -75,6 +79,7 @@ class SecondOrderLU:
         self._aq_pos = Aq.data.astype(np.int64) - 1
         self._av_pos = Av.data.astype(np.int64) - 1
         self._Aq = sps.csr_matrix((np.zeros(Aq.nnz), Aq.indices, Aq.indptr), shape=(m, m))
+        self._aq_csr = (Aq.indptr.astype(np.int64), Aq.indices.astype(np.int64))   # the kernel's index type
         # reduced matrix S = I - a A_v - a^2 A_q on the union pattern, CSC for SuperLU
         aq, av = Aq.tocoo(), Av.tocoo()
         diag = np.arange(m)
@@ -89,7 +94,10 @@ class SecondOrderLU:
         self._s_diag, self._s_aq, self._s_av = where(diag, diag), where(aq.row, aq.col), where(av.row, av.col)
         self._S = S
         self._pattern = (J.indptr.copy(), J.indices.copy())
-        if self.compiled:
+        self._block = self.compiled and m % 3 == 0 and kernels.net is not None
+        if self._block:
+            self._build_block_fill(S)
+        elif self.compiled:
             self._build_fill(S)
 
     def _build_fill(self, S: sps.csc_matrix) -> None:
@@ -115,6 +123,33 @@ class SecondOrderLU:
         self._perm = perm
         self._Fv, self._dinv, self._w = np.zeros(Fi.size), np.zeros(m), np.zeros(m)
 
+    def _build_block_fill(self, S: sps.csc_matrix) -> None:
+        """As ``_build_fill`` on the graph of 3 x 3 blocks (unknowns 3b, 3b+1, 3b+2): its minimum
+        degree order, its filled block pattern, and the slot in ``Bv.ravel()`` of each of S's
+        stored entries."""
+        m = S.shape[0]
+        mb = m // 3
+        col = np.repeat(np.arange(m, dtype=np.int64), np.diff(S.indptr))      # S is CSC
+        row = S.indices.astype(np.int64)
+        B = sps.csr_matrix((np.ones(row.size), (row // 3, col // 3)), shape=(mb, mb))
+        B.sum_duplicates()
+        B.data[:] = 1.0
+        D = sps.csc_matrix(B + sps.diags(np.asarray(B.sum(axis=1)).ravel() + 1.0))
+        perm = np.argsort(splu(D, permc_spec="MMD_AT_PLUS_A").perm_c).astype(np.int64)
+        inv = np.empty(mb, np.int64)
+        inv[perm] = np.arange(mb)
+        Bp_ = sps.csr_matrix(B)[perm][:, perm]
+        Bp_.sort_indices()
+        Fp, Fi, dpos = kernels.blocktree.symbolic_fill(mb, Bp_.indptr.astype(np.int64),
+                                                       Bp_.indices.astype(np.int64))
+        keys = np.repeat(np.arange(mb, dtype=np.int64), np.diff(Fp)) * mb + Fi
+        blk = np.searchsorted(keys, inv[row // 3] * mb + inv[col // 3])
+        self._slot = blk * 9 + (row % 3) * 3 + col % 3
+        self._bfill = (Fp, Fi, dpos)
+        self._perm = perm
+        self._Bv = np.zeros((Fi.size, 3, 3))
+        self._Dinv, self._W, self._x = np.zeros((mb, 3, 3)), np.zeros((mb, 3, 3)), np.zeros(m)
+
     def set_jacobian(self, J) -> None:
         J = sps.csr_matrix(J)
         if not J.has_canonical_format:
@@ -138,7 +173,15 @@ class SecondOrderLU:
         S.data[self._s_av] -= a * self._av_vals        # each index once per array: no np.add.at
         S.data[self._s_aq] -= (a * a) * self._aq_vals
         self._a = a
-        if self.compiled:
+        if self._block:
+            Bv = self._Bv.reshape(-1)
+            Bv[:] = 0.0
+            Bv[self._slot] = S.data
+            if kernels.net.block_lu(*self._bfill, self._Bv, self._Dinv, self._W, self.PIVOT_TOL) < 0:
+                self._lu = None
+                return self
+            self.pivot_fallbacks += 1       # nearly singular diagonal block: SuperLU
+        elif self.compiled:
             Fv = self._Fv
             Fv[:] = 0.0
             Fv[self._slot] = S.data
@@ -152,6 +195,12 @@ class SecondOrderLU:
         return self
 
     def solve(self, rhs: np.ndarray) -> np.ndarray:
+        if self._lu is None and self._block:      # compiled block LU: one fused kernel
+            out = np.empty(self.n)
+            kernels.net.reduced_solve(np.ascontiguousarray(rhs, dtype=float), out, self.q, self.v,
+                                      *self._aq_csr, self._Aq.data, self._a, self._perm,
+                                      *self._bfill, self._Bv, self._Dinv, self._x)
+            return out
         rq, rv = rhs[self._qs], rhs[self._vs]
         r = rv + self._a * (self._Aq @ rq)
         if self._lu is None:            # compiled LU of the permuted reduced matrix
