@@ -140,3 +140,21 @@ def reduced_solve(const double[::1] rhs, double[::1] out, const long[::1] q, con
                 i = 3 * perm[p] + j
                 out[v[i]] = x[3 * p + j]
                 out[q[i]] = rhs[q[i]] + a * x[3 * p + j]
+
+
+def reduced_blocks(double[::1] Bv, const long[::1] diag_slot, const long[::1] av_slot,
+                   const double[::1] av, const long[::1] aq_slot, const double[::1] aq, double a):
+    """The reduced matrix S = I - a A_v - a^2 A_q written straight into the block LU's values
+    ``Bv`` (flattened, zeros at the fill): the slot of each diagonal entry, of each stored A_v
+    and A_q value (each slot once per array)."""
+    cdef long t
+    cdef double a2 = a * a
+    with nogil:
+        for t in range(Bv.shape[0]):
+            Bv[t] = 0.0
+        for t in range(diag_slot.shape[0]):
+            Bv[diag_slot[t]] = 1.0
+        for t in range(av_slot.shape[0]):
+            Bv[av_slot[t]] -= a * av[t]
+        for t in range(aq_slot.shape[0]):
+            Bv[aq_slot[t]] -= a2 * aq[t]

@@ -97,6 +97,8 @@ class SecondOrderLU:
         self._block = self.compiled and m % 3 == 0 and kernels.net is not None
         if self._block:
             self._build_block_fill(S)
+            slot = self._slot           # S's stored entries -> Bv: compose with S's maps
+            self._bslots = ((slot[self._s_diag], slot[self._s_av]), slot[self._s_aq])
         elif self.compiled:
             self._build_fill(S)
 
@@ -167,21 +169,20 @@ class SecondOrderLU:
         self._Aq.data[:] = self._aq_vals
 
     def factor(self, a: float) -> "SecondOrderLU":
+        self._a = a
+        if self._block:
+            kernels.net.reduced_blocks(self._Bv.reshape(-1), *self._bslots[0], self._av_vals,
+                                       self._bslots[1], self._aq_vals, a)
+            if kernels.net.block_lu(*self._bfill, self._Bv, self._Dinv, self._W, self.PIVOT_TOL) < 0:
+                self._lu = None
+                return self
+            self.pivot_fallbacks += 1       # nearly singular diagonal block: SuperLU
         S = self._S
         S.data[:] = 0.0
         S.data[self._s_diag] = 1.0
         S.data[self._s_av] -= a * self._av_vals        # each index once per array: no np.add.at
         S.data[self._s_aq] -= (a * a) * self._aq_vals
-        self._a = a
-        if self._block:
-            Bv = self._Bv.reshape(-1)
-            Bv[:] = 0.0
-            Bv[self._slot] = S.data
-            if kernels.net.block_lu(*self._bfill, self._Bv, self._Dinv, self._W, self.PIVOT_TOL) < 0:
-                self._lu = None
-                return self
-            self.pivot_fallbacks += 1       # nearly singular diagonal block: SuperLU
-        elif self.compiled:
+        if self.compiled and not self._block:
             Fv = self._Fv
             Fv[:] = 0.0
             Fv[self._slot] = S.data
@@ -191,7 +192,7 @@ class SecondOrderLU:
             self.pivot_fallbacks += 1       # small pivot without row interchanges: SuperLU
         # minimum degree on A^T + A: the reduced matrix is structurally symmetric (knot pairs),
         # and it fills less than COLAMD on the net (benchmarks/README.md)
-        self._lu, self._a = splu(S, permc_spec="MMD_AT_PLUS_A"), a
+        self._lu = splu(S, permc_spec="MMD_AT_PLUS_A")
         return self
 
     def solve(self, rhs: np.ndarray) -> np.ndarray:
