@@ -82,7 +82,7 @@ def output_specs(scene: NetScene) -> list[VariableSpec]:
 def compute_outputs(system, x: np.ndarray, t: float) -> dict[str, float]:
     """All output variables (names as in ``output_specs``)."""
     net = system.structure.builder
-    ev = system.evaluate(t, x)
+    ev = system.evaluation_at(t, x)       # the same values as a fresh evaluate(t, x)
     out: dict[str, float] = {}
     total = np.zeros(3)
     for e in system.supports.sets:
