@@ -71,6 +71,11 @@ class Structure:
     builder: Any = None              # the kind's builder and its arrays (outputs read them)
 
 
+def overrides(group: ElementGroup, hook: str) -> bool:
+    """Whether ``group``'s class replaces the do-nothing ``ElementGroup`` hook of that name."""
+    return getattr(type(group), hook) is not getattr(ElementGroup, hook)
+
+
 class System(FluidEnvironment, OdeProblem):
     """The equations of motion of one scene, assembled from its element groups."""
 
@@ -84,6 +89,10 @@ class System(FluidEnvironment, OdeProblem):
         self.supports, self.rigid, self.springs = st.supports, st.rigid, st.springs
         self.groups: list[ElementGroup] = [st.springs] + st.groups
         self._others = st.groups
+        # the groups whose phase hooks do something, per phase (the f path calls no empty hook)
+        self.place_groups = [g for g in self.groups if overrides(g, "place_points")]
+        self.force_groups = [g for g in st.groups if overrides(g, "add_forces")]
+        self.rate_groups = [g for g in st.groups if overrides(g, "add_rates")]
         #: "compiled" (the kernels of ``model.compiled``, where a group has them) or "numpy"
         self.backend = scene.solver.backend
         if self.backend == "compiled":
@@ -100,8 +109,13 @@ class System(FluidEnvironment, OdeProblem):
         N, B = lay.n_nodes, lay.n_bodies
         self._fluid_at_points = any(g.fluid_at_points for g in st.groups)
         self._records_hydro = st.hydro_output
+        # templates of every evaluation's point arrays (each evaluation gets its own copy: an
+        # Evaluation is kept by ``evaluation_at`` and the outputs)
         self._P = np.empty((self.n_points, 3))
         self._V = np.zeros((self.n_points, 3))
+        self._weight_col = np.zeros((N, 3))
+        self._weight_col[:, 2] = self.node_weight
+        self._fluid_inertia_col = np.ascontiguousarray(self.node_fluid_inertia[:, None])
         self._fluid_pts = np.empty((N + B, 3))
         self.jac_sparsity = self._sparsity()
         self.jacobian = Jacobian(self)
@@ -140,16 +154,16 @@ class System(FluidEnvironment, OdeProblem):
         ev = Evaluation(t, x)
         ev.pos = pos = x[lay.s_pos].reshape(N, 3)
         ev.vel = vel = x[lay.s_vel].reshape(N, 3)
-        P, V = self._P.copy(), self._V.copy()
+        ev.P = P = self._P.copy()
+        ev.V = V = self._V.copy()
         P[:N], V[:N] = pos, vel
-        ev.P, ev.V = P, V
-        for g in self.groups:
+        for g in self.place_groups:
             g.place_points(ev)
         # ---- fluid at nodes and body centres (one call), or at every point (panel model)
         if self._fluid_at_points:
             ev.uf, ev.af = self._fluid(P, t)
         elif self.rigid is not None:
-            fp = self._fluid_pts
+            fp = self._fluid_pts        # read by the fluid call only: reused across evaluations
             fp[:N], fp[N:] = pos, self.rigid.centres(x)
             ev.uf, ev.af = self._fluid(fp, t)
         else:
@@ -158,9 +172,9 @@ class System(FluidEnvironment, OdeProblem):
         self.springs.add_forces(ev)
         Fn = ev.point_force[:N].copy()
         if self.surface is None:
-            Fn[:, 2] += self.node_weight
+            Fn += self._weight_col
             if ev.af is not None:
-                Fn += self.node_fluid_inertia[:, None] * ev.af[:N]
+                Fn += self._fluid_inertia_col * ev.af[:N]
             ev.mass = self.node_mass_eff
         else:           # only the submerged part of each node floats and carries water
             fp = pos if self.rigid is None else self._fluid_pts
@@ -170,7 +184,7 @@ class System(FluidEnvironment, OdeProblem):
         ev.node_force = Fn
         if self._records_hydro:
             ev.hydro = np.zeros((N, 3))
-        for g in self._others:
+        for g in self.force_groups:
             g.add_forces(ev)
         ev.dx = dx = np.empty_like(x)
         dx[lay.s_pos] = x[lay.s_vel]
@@ -185,7 +199,7 @@ class System(FluidEnvironment, OdeProblem):
             A[:, [0, 1, 2], [0, 1, 2]] += ev.mass[:, None]
             ev.node_mass_inv = np.linalg.inv(A)
             dx[lay.s_vel] = (ev.node_mass_inv @ Fn[:, :, None]).ravel()
-        for g in self._others:
+        for g in self.rate_groups:
             g.add_rates(ev)
         self._last = (ev, x.copy(), self.current, self._has_waves)
         return ev

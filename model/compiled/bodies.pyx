@@ -614,3 +614,26 @@ def lumped_blocks(const double[:, ::1] vel, const double[:, ::1] uf, const long[
 
 
 # ---------------------------------------------------------------------------- quaternion columns
+
+
+# ---------------------------------------------------------------------------- paper-rule blocks
+def paper_place(const long[::1] idx, const long[::1] pts, const long[::1] node,
+                const double[:, ::1] home, const unsigned char[::1] slipped,
+                const double[:, ::1] pos, const double[:, ::1] vel, double[:, ::1] P,
+                double[:, ::1] V) -> None:
+    """Block points ``pts`` of the blocks ``idx`` (indices into the block set's ``node``,
+    ``home`` (K,3) [m] and ``slipped`` (K,)): at home while held, at the node's horizontal
+    position over the home depth once slipped, moving with the node horizontally
+    (``PaperBlocks.place_points``)."""
+    cdef Py_ssize_t k, K = idx.shape[0], b, p, n
+    with nogil:
+        for k in range(K):
+            b, p = idx[k], pts[k]
+            if slipped[b]:
+                n = node[b]
+                P[p, 0], P[p, 1], P[p, 2] = pos[n, 0], pos[n, 1], home[b, 2]
+                V[p, 0], V[p, 1] = vel[n, 0], vel[n, 1]
+            else:
+                P[p, 0], P[p, 1], P[p, 2] = home[b, 0], home[b, 1], home[b, 2]
+                V[p, 0], V[p, 1] = 0.0, 0.0
+            V[p, 2] = 0.0

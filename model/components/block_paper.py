@@ -4,11 +4,14 @@ Before slip the block is a fixed point on the seabed. Once slipped it stays slip
 discrete state, updated after each accepted step) and its line is directed vertically down
 from the node: the block point follows the node horizontally, so the line then carries only
 vertical load and holds the node down (with no upper limit; see ``block_lift``).
+
+Compiled kernel: ``model.compiled.bodies.paper_place`` (the numpy code here is its reference).
 """
 from __future__ import annotations
 
 import numpy as np
 
+from model.compiled import bodies as kernels
 from model.components.base import ElementGroup, Evaluation
 from model.components.blocks import BlockSet
 
@@ -17,13 +20,18 @@ class PaperBlocks(ElementGroup):
     """Blocks ``idx`` of ``blocks`` under the paper's rule."""
 
     name = "paper"
+    has_compiled = True
 
     def __init__(self, blocks: BlockSet, idx: np.ndarray, depth: float) -> None:
         self.blocks, self.idx, self.depth = blocks, np.asarray(idx, np.int64), depth
-        self.pts = blocks.point[self.idx]
+        self.pts = np.ascontiguousarray(blocks.point[self.idx], np.int64)
 
     def place_points(self, ev: Evaluation) -> None:
         blk, i = self.blocks, self.idx
+        if self.compiled:
+            kernels.paper_place(i, self.pts, blk.node, blk.home, blk.slipped.view(np.uint8),
+                                ev.pos, ev.vel, ev.P, ev.V)
+            return
         bp = blk.home[i].copy()
         bv = np.zeros((len(i), 3))
         s = blk.slipped[i]

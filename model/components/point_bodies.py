@@ -48,6 +48,7 @@ class PointBodies(ElementGroup):
         self.c_sphere = 0.5 * rho * data.Cdn * np.pi * data.diameter ** 2 / 4.0
         self.cylinder = ~data.sphere
         self.sphere_u8 = np.ascontiguousarray(data.sphere, np.uint8)
+        self.no_values = np.empty(0)        # "no free surface" kernel input
 
     def _axis(self, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         nb = self.data
@@ -66,9 +67,10 @@ class PointBodies(ElementGroup):
     def add_forces(self, ev: Evaluation) -> None:
         nb = self.data
         if self.compiled:
-            kernels.point_forces(np.ascontiguousarray(ev.pos), np.ascontiguousarray(ev.vel), ev.uf,
-                                 nb.node, nb.parent, self.ct, self.cn, self.c_sphere, self.sphere_u8,
-                                 ev.wet if ev.wet is not None else np.empty(0), ev.node_force)
+            # ev.pos, ev.vel: C-contiguous views of the System's contiguous x
+            kernels.point_forces(ev.pos, ev.vel, ev.uf, nb.node, nb.parent, self.ct, self.cn,
+                                 self.c_sphere, self.sphere_u8,
+                                 ev.wet if ev.wet is not None else self.no_values, ev.node_force)
             return
         u = ev.uf[nb.node] - ev.vel[nb.node]
         F = self.drag(u, self._axis(ev.pos)[0])

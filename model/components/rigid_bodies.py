@@ -93,26 +93,47 @@ class RigidBodies(ElementGroup):
         self.sphere_u8 = np.ascontiguousarray(b.sphere, np.uint8)
         self.rho_volume = rho * b.volume
         self.rho_g_volume = rho * g * b.volume
+        self.skew_attach = skew(b.attach)       # (B,3,3) constant arm of the point maps
+        self.no_rows = np.empty((0, 3))         # "no waves" / "no free surface" kernel inputs
+        self.no_values = np.empty(0)
+        # the state's rows (centre, quaternion, velocity, angular velocity) of the latest x
+        # (views of it: valid for as long as that x is, whatever it then holds)
+        self._rows_of: tuple | None = None
 
     # ------------------------------------------------------------------ state
     def centres(self, x: np.ndarray) -> np.ndarray:
-        return self.rows(x, self.layout.s_rb, 3)
+        return self.state_rows(x)[0]
 
     def rows(self, x: np.ndarray, part: slice, width: int) -> np.ndarray:
         """The state part ``x[part]`` as (B, width) rows, C-contiguous (the compiled kernels'
         layout; a copy only when x itself is strided)."""
         return np.ascontiguousarray(x[part]).reshape(self.B, width)
 
+    def state_rows(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(centres [m], quaternions, velocities [m/s], angular velocities [rad/s], body frame)
+        of x as C-contiguous rows (B,3), (B,4), (B,3), (B,3). For a C-contiguous x they are
+        views, kept for the next call with the same x (every hook of an evaluation reads them);
+        a strided x gets fresh copies each call."""
+        cached = self._rows_of
+        if cached is not None and cached[0] is x:
+            return cached[1]
+        lay, B = self.layout, self.B
+        if not x.flags.c_contiguous:
+            return (self.rows(x, lay.s_rb, 3), self.rows(x, lay.s_quat, 4),
+                    self.rows(x, lay.s_vb, 3), self.rows(x, lay.s_omega, 3))
+        out = (x[lay.s_rb].reshape(B, 3), x[lay.s_quat].reshape(B, 4),
+               x[lay.s_vb].reshape(B, 3), x[lay.s_omega].reshape(B, 3))
+        self._rows_of = (x, out)
+        return out
+
     def place_points(self, ev: Evaluation) -> None:
         lay, B, b = self.layout, self.B, self.data
-        rb, vb = self.centres(ev.x), self.rows(ev.x, lay.s_vb, 3)
-        omega = self.rows(ev.x, lay.s_omega, 3)
+        rb, quat, vb, omega = self.state_rows(ev.x)
         if self.compiled:
             ev.R = np.empty((B, 3, 3))
-            kernels.rigid_place(self.rows(ev.x, lay.s_quat, 4), rb, vb, omega, b.attach, ev.R,
-                                ev.P[self.pts], ev.V[self.pts])
+            kernels.rigid_place(quat, rb, vb, omega, b.attach, ev.R, ev.P[self.pts], ev.V[self.pts])
             return
-        ev.R = R = rotation_matrices(ev.x[lay.s_quat].reshape(B, 4))
+        ev.R = R = rotation_matrices(quat)
         ev.P[self.pts] = rb + matvec(R, b.attach)
         ev.V[self.pts] = vb + matvec(R, cross(omega, b.attach))
 
@@ -131,12 +152,12 @@ class RigidBodies(ElementGroup):
     def add_forces(self, ev: Evaluation) -> None:
         lay, B, b, R = self.layout, self.B, self.data, ev.R
         F_line = ev.point_force[self.pts]
-        vb = self.rows(ev.x, lay.s_vb, 3)
+        vb = self.state_rows(ev.x)[2]
         if self.compiled:
-            phi = self.wet(ev)[0] if self.surface else np.empty(0)
+            phi = self.wet(ev)[0] if self.surface else self.no_values
             ev.body_mass = b.mass[:, None] + phi[:, None] * b.added if self.surface else None
             ev.body_force, ev.body_torque = np.empty((B, 3)), np.empty((B, 3))
-            af = ev.af[self.fluid_rows] if ev.af is not None else np.empty((0, 3))
+            af = ev.af[self.fluid_rows] if ev.af is not None else self.no_rows
             kernels.rigid_forces(R, F_line, vb, ev.uf[self.fluid_rows], af, self.ct, self.cn,
                                  self.c_sphere, self.sphere_u8, self.weight, self.fluid_inertia,
                                  b.attach, phi, self.rho_volume, b.mass, self.g, ev.body_force,
@@ -174,14 +195,12 @@ class RigidBodies(ElementGroup):
 
     def add_rates(self, ev: Evaluation) -> None:
         lay, B, R, x, dx = self.layout, self.B, ev.R, ev.x, ev.dx
-        quat = x[lay.s_quat].reshape(B, 4)
-        omega = x[lay.s_omega].reshape(B, 3)
+        _, quat, _, omega = self.state_rows(x)
         F = ev.body_force
         # translation: M = m I + R A R^T  ->  M^-1 = R diag(1/(m + A_i)) R^T
         inv_m = self.inv_m if ev.body_mass is None else 1.0 / ev.body_mass
         if self.compiled:
-            kernels.rigid_rates(R, F, ev.body_torque, inv_m, self.data.inertia,
-                                self.rows(x, lay.s_quat, 4), self.rows(x, lay.s_omega, 3),
+            kernels.rigid_rates(R, F, ev.body_torque, inv_m, self.data.inertia, quat, omega,
                                 dx[lay.s_vb].reshape(B, 3), dx[lay.s_omega].reshape(B, 3),
                                 dx[lay.s_quat].reshape(B, 4))
             dx[lay.s_rb] = x[lay.s_vb]
@@ -218,21 +237,21 @@ class RigidBodies(ElementGroup):
 
     def move_point_maps(self, ev: Evaluation, G: np.ndarray, Gw: np.ndarray) -> None:
         b = self.data
-        omega = self.rows(ev.x, self.layout.s_omega, 3)
+        omega = self.state_rows(ev.x)[3]
         if self.compiled:
             kernels.rigid_point_maps(ev.R, omega, b.attach, G[self.pts], Gw[self.pts])
             return
-        G[self.pts, :, 3:] = -ev.R @ skew(b.attach)
+        G[self.pts, :, 3:] = -ev.R @ self.skew_attach
         # velocity of the point depends on the rotation too: d(R (w x s))/dtheta
         Gw[self.pts, :, 3:] = -ev.R @ skew(np.cross(omega, b.attach))
 
     def add_jacobian(self, ev: Evaluation, jc: "JacobianContext") -> None:
         b, B, R = self.data, self.B, ev.R
-        vb = self.rows(ev.x, self.layout.s_vb, 3)
+        vb = self.state_rows(ev.x)[2]
         comp = self.component0 + np.arange(B)
         if self.compiled:
-            phi, dphi = self.wet(ev) if self.surface else (np.empty(0), np.empty(0))
-            af = ev.af[self.fluid_rows] if ev.af is not None else np.empty((0, 3))
+            phi, dphi = self.wet(ev) if self.surface else (self.no_values, self.no_values)
+            af = ev.af[self.fluid_rows] if ev.af is not None else self.no_rows
             Kd, dFdu = np.empty((B, 6, 6)), np.empty((B, 3, 3))
             kernels.rigid_blocks(R, ev.point_force[self.pts], vb, ev.uf[self.fluid_rows], af,
                                  ev.dx[self.layout.s_vb].reshape(B, 3), self.ct, self.cn,
@@ -270,7 +289,7 @@ class RigidBodies(ElementGroup):
         Kd[:, :3, 3:] = dFdt @ de3
         # rotating arm: tau = s x R^T F  ->  d/dtheta = [s]x [R^T F]x (F held fixed)
         FlB = (np.swapaxes(R, 1, 2) @ ev.point_force[self.pts][:, :, None])[:, :, 0]
-        Kd[:, 3:, 3:] += skew(b.attach) @ skew(FlB)
+        Kd[:, 3:, 3:] += self.skew_attach @ skew(FlB)
         jc.blocks.add(K_, comp, comp, Kd)
         jc.blocks.add(C_, comp, comp, dFdu, -1.0)
 
@@ -287,7 +306,7 @@ class RigidBodies(ElementGroup):
             Aq, Au = np.empty_like(Kb), np.empty_like(Cb)
             kernels.rigid_accelerations(pat.ci, pat.bdiag, self.component0, scale, Kb, Cb, R, Dinv,
                                         ev.dx[lay.s_vb].reshape(B, 3),
-                                        self.rows(ev.x, lay.s_omega, 3), b.inertia, Aq, Au)
+                                        self.state_rows(ev.x)[3], b.inertia, Aq, Au)
             return Aq, Au
         MinvB = (R * Dinv[:, None, :]) @ np.swapaxes(R, 1, 2)          # R D^-1 R^T
         sc = scale[pat.ci][:, :, None]

@@ -92,6 +92,11 @@ class Supports(ElementGroup):
                 a = np.where(T > 0.0, np.asarray(s.amplitude, float), 0.0)
                 self.harmonics[i] = (a, w, np.radians(np.asarray(s.phase, float)))
         self._cache: tuple[np.ndarray, np.ndarray] | None = None
+        # where the points go in ev.P / ev.V: a slice when they are consecutive (the usual
+        # case), which writes without a fancy-index scatter
+        pts = self.points
+        consecutive = len(pts) > 0 and np.array_equal(pts, np.arange(pts[0], pts[0] + len(pts)))
+        self.rows: slice | np.ndarray = slice(int(pts[0]), int(pts[0]) + len(pts)) if consecutive else pts
 
     def set_driven(self, i: int, position, velocity, t_ref: float) -> None:
         """Input of driven set i at time t_ref [s]: position [m] (absolute, or the offset from
@@ -136,7 +141,7 @@ class Supports(ElementGroup):
 
     def place_points(self, ev: Evaluation) -> None:
         P, V = self.points_at(ev.t)
-        ev.P[self.points], ev.V[self.points] = P, V
+        ev.P[self.rows], ev.V[self.rows] = P, V
 
     def discrete_state(self) -> dict[str, np.ndarray]:
         d0, v0, t0 = self.driven_ref
