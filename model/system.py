@@ -109,13 +109,13 @@ class System(FluidEnvironment, OdeProblem):
         N, B = lay.n_nodes, lay.n_bodies
         self._fluid_at_points = any(g.fluid_at_points for g in st.groups)
         self._records_hydro = st.hydro_output
-        # templates of every evaluation's point arrays (each evaluation gets its own copy: an
-        # Evaluation is kept by ``evaluation_at`` and the outputs)
-        self._P = np.empty((self.n_points, 3))
-        self._V = np.zeros((self.n_points, 3))
-        self._weight_col = np.zeros((N, 3))
-        self._weight_col[:, 2] = self.node_weight
-        self._fluid_inertia_col = np.ascontiguousarray(self.node_fluid_inertia[:, None])
+        # per-node constants as full (N,3) rows: elementwise numpy loops run several times
+        # faster than the broadcast (N,1) ones, with the same floating-point result
+        self._weight_rows = np.zeros((N, 3))
+        self._weight_rows[:, 2] = self.node_weight
+        self._fluid_inertia_rows = np.repeat(self.node_fluid_inertia[:, None], 3, axis=1)
+        self._mass_rows = np.repeat(self.node_mass_eff[:, None], 3, axis=1)
+        self._node_work = np.empty((N, 3))      # a temporary of evaluate, never stored
         self._fluid_pts = np.empty((N + B, 3))
         self.jac_sparsity = self._sparsity()
         self.jacobian = Jacobian(self)
@@ -154,8 +154,8 @@ class System(FluidEnvironment, OdeProblem):
         ev = Evaluation(t, x)
         ev.pos = pos = x[lay.s_pos].reshape(N, 3)
         ev.vel = vel = x[lay.s_vel].reshape(N, 3)
-        ev.P = P = self._P.copy()
-        ev.V = V = self._V.copy()
+        ev.P = P = np.empty((self.n_points, 3))     # every point is placed below
+        ev.V = V = np.zeros((self.n_points, 3))
         P[:N], V[:N] = pos, vel
         for g in self.place_groups:
             g.place_points(ev)
@@ -172,9 +172,9 @@ class System(FluidEnvironment, OdeProblem):
         self.springs.add_forces(ev)
         Fn = ev.point_force[:N].copy()
         if self.surface is None:
-            Fn += self._weight_col
+            Fn += self._weight_rows
             if ev.af is not None:
-                Fn += self._fluid_inertia_col * ev.af[:N]
+                Fn += np.multiply(self._fluid_inertia_rows, ev.af[:N], out=self._node_work)
             ev.mass = self.node_mass_eff
         else:           # only the submerged part of each node floats and carries water
             fp = pos if self.rigid is None else self._fluid_pts
@@ -189,7 +189,8 @@ class System(FluidEnvironment, OdeProblem):
         ev.dx = dx = np.empty_like(x)
         dx[lay.s_pos] = x[lay.s_vel]
         if self.line_added is None:     # straight into dx (a contiguous slice): no temporary
-            np.divide(Fn, ev.mass[:, None], out=dx[lay.s_vel].reshape(N, 3))
+            m = self._mass_rows if ev.mass is self.node_mass_eff else ev.mass[:, None]
+            np.divide(Fn, m, out=dx[lay.s_vel].reshape(N, 3))
         else:           # split line added mass: a 3x3 mass matrix per node
             A = self.line_added.matrices(ev.springs.tangent)
             if ev.wet is not None:
