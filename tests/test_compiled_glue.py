@@ -1,0 +1,198 @@
+"""The Python glue of the compiled f path (``System.evaluate`` and the groups' wrappers).
+
+- the paper-rule blocks' compiled ``place_points`` (``model.compiled.bodies.paper_place``)
+  against the rule written out here and against the numpy reference, on random nodes, homes and
+  slip patterns (none, all, some), with an empty block list;
+- the per-phase group lists of the System: a group whose hook is the do-nothing default is not
+  called, the others are, in the scene's order;
+- evaluations stay independent: a later ``evaluate`` (other state, or a state in a strided
+  array) overwrites nothing an earlier Evaluation holds, with either backend;
+- the rigid bodies' cached state rows follow the state array they view (in-place changes too)
+  and a strided state gives the same rows;
+- Cascapedia with part of its blocks slipped: compiled and numpy f equal to 1e-10 relative.
+"""
+from __future__ import annotations
+
+import copy
+import tomllib
+
+import numpy as np
+import pytest
+
+from model.components.base import ElementGroup, Evaluation
+from model.components.block_paper import PaperBlocks
+from model.components.blocks import BlockSet
+from model.components.rigid_bodies import RigidBodies
+from model.components.supports import Supports
+from model.scene import load_scene, scene_from_dict
+from model.simulator import Simulator
+
+WAVES = {"theory": "stokes2", "height": 3.0, "period": 8.5, "direction": 67.5}
+
+
+def _rel(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.abs(a - b).max() / max(np.abs(b).max(), 1e-300)) if b.size else 0.0
+
+
+def _block_set(rng: np.random.Generator, K: int, N: int, first_point: int) -> BlockSet:
+    return BlockSet(node=rng.integers(0, N, K).astype(np.int64), segment=np.arange(K),
+                    point=first_point + rng.permutation(K).astype(np.int64),
+                    home=rng.uniform(-50.0, 50.0, (K, 3)), weight=np.ones(K), friction=np.ones(K),
+                    law=["paper"] * K, group=["g"] * K, slipped=np.zeros(K, bool))
+
+
+def _evaluation(rng: np.random.Generator, N: int, n_points: int) -> Evaluation:
+    ev = Evaluation(0.0, np.zeros(0))
+    ev.pos, ev.vel = rng.standard_normal((N, 3)), rng.standard_normal((N, 3))
+    ev.P, ev.V = rng.standard_normal((n_points, 3)), rng.standard_normal((n_points, 3))
+    return ev
+
+
+@pytest.mark.parametrize("pattern", ["none", "all", "some"])
+def test_paper_block_points_follow_the_rule_in_both_backends(pattern: str) -> None:
+    rng = np.random.default_rng(11)
+    N, K, first = 12, 9, 30
+    blk = _block_set(rng, K, N, first)
+    blk.slipped[:] = {"none": np.zeros(K, bool), "all": np.ones(K, bool),
+                      "some": rng.random(K) < 0.5}[pattern]
+    idx = np.array([0, 2, 3, 5, 6, 8], np.int64)        # a group over part of the set
+    grp = PaperBlocks(blk, idx, depth=40.0)
+    ev0 = _evaluation(rng, N, first + K + 4)
+    out = {}
+    for on in (False, True):
+        grp.use_compiled(on)
+        assert grp.compiled == on
+        ev = copy.copy(ev0)
+        ev.P, ev.V = ev0.P.copy(), ev0.V.copy()
+        grp.place_points(ev)
+        out[on] = ev.P, ev.V
+    # the rule itself: home while held; once slipped over the node horizontally at the home
+    # depth, moving with the node horizontally; every other point untouched
+    P, V = ev0.P.copy(), ev0.V.copy()
+    for k in idx:
+        p, n = blk.point[k], blk.node[k]
+        if blk.slipped[k]:
+            P[p] = [ev0.pos[n, 0], ev0.pos[n, 1], blk.home[k, 2]]
+            V[p] = [ev0.vel[n, 0], ev0.vel[n, 1], 0.0]
+        else:
+            P[p], V[p] = blk.home[k], 0.0
+    for on in (False, True):
+        np.testing.assert_array_equal(out[on][0], P)
+        np.testing.assert_array_equal(out[on][1], V)
+
+
+def test_paper_block_points_with_no_blocks() -> None:
+    rng = np.random.default_rng(3)
+    blk = _block_set(rng, 4, 5, 10)
+    grp = PaperBlocks(blk, np.zeros(0, np.int64), depth=10.0)
+    ev = _evaluation(rng, 5, 14)
+    P, V = ev.P.copy(), ev.V.copy()
+    grp.use_compiled(True)
+    grp.place_points(ev)
+    np.testing.assert_array_equal(ev.P, P)
+    np.testing.assert_array_equal(ev.V, V)
+    assert not grp.may_change()
+
+
+def _cascapedia(backend: str) -> Simulator:
+    raw = tomllib.loads(load_scene("cascapedia").source)
+    raw["wave"] = dict(WAVES)
+    raw["solver"] = {"method": "sdirk", "rtol": 1e-2, "atol": 1e-3, "max_step": 1.0, "backend": backend}
+    sim = Simulator(scene_from_dict(raw))
+    sim.initialize(0.0)
+    return sim
+
+
+@pytest.fixture(scope="module")
+def sims() -> dict[str, Simulator]:
+    return {be: _cascapedia(be) for be in ("compiled", "numpy")}
+
+
+def test_phase_lists_skip_the_do_nothing_hooks(sims) -> None:
+    sysm = sims["compiled"].system
+    names = lambda gs: [type(g).__name__ for g in gs]       # noqa: E731
+    # in Cascapedia only the supports, the rigid bodies and the paper blocks own points, and
+    # only the rigid bodies own states beyond the nodes
+    assert names(sysm.place_groups) == ["Supports", "RigidBodies", "PaperBlocks"]
+    assert names(sysm.rate_groups) == ["RigidBodies"]
+    assert "Supports" not in names(sysm.force_groups) and "PaperBlocks" not in names(sysm.force_groups)
+    assert names(sysm.force_groups) == [n for n in names(sysm.structure.groups)
+                                        if n not in ("Supports", "PaperBlocks")]
+    for g in sysm.groups:          # what is left out is exactly the base class's no-op
+        for hook, listed in (("place_points", sysm.place_groups), ("add_rates", sysm.rate_groups)):
+            assert (g in listed) == (getattr(type(g), hook) is not getattr(ElementGroup, hook))
+    assert isinstance(sysm.place_groups[0], Supports)
+
+
+def _arrays(ev: Evaluation) -> dict[str, np.ndarray]:
+    return {k: getattr(ev, k).copy() for k in Evaluation.__slots__
+            if isinstance(getattr(ev, k, None), np.ndarray)}
+
+
+@pytest.mark.parametrize("backend", ["compiled", "numpy"])
+def test_a_later_evaluation_overwrites_nothing_of_an_earlier_one(sims, backend: str) -> None:
+    sim = sims[backend]
+    sysm, lay = sim.system, sim.system.layout
+    rng = np.random.default_rng(5)
+    x1 = sim.solver.x.copy()
+    ev1 = sysm.evaluate(1.0, x1)
+    kept = _arrays(ev1)
+    assert {"P", "V", "dx", "node_force", "point_force", "R", "body_force", "body_torque",
+            "uf", "af", "contact"} <= set(kept)
+    x2 = x1 + 0.05 * rng.standard_normal(x1.size)
+    x2[lay.s_quat] = x1[lay.s_quat]
+    ev2 = sysm.evaluate(1.3, x2)
+    strided = np.zeros(2 * x2.size)
+    strided[::2] = x2 + 0.01
+    ev3 = sysm.evaluate(1.6, strided[::2])
+    assert not np.array_equal(ev2.dx, ev1.dx) and not np.array_equal(ev3.dx, ev2.dx)
+    for k, v in kept.items():
+        np.testing.assert_array_equal(getattr(ev1, k), v, err_msg=k)
+    # the strided state gives the f of the same values in a contiguous array
+    np.testing.assert_array_equal(sysm.evaluate(1.6, strided[::2].copy()).dx, ev3.dx)
+
+
+def test_rigid_state_rows_follow_their_state(sims) -> None:
+    sysm = sims["compiled"].system
+    rigid: RigidBodies = sysm.rigid
+    lay, B = sysm.layout, rigid.B
+    x = sims["compiled"].solver.x.copy()
+    parts = ((lay.s_rb, 3), (lay.s_quat, 4), (lay.s_vb, 3), (lay.s_omega, 3))
+
+    def check(rows, xs):
+        for r, (part, w) in zip(rows, parts):
+            assert r.flags.c_contiguous and r.shape == (B, w)
+            np.testing.assert_array_equal(r, np.asarray(xs)[part].reshape(B, w))
+
+    check(rigid.state_rows(x), x)
+    x[lay.s_vb] += 1.0                      # changed in place: the same array, new values
+    check(rigid.state_rows(x), x)
+    wide = np.zeros((x.size, 2))
+    wide[:, 0] = x - 2.0
+    check(rigid.state_rows(wide[:, 0]), wide[:, 0])
+    y = x + 3.0                             # another array: its own rows
+    check(rigid.state_rows(y), y)
+    np.testing.assert_array_equal(rigid.centres(y), y[lay.s_rb].reshape(B, 3))
+
+
+def test_slipped_blocks_f_equal_in_both_backends(sims) -> None:
+    f = {}
+    for be, sim in sims.items():
+        sysm = sim.system
+        blk = next(g for g in sysm.groups if isinstance(g, PaperBlocks)).blocks
+        saved = blk.slipped.copy()
+        blk.slipped[::2] = True              # half the blocks slipped, the rest held
+        blk.slipped[1::2] = False
+        sysm.forget_evaluation()
+        try:
+            x = sims["compiled"].solver.x.copy()
+            ev = sysm.evaluate(0.7, x)
+            f[be] = ev.dx.copy(), ev.P.copy(), ev.V.copy()
+        finally:
+            blk.slipped[:] = saved
+            sysm.forget_evaluation()
+    for a, b in zip(f["compiled"], f["numpy"]):
+        assert _rel(a, b) < 1e-10
+    pts = blk.point
+    for i in (1, 2):            # the block points are plain copies of homes and node positions
+        np.testing.assert_array_equal(f["compiled"][i][pts], f["numpy"][i][pts])
