@@ -102,11 +102,9 @@ cdef inline void isotropic_drag_jacobian(const double* u, double c, double* dFdu
 
 
 # ---------------------------------------------------------------------------- rigid bodies
-def rigid_place(const double[:, ::1] quat, const double[:, ::1] rb, const double[:, ::1] vb,
-                const double[:, ::1] omega, const double[:, ::1] attach, double[:, :, ::1] R,
-                double[:, ::1] P, double[:, ::1] V) -> None:
-    """Rotations R (B,3,3), attachment points P = r + R s [m] and their velocities
-    V = v + R (w x s) [m/s] (``RigidBodies.place_points``)."""
+cdef void rigid_place_core(const double[:, ::1] quat, const double[:, ::1] rb, const double[:, ::1] vb,
+                           const double[:, ::1] omega, const double[:, ::1] attach, double[:, :, ::1] R,
+                           double[:, ::1] P, double[:, ::1] V) noexcept:
     cdef Py_ssize_t b, B = quat.shape[0], i
     cdef double ws[3]
     with nogil:
@@ -119,17 +117,20 @@ def rigid_place(const double[:, ::1] quat, const double[:, ::1] rb, const double
                 V[b, i] = vb[b, i] + (R[b, i, 0] * ws[0] + R[b, i, 1] * ws[1] + R[b, i, 2] * ws[2])
 
 
-def rigid_forces(const double[:, :, ::1] R, const double[:, ::1] F_line, const double[:, ::1] vb,
-                 const double[:, ::1] uf, const double[:, ::1] af, const double[::1] ct,
-                 const double[::1] cn, const double[::1] c_sphere, const unsigned char[::1] sphere,
-                 const double[::1] weight, const double[:, ::1] fluid_inertia,
-                 const double[:, ::1] attach, const double[::1] phi, const double[::1] rho_volume,
-                 const double[::1] mass, double g, double[:, ::1] F, double[:, ::1] torque) -> None:
-    """Total force F (B,3) [N] and body-frame torque of the line (B,3) [N m] on each body
-    (``RigidBodies.add_forces``): line force at P, net weight, drag at the centre on u = u_f - v
-    (cylinder about e3 or sphere), fluid inertia (rho V I + A) a_f. ``af`` empty: no waves.
-    ``phi`` (B,) submerged fractions or empty (no free surface: fully wet, net weight
-    ``weight``); with it the buoyancy rho_volume phi g, the drag and fluid inertia scale by phi."""
+def rigid_place(const double[:, ::1] quat, const double[:, ::1] rb, const double[:, ::1] vb,
+                const double[:, ::1] omega, const double[:, ::1] attach, double[:, :, ::1] R,
+                double[:, ::1] P, double[:, ::1] V) -> None:
+    """Rotations R (B,3,3), attachment points P = r + R s [m] and their velocities
+    V = v + R (w x s) [m/s] (``RigidBodies.place_points``)."""
+    rigid_place_core(quat, rb, vb, omega, attach, R, P, V)
+
+
+cdef void rigid_forces_core(const double[:, :, ::1] R, const double[:, ::1] F_line, const double[:, ::1] vb,
+                            const double[:, ::1] uf, const double[:, ::1] af, const double[::1] ct,
+                            const double[::1] cn, const double[::1] c_sphere, const unsigned char[::1] sphere,
+                            const double[::1] weight, const double[:, ::1] fluid_inertia,
+                            const double[:, ::1] attach, const double[::1] phi, const double[::1] rho_volume,
+                            const double[::1] mass, double g, double[:, ::1] F, double[:, ::1] torque) noexcept:
     cdef Py_ssize_t b, B = R.shape[0], i
     cdef bint waves = af.shape[0] > 0, surface = phi.shape[0] > 0
     cdef double u[3]
@@ -169,12 +170,25 @@ def rigid_forces(const double[:, :, ::1] R, const double[:, ::1] F_line, const d
             cross3(&attach[b, 0], fb, &torque[b, 0])
 
 
-def rigid_rates(const double[:, :, ::1] R, const double[:, ::1] F, const double[:, ::1] torque,
-                const double[:, ::1] inv_m, const double[:, ::1] inertia,
-                const double[:, ::1] quat, const double[:, ::1] omega, double[:, ::1] dv,
-                double[:, ::1] domega, double[:, ::1] dquat) -> None:
-    """dv = R D^-1 R^T F (D = m + A, inv_m its inverse (B,3) [1/kg]), J dw/dt = tau - w x J w
-    and dq/dt = 1/2 q ⊗ (0, w) (``RigidBodies.add_rates``)."""
+def rigid_forces(const double[:, :, ::1] R, const double[:, ::1] F_line, const double[:, ::1] vb,
+                 const double[:, ::1] uf, const double[:, ::1] af, const double[::1] ct,
+                 const double[::1] cn, const double[::1] c_sphere, const unsigned char[::1] sphere,
+                 const double[::1] weight, const double[:, ::1] fluid_inertia,
+                 const double[:, ::1] attach, const double[::1] phi, const double[::1] rho_volume,
+                 const double[::1] mass, double g, double[:, ::1] F, double[:, ::1] torque) -> None:
+    """Total force F (B,3) [N] and body-frame torque of the line (B,3) [N m] on each body
+    (``RigidBodies.add_forces``): line force at P, net weight, drag at the centre on u = u_f - v
+    (cylinder about e3 or sphere), fluid inertia (rho V I + A) a_f. ``af`` empty: no waves.
+    ``phi`` (B,) submerged fractions or empty (no free surface: fully wet, net weight
+    ``weight``); with it the buoyancy rho_volume phi g, the drag and fluid inertia scale by phi."""
+    rigid_forces_core(R, F_line, vb, uf, af, ct, cn, c_sphere, sphere, weight, fluid_inertia, attach, phi,
+                      rho_volume, mass, g, F, torque)
+
+
+cdef void rigid_rates_core(const double[:, :, ::1] R, const double[:, ::1] F, const double[:, ::1] torque,
+                           const double[:, ::1] inv_m, const double[:, ::1] inertia,
+                           const double[:, ::1] quat, const double[:, ::1] omega, double[:, ::1] dv,
+                           double[:, ::1] domega, double[:, ::1] dquat) noexcept:
     cdef Py_ssize_t b, B = R.shape[0], i
     cdef double fb[3]
     cdef double Jw[3]
@@ -196,6 +210,16 @@ def rigid_rates(const double[:, :, ::1] R, const double[:, ::1] F, const double[
             dquat[b, 1] = 0.5 * (qw * w0 + qy * w2 - qz * w1)
             dquat[b, 2] = 0.5 * (qw * w1 + qz * w0 - qx * w2)
             dquat[b, 3] = 0.5 * (qw * w2 + qx * w1 - qy * w0)
+
+
+def rigid_rates(const double[:, :, ::1] R, const double[:, ::1] F, const double[:, ::1] torque,
+                const double[:, ::1] inv_m, const double[:, ::1] inertia,
+                const double[:, ::1] quat, const double[:, ::1] omega, double[:, ::1] dv,
+                double[:, ::1] domega, double[:, ::1] dquat) -> None:
+    """dv = R D^-1 R^T F (D = m + A, inv_m its inverse (B,3) [1/kg]), J dw/dt = tau - w x J w
+    and dq/dt = 1/2 q ⊗ (0, w) (``RigidBodies.add_rates``)."""
+    rigid_rates_core(R, F, torque, inv_m, inertia, quat, omega, dv, domega, dquat)
+
 
 
 def rigid_point_maps(const double[:, :, ::1] R, const double[:, ::1] omega,
@@ -396,6 +420,46 @@ def rigid_accelerations(const long[::1] ci, const long[::1] bdiag, long n_nodes,
                 for j in range(3):
                     Au[p, 3 + i, 3 + j] += -(1.0 / inertia[b, i]) * (Sw[3 * i + j] * inertia[b, j]
                                                                       - SJ[3 * i + j])
+
+
+cdef class RigidKernels:
+    """``rigid_place``, ``rigid_forces`` and ``rigid_rates`` with the bodies' constant arrays
+    taken once here: a call passes only what changes per evaluation (each array argument of a
+    kernel call costs a buffer acquisition, which for these short loops costs more than the
+    loop). Same arrays and meaning as those functions' arguments."""
+    cdef const double[::1] ct, cn, c_sphere, weight, rho_volume, mass
+    cdef const unsigned char[::1] sphere
+    cdef const double[:, ::1] fluid_inertia, attach, inertia
+    cdef double g
+
+    def __init__(self, const double[::1] ct, const double[::1] cn, const double[::1] c_sphere,
+                 const unsigned char[::1] sphere, const double[::1] weight,
+                 const double[:, ::1] fluid_inertia, const double[:, ::1] attach,
+                 const double[::1] rho_volume, const double[::1] mass, double g,
+                 const double[:, ::1] inertia) -> None:
+        self.ct, self.cn, self.c_sphere, self.sphere, self.weight = ct, cn, c_sphere, sphere, weight
+        self.fluid_inertia, self.attach, self.rho_volume, self.mass = fluid_inertia, attach, rho_volume, mass
+        self.g, self.inertia = g, inertia
+
+    def place(self, const double[:, ::1] quat, const double[:, ::1] rb, const double[:, ::1] vb,
+              const double[:, ::1] omega, double[:, :, ::1] R, double[:, ::1] P,
+              double[:, ::1] V) -> None:
+        """``rigid_place`` with this set's attachment points."""
+        rigid_place_core(quat, rb, vb, omega, self.attach, R, P, V)
+
+    def forces(self, const double[:, :, ::1] R, const double[:, ::1] F_line, const double[:, ::1] vb,
+               const double[:, ::1] uf, const double[:, ::1] af, const double[::1] phi,
+               double[:, ::1] F, double[:, ::1] torque) -> None:
+        """``rigid_forces`` with this set's constants."""
+        rigid_forces_core(R, F_line, vb, uf, af, self.ct, self.cn, self.c_sphere, self.sphere,
+                          self.weight, self.fluid_inertia, self.attach, phi, self.rho_volume,
+                          self.mass, self.g, F, torque)
+
+    def rates(self, const double[:, :, ::1] R, const double[:, ::1] F, const double[:, ::1] torque,
+              const double[:, ::1] inv_m, const double[:, ::1] quat, const double[:, ::1] omega,
+              double[:, ::1] dv, double[:, ::1] domega, double[:, ::1] dquat) -> None:
+        """``rigid_rates`` with this set's rotational inertia."""
+        rigid_rates_core(R, F, torque, inv_m, self.inertia, quat, omega, dv, domega, dquat)
 
 
 # ---------------------------------------------------------------------------- sock touchdown

@@ -94,6 +94,10 @@ class RigidBodies(ElementGroup):
         self.rho_volume = rho * b.volume
         self.rho_g_volume = rho * g * b.volume
         self.skew_attach = skew(b.attach)       # (B,3,3) constant arm of the point maps
+        # the compiled place / forces / rates holding the constants above (views of them)
+        self.kernels = kernels.RigidKernels(self.ct, self.cn, self.c_sphere, self.sphere_u8, self.weight,
+                                            self.fluid_inertia, b.attach, self.rho_volume, b.mass, g,
+                                            b.inertia) if kernels is not None else None
         self.no_rows = np.empty((0, 3))         # "no waves" / "no free surface" kernel inputs
         self.no_values = np.empty(0)
         # the state's rows (centre, quaternion, velocity, angular velocity) of the latest x
@@ -131,7 +135,7 @@ class RigidBodies(ElementGroup):
         rb, quat, vb, omega = self.state_rows(ev.x)
         if self.compiled:
             ev.R = np.empty((B, 3, 3))
-            kernels.rigid_place(quat, rb, vb, omega, b.attach, ev.R, ev.P[self.pts], ev.V[self.pts])
+            self.kernels.place(quat, rb, vb, omega, ev.R, ev.P[self.pts], ev.V[self.pts])
             return
         ev.R = R = rotation_matrices(quat)
         ev.P[self.pts] = rb + matvec(R, b.attach)
@@ -158,10 +162,8 @@ class RigidBodies(ElementGroup):
             ev.body_mass = b.mass[:, None] + phi[:, None] * b.added if self.surface else None
             ev.body_force, ev.body_torque = np.empty((B, 3)), np.empty((B, 3))
             af = ev.af[self.fluid_rows] if ev.af is not None else self.no_rows
-            kernels.rigid_forces(R, F_line, vb, ev.uf[self.fluid_rows], af, self.ct, self.cn,
-                                 self.c_sphere, self.sphere_u8, self.weight, self.fluid_inertia,
-                                 b.attach, phi, self.rho_volume, b.mass, self.g, ev.body_force,
-                                 ev.body_torque)
+            self.kernels.forces(R, F_line, vb, ev.uf[self.fluid_rows], af, phi, ev.body_force,
+                                ev.body_torque)
             return
         F = F_line.copy()
         # drag at the centre on the velocity relative to the fluid there (eq 22-23)
@@ -200,9 +202,9 @@ class RigidBodies(ElementGroup):
         # translation: M = m I + R A R^T  ->  M^-1 = R diag(1/(m + A_i)) R^T
         inv_m = self.inv_m if ev.body_mass is None else 1.0 / ev.body_mass
         if self.compiled:
-            kernels.rigid_rates(R, F, ev.body_torque, inv_m, self.data.inertia, quat, omega,
-                                dx[lay.s_vb].reshape(B, 3), dx[lay.s_omega].reshape(B, 3),
-                                dx[lay.s_quat].reshape(B, 4))
+            self.kernels.rates(R, F, ev.body_torque, inv_m, quat, omega,
+                               dx[lay.s_vb].reshape(B, 3), dx[lay.s_omega].reshape(B, 3),
+                               dx[lay.s_quat].reshape(B, 4))
             dx[lay.s_rb] = x[lay.s_vb]
             return
         dv = matvec(R, matTvec(R, F) * inv_m)
