@@ -463,13 +463,10 @@ cdef class RigidKernels:
 
 
 # ---------------------------------------------------------------------------- sock touchdown
-def touchdown_forces(const double[:, :, ::1] R, const double[:, ::1] rb,
-                     const double[:, ::1] bottom, const unsigned char[::1] sock, double kE,
-                     double depth, double[::1] contact, double[:, ::1] F,
-                     double[:, ::1] torque) -> bool:
-    """Penalty reaction k_E max(0, -h) [N] of each sock's free end Q at height h above the seabed
-    into ``contact`` (B,), added to F[:, 2] and as the body-frame torque Q x R^T F_c
-    (``SockTouchdown.add_forces``); True when a sock touches."""
+cdef bint touchdown_forces_core(const double[:, :, ::1] R, const double[:, ::1] rb,
+                                const double[:, ::1] bottom, const unsigned char[::1] sock, double kE,
+                                double depth, double[::1] contact, double[:, ::1] F,
+                                double[:, ::1] torque) noexcept:
     cdef Py_ssize_t b, B = R.shape[0], i
     cdef double h, Fc
     cdef double fb[3]
@@ -493,6 +490,34 @@ def touchdown_forces(const double[:, :, ::1] R, const double[:, ::1] rb,
                 for i in range(3):
                     torque[b, i] += tq[i]
     return any_touch
+
+
+def touchdown_forces(const double[:, :, ::1] R, const double[:, ::1] rb,
+                     const double[:, ::1] bottom, const unsigned char[::1] sock, double kE,
+                     double depth, double[::1] contact, double[:, ::1] F,
+                     double[:, ::1] torque) -> bool:
+    """Penalty reaction k_E max(0, -h) [N] of each sock's free end Q at height h above the seabed
+    into ``contact`` (B,), added to F[:, 2] and as the body-frame torque Q x R^T F_c
+    (``SockTouchdown.add_forces``); True when a sock touches."""
+    return touchdown_forces_core(R, rb, bottom, sock, kE, depth, contact, F, torque)
+
+
+cdef class TouchdownKernels:
+    """``touchdown_forces`` with the socks' free ends, flags, k_E and depth taken once (see
+    :class:`RigidKernels`)."""
+    cdef const double[:, ::1] bottom
+    cdef const unsigned char[::1] sock
+    cdef double kE, depth
+
+    def __init__(self, const double[:, ::1] bottom, const unsigned char[::1] sock, double kE,
+                 double depth) -> None:
+        self.bottom, self.sock, self.kE, self.depth = bottom, sock, kE, depth
+
+    def forces(self, const double[:, :, ::1] R, const double[:, ::1] rb, double[::1] contact,
+               double[:, ::1] F, double[:, ::1] torque) -> bool:
+        """``touchdown_forces`` with this set's constants."""
+        return touchdown_forces_core(R, rb, self.bottom, self.sock, self.kE, self.depth, contact, F,
+                                     torque)
 
 
 def touchdown_blocks(const double[:, :, ::1] R, const double[:, ::1] bottom,
@@ -548,13 +573,10 @@ cdef inline double axis_of(const double[:, ::1] pos, Py_ssize_t i, Py_ssize_t j,
     return L
 
 
-def point_forces(const double[:, ::1] pos, const double[:, ::1] vel, const double[:, ::1] uf,
-                 const long[::1] node, const long[::1] parent, const double[::1] ct,
-                 const double[::1] cn, const double[::1] c_sphere, const unsigned char[::1] sphere,
-                 const double[::1] wet, double[:, ::1] node_force) -> None:
-    """Drag of each point body (on u = u_f - v at its node, about the parent -> node axis; a
-    sphere isotropic), times the node's submerged fraction ``wet`` (N,) or empty (fully wet),
-    added to ``node_force`` (N,3) [N] (``PointBodies.add_forces``)."""
+cdef void point_forces_core(const double[:, ::1] pos, const double[:, ::1] vel, const double[:, ::1] uf,
+                            const long[::1] node, const long[::1] parent, const double[::1] ct,
+                            const double[::1] cn, const double[::1] c_sphere, const unsigned char[::1] sphere,
+                            const double[::1] wet, double[:, ::1] node_force) noexcept:
     cdef Py_ssize_t b, B = node.shape[0], i, n
     cdef bint surface = wet.shape[0] > 0
     cdef double u[3]
@@ -572,6 +594,16 @@ def point_forces(const double[:, ::1] pos, const double[:, ::1] vel, const doubl
                 cylinder_drag(u, t, ct[b], cn[b], F)
             for i in range(3):
                 node_force[n, i] += F[i] * wet[n] if surface else F[i]
+
+
+def point_forces(const double[:, ::1] pos, const double[:, ::1] vel, const double[:, ::1] uf,
+                 const long[::1] node, const long[::1] parent, const double[::1] ct,
+                 const double[::1] cn, const double[::1] c_sphere, const unsigned char[::1] sphere,
+                 const double[::1] wet, double[:, ::1] node_force) -> None:
+    """Drag of each point body (on u = u_f - v at its node, about the parent -> node axis; a
+    sphere isotropic), times the node's submerged fraction ``wet`` (N,) or empty (fully wet),
+    added to ``node_force`` (N,3) [N] (``PointBodies.add_forces``)."""
+    point_forces_core(pos, vel, uf, node, parent, ct, cn, c_sphere, sphere, wet, node_force)
 
 
 def point_blocks(const double[:, ::1] pos, const double[:, ::1] vel, const double[:, ::1] uf,
@@ -680,15 +712,31 @@ def lumped_blocks(const double[:, ::1] vel, const double[:, ::1] uf, const long[
 # ---------------------------------------------------------------------------- quaternion columns
 
 
+cdef class PointKernels:
+    """``point_forces`` with the point bodies' constant arrays taken once (see
+    :class:`RigidKernels`)."""
+    cdef const long[::1] node, parent
+    cdef const double[::1] ct, cn, c_sphere
+    cdef const unsigned char[::1] sphere
+
+    def __init__(self, const long[::1] node, const long[::1] parent, const double[::1] ct,
+                 const double[::1] cn, const double[::1] c_sphere,
+                 const unsigned char[::1] sphere) -> None:
+        self.node, self.parent, self.ct, self.cn, self.c_sphere = node, parent, ct, cn, c_sphere
+        self.sphere = sphere
+
+    def forces(self, const double[:, ::1] pos, const double[:, ::1] vel, const double[:, ::1] uf,
+               const double[::1] wet, double[:, ::1] node_force) -> None:
+        """``point_forces`` with this set's constants."""
+        point_forces_core(pos, vel, uf, self.node, self.parent, self.ct, self.cn, self.c_sphere,
+                          self.sphere, wet, node_force)
+
+
 # ---------------------------------------------------------------------------- paper-rule blocks
-def paper_place(const long[::1] idx, const long[::1] pts, const long[::1] node,
-                const double[:, ::1] home, const unsigned char[::1] slipped,
-                const double[:, ::1] pos, const double[:, ::1] vel, double[:, ::1] P,
-                double[:, ::1] V) -> None:
-    """Block points ``pts`` of the blocks ``idx`` (indices into the block set's ``node``,
-    ``home`` (K,3) [m] and ``slipped`` (K,)): at home while held, at the node's horizontal
-    position over the home depth once slipped, moving with the node horizontally
-    (``PaperBlocks.place_points``)."""
+cdef void paper_place_core(const long[::1] idx, const long[::1] pts, const long[::1] node,
+                           const double[:, ::1] home, const unsigned char[::1] slipped,
+                           const double[:, ::1] pos, const double[:, ::1] vel, double[:, ::1] P,
+                           double[:, ::1] V) noexcept:
     cdef Py_ssize_t k, K = idx.shape[0], b, p, n
     with nogil:
         for k in range(K):
@@ -701,3 +749,30 @@ def paper_place(const long[::1] idx, const long[::1] pts, const long[::1] node,
                 P[p, 0], P[p, 1], P[p, 2] = home[b, 0], home[b, 1], home[b, 2]
                 V[p, 0], V[p, 1] = 0.0, 0.0
             V[p, 2] = 0.0
+
+
+def paper_place(const long[::1] idx, const long[::1] pts, const long[::1] node,
+                const double[:, ::1] home, const unsigned char[::1] slipped,
+                const double[:, ::1] pos, const double[:, ::1] vel, double[:, ::1] P,
+                double[:, ::1] V) -> None:
+    """Block points ``pts`` of the blocks ``idx`` (indices into the block set's ``node``,
+    ``home`` (K,3) [m] and ``slipped`` (K,)): at home while held, at the node's horizontal
+    position over the home depth once slipped, moving with the node horizontally
+    (``PaperBlocks.place_points``)."""
+    paper_place_core(idx, pts, node, home, slipped, pos, vel, P, V)
+
+
+cdef class PaperKernels:
+    """``paper_place`` with the group's blocks, their points, nodes and homes taken once (see
+    :class:`RigidKernels`); the slip flags, which change, are passed per call."""
+    cdef const long[::1] idx, pts, node
+    cdef const double[:, ::1] home
+
+    def __init__(self, const long[::1] idx, const long[::1] pts, const long[::1] node,
+                 const double[:, ::1] home) -> None:
+        self.idx, self.pts, self.node, self.home = idx, pts, node, home
+
+    def place(self, const unsigned char[::1] slipped, const double[:, ::1] pos,
+              const double[:, ::1] vel, double[:, ::1] P, double[:, ::1] V) -> None:
+        """``paper_place`` with this group's constants."""
+        paper_place_core(self.idx, self.pts, self.node, self.home, slipped, pos, vel, P, V)

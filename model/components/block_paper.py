@@ -25,12 +25,14 @@ class PaperBlocks(ElementGroup):
     def __init__(self, blocks: BlockSet, idx: np.ndarray, depth: float) -> None:
         self.blocks, self.idx, self.depth = blocks, np.asarray(idx, np.int64), depth
         self.pts = np.ascontiguousarray(blocks.point[self.idx], np.int64)
+        self.kernels = kernels.PaperKernels(self.idx, self.pts, np.ascontiguousarray(blocks.node, np.int64),
+                                            np.ascontiguousarray(blocks.home, float)) \
+            if kernels is not None else None
 
     def place_points(self, ev: Evaluation) -> None:
         blk, i = self.blocks, self.idx
         if self.compiled:
-            kernels.paper_place(i, self.pts, blk.node, blk.home, blk.slipped.view(np.uint8),
-                                ev.pos, ev.vel, ev.P, ev.V)
+            self.kernels.place(blk.slipped.view(np.uint8), ev.pos, ev.vel, ev.P, ev.V)
             return
         bp = blk.home[i].copy()
         bv = np.zeros((len(i), 3))

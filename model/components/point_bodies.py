@@ -49,6 +49,8 @@ class PointBodies(ElementGroup):
         self.cylinder = ~data.sphere
         self.sphere_u8 = np.ascontiguousarray(data.sphere, np.uint8)
         self.no_values = np.empty(0)        # "no free surface" kernel input
+        self.kernels = kernels.PointKernels(data.node, data.parent, self.ct, self.cn, self.c_sphere,
+                                            self.sphere_u8) if kernels is not None else None
 
     def _axis(self, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         nb = self.data
@@ -68,9 +70,8 @@ class PointBodies(ElementGroup):
         nb = self.data
         if self.compiled:
             # ev.pos, ev.vel: C-contiguous views of the System's contiguous x
-            kernels.point_forces(ev.pos, ev.vel, ev.uf, nb.node, nb.parent, self.ct, self.cn,
-                                 self.c_sphere, self.sphere_u8,
-                                 ev.wet if ev.wet is not None else self.no_values, ev.node_force)
+            self.kernels.forces(ev.pos, ev.vel, ev.uf, ev.wet if ev.wet is not None else self.no_values,
+                                ev.node_force)
             return
         u = ev.uf[nb.node] - ev.vel[nb.node]
         F = self.drag(u, self._axis(ev.pos)[0])

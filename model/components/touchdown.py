@@ -35,13 +35,14 @@ class SockTouchdown(ElementGroup):
         self.any_sock = bool(self.sock.any())
         self.sock_u8 = self.sock.astype(np.uint8)
         self.socks = np.flatnonzero(self.sock)
+        self.kernels = kernels.TouchdownKernels(bodies.data.bottom, self.sock_u8, stiffness, depth) \
+            if kernels is not None else None
 
     def add_forces(self, ev: Evaluation) -> None:
         b = self.bodies
         if self.compiled:
             ev.contact = np.empty(b.B)
-            kernels.touchdown_forces(ev.R, b.centres(ev.x), b.data.bottom, self.sock_u8, self.kE,
-                                     self.depth, ev.contact, ev.body_force, ev.body_torque)
+            self.kernels.forces(ev.R, b.centres(ev.x), ev.contact, ev.body_force, ev.body_torque)
             return
         contact = np.zeros(b.B)
         if self.any_sock:
