@@ -9,7 +9,9 @@
   array) overwrites nothing an earlier Evaluation holds, with either backend;
 - the rigid bodies' cached state rows follow the state array they view (in-place changes too)
   and a strided state gives the same rows;
-- Cascapedia with part of its blocks slipped: compiled and numpy f equal to 1e-10 relative.
+- Cascapedia with part of its blocks slipped: compiled and numpy f equal to 1e-10 relative;
+- the kernel objects of ``model.compiled.bodies`` (constants taken once) give the results of the
+  kernel functions bit for bit, on random inputs and empty sets.
 """
 from __future__ import annotations
 
@@ -196,3 +198,89 @@ def test_slipped_blocks_f_equal_in_both_backends(sims) -> None:
     pts = blk.point
     for i in (1, 2):            # the block points are plain copies of homes and node positions
         np.testing.assert_array_equal(f["compiled"][i][pts], f["numpy"][i][pts])
+
+
+def _rotations(q: np.ndarray) -> np.ndarray:
+    q = q / np.linalg.norm(q, axis=1)[:, None]
+    w, x, y, z = q.T
+    return np.ascontiguousarray(np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1)], 1))
+
+
+@pytest.mark.parametrize("B", [0, 1, 7])
+def test_kernel_objects_equal_the_kernel_functions(B: int) -> None:
+    """The kernel objects hold the constants the functions take per call: same results, bit
+    for bit, on random inputs (spheres and cylinders, waves and none, a free surface and none,
+    socks in and above the seabed), and on empty sets."""
+    from model.compiled import bodies as k
+    rng = np.random.default_rng(B)
+    r = lambda *s: rng.standard_normal(s)                        # noqa: E731
+    pos = lambda *s: rng.uniform(0.5, 2.0, s)                    # noqa: E731
+    ct, cn, cs, w, rv, m = pos(B), pos(B), pos(B), r(B), pos(B), pos(B)
+    sph = (rng.random(B) < 0.5).astype(np.uint8)
+    fi, att, inertia, inv_m = pos(B, 3), r(B, 3), pos(B, 3), pos(B, 3)
+    quat, rb, vb, om = r(B, 4), r(B, 3), r(B, 3), r(B, 3)
+    R = _rotations(quat) if B else np.empty((0, 3, 3))
+    obj = k.RigidKernels(ct, cn, cs, sph, w, fi, att, rv, m, 9.81, inertia)
+
+    def run(fn, shapes):
+        outs = [np.full(s, np.nan) for s in shapes]
+        fn(*outs)
+        return outs
+
+    shapes = [(B, 3, 3), (B, 3), (B, 3)]
+    a = run(lambda R_, P, V: obj.place(quat, rb, vb, om, R_, P, V), shapes)
+    b = run(lambda R_, P, V: k.rigid_place(quat, rb, vb, om, att, R_, P, V), shapes)
+    for x, y in zip(a, b):
+        np.testing.assert_array_equal(x, y)
+    Fl, uf = 1e3 * r(B, 3), r(B, 3)
+    for af, phi in [(r(B, 3), np.empty(0)), (np.empty((0, 3)), rng.random(B))]:
+        a = run(lambda F, T: obj.forces(R, Fl, vb, uf, af, phi, F, T), [(B, 3), (B, 3)])
+        b = run(lambda F, T: k.rigid_forces(R, Fl, vb, uf, af, ct, cn, cs, sph, w, fi, att, phi, rv, m,
+                                            9.81, F, T), [(B, 3), (B, 3)])
+        for x, y in zip(a, b):
+            np.testing.assert_array_equal(x, y)
+            assert np.isfinite(x).all()
+    F, T = 1e3 * r(B, 3), r(B, 3)
+    a = run(lambda dv, dw, dq: obj.rates(R, F, T, inv_m, quat, om, dv, dw, dq), [(B, 3), (B, 3), (B, 4)])
+    b = run(lambda dv, dw, dq: k.rigid_rates(R, F, T, inv_m, inertia, quat, om, dv, dw, dq),
+            [(B, 3), (B, 3), (B, 4)])
+    for x, y in zip(a, b):
+        np.testing.assert_array_equal(x, y)
+    # sock touchdown: every other centre pushed below the seabed at depth 10 m
+    bottom, sock = r(B, 3), np.ones(B, np.uint8)
+    rb_td = rb.copy()
+    rb_td[::2, 2] = -12.0
+    td = k.TouchdownKernels(bottom, sock, 5e4, 10.0)
+    outs = []
+    for call in (lambda c, F_, T_: td.forces(R, rb_td, c, F_, T_),
+                 lambda c, F_, T_: k.touchdown_forces(R, rb_td, bottom, sock, 5e4, 10.0, c, F_, T_)):
+        c, F_, T_ = np.empty(B), F.copy(), T.copy()
+        touched = call(c, F_, T_)
+        outs.append((touched, c, F_, T_))
+    assert outs[0][0] == outs[1][0] == (B > 0)
+    for x, y in zip(outs[0][1:], outs[1][1:]):
+        np.testing.assert_array_equal(x, y)
+    # point bodies on nodes 0..B-1 of N = B + 2 nodes, parents the last two nodes
+    N = B + 2
+    node, parent = np.arange(B, dtype=np.int64), (B + rng.integers(0, 2, B)).astype(np.int64)
+    pk = k.PointKernels(node, parent, ct, cn, cs, sph)
+    P_, V_, U_ = r(N, 3), r(N, 3), r(N, 3)
+    for wet in (np.empty(0), rng.random(N)):
+        a, b = np.zeros((N, 3)), np.zeros((N, 3))
+        pk.forces(P_, V_, U_, wet, a)
+        k.point_forces(P_, V_, U_, node, parent, ct, cn, cs, sph, wet, b)
+        np.testing.assert_array_equal(a, b)
+    # paper blocks: blocks 0..B-1 on random nodes, points after the nodes
+    idx, pts = np.arange(B, dtype=np.int64), (N + np.arange(B)).astype(np.int64)
+    bnode, home = rng.integers(0, N, B).astype(np.int64), r(B, 3)
+    slipped = (rng.random(B) < 0.5).astype(np.uint8)
+    pp = k.PaperKernels(idx, pts, bnode, home)
+    a = [r(N + B, 3), r(N + B, 3)]
+    b = [a[0].copy(), a[1].copy()]
+    pp.place(slipped, P_, V_, *a)
+    k.paper_place(idx, pts, bnode, home, slipped, P_, V_, *b)
+    for x, y in zip(a, b):
+        np.testing.assert_array_equal(x, y)
