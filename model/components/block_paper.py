@@ -25,8 +25,8 @@ class PaperBlocks(ElementGroup):
     def __init__(self, blocks: BlockSet, idx: np.ndarray, depth: float) -> None:
         self.blocks, self.idx, self.depth = blocks, np.asarray(idx, np.int64), depth
         self.pts = np.ascontiguousarray(blocks.point[self.idx], np.int64)
-        self.kernels = kernels.PaperKernels(self.idx, self.pts, np.ascontiguousarray(blocks.node, np.int64),
-                                            np.ascontiguousarray(blocks.home, float)) \
+        # views of the set's arrays (never copies: the kernel reads what the set holds)
+        self.kernels = kernels.PaperKernels(self.idx, self.pts, blocks.node, blocks.home) \
             if kernels is not None else None
 
     def place_points(self, ev: Evaluation) -> None:
