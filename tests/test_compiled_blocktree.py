@@ -311,26 +311,6 @@ def test_second_order_compiled_lu_equals_superlu_and_dense(interleave, a):
     assert lu.pivot_fallbacks == 0
 
 
-def test_second_order_compiled_lu_hands_a_small_pivot_to_superlu():
-    """Without row interchanges a zero pivot of the reduced matrix S = I - a A_v - a^2 A_q is
-    fatal: that factorization goes to SuperLU (counted), the solution is still right, and the
-    next matrix is factored by the compiled LU again."""
-    from model.solvers.second_order import SecondOrderLU
-    m, a = 4, 0.5
-    S = np.array([[0.0, 1, 0, 0], [1, 0, 0, 0], [0, 0, 2, 1], [0, 0, 1, 2]])  # zero diagonal, nonsingular
-    Av = (np.eye(m) - S) / a                    # A_q = 0: S = I - a A_v exactly (a = 1/2)
-    J = sps.bmat([[None, sps.identity(m)], [sps.csr_matrix((m, m)), sps.csr_matrix(Av)]]).tocsr()
-    lay = {"q": np.arange(m), "v": np.arange(m, 2 * m)}
-    lu = SecondOrderLU(lay, 2 * m, compiled=True)
-    lu.set_jacobian(J)
-    b = np.arange(1.0, 2 * m + 1)
-    M = np.eye(2 * m) - a * J.toarray()
-    _assert_solves(M, lu.factor(a).solve(b), b)
-    assert lu.pivot_fallbacks == 1
-    _assert_solves(np.eye(2 * m) - 0.01 * J.toarray(), lu.factor(0.01).solve(b), b)
-    assert lu.pivot_fallbacks == 1
-
-
 @pytest.fixture(scope="module")
 def net():
     sim = Simulator(load_scene("net_20x20"))

@@ -385,7 +385,7 @@ cdef class BlockTreeKernel:
                     out[self.states[o + i]] = y[i]
 
 
-# ---- fixed-pattern sparse LU (``model.solvers.second_order``'s reduced matrix) -----------------
+# ---- fill pattern of a fixed-pattern sparse LU (``model.solvers.second_order``'s block LU) ------
 def symbolic_fill(long m, const long[::1] indptr, const long[::1] indices):
     """Pattern of L + U for the structurally symmetric (m, m) matrix given by its CSR pattern
     (``indptr``, ``indices``; the pattern of A + A^T is used), eliminated in its given order
@@ -445,56 +445,3 @@ def symbolic_fill(long m, const long[::1] indptr, const long[::1] indices):
         Fi[dpos[i]] = i
         Fi[dpos[i] + 1:Fp[i + 1]] = Ui[Ustart[i]:Ustart[i + 1]]
     return Fp, Fi, dpos
-
-
-def sparse_lu(const long[::1] Fp, const long[::1] Fi, const long[::1] dpos, double[::1] Fv,
-              double[::1] dinv, double[::1] w, double pivot_tol):
-    """Numeric LU without pivoting, in place, of the matrix whose values sit in ``Fv`` on the
-    filled pattern of ``symbolic_fill`` (zeros at the fill): row by row (IKJ), L unit lower in
-    the columns left of the diagonal, U from the diagonal right; ``dinv`` receives U's inverse
-    diagonal, ``w`` (m,) is work. Returns -1, or the row whose pivot is below ``pivot_tol``
-    times the largest |entry| of its row of the matrix (LU without row interchanges would
-    not be trustworthy: the caller refactors with pivoting)."""
-    cdef long m = dpos.shape[0], i, t, s, k, bad = -1
-    cdef double l, big, v
-    with nogil:
-        for i in range(m):
-            big = 0.0
-            for t in range(Fp[i], Fp[i + 1]):
-                v = Fv[t]
-                w[Fi[t]] = v
-                if fabs(v) > big:
-                    big = fabs(v)
-            for t in range(Fp[i], dpos[i]):
-                k = Fi[t]
-                l = w[k] * dinv[k]
-                w[k] = l
-                if l != 0.0:
-                    for s in range(dpos[k] + 1, Fp[k + 1]):
-                        w[Fi[s]] -= l * Fv[s]
-            for t in range(Fp[i], Fp[i + 1]):
-                Fv[t] = w[Fi[t]]
-            v = Fv[dpos[i]]
-            if not fabs(v) > pivot_tol * big:     # also catches NaN
-                bad = i
-                break
-            dinv[i] = 1.0 / v
-    return bad
-
-
-def sparse_solve(const long[::1] Fp, const long[::1] Fi, const long[::1] dpos,
-                 const double[::1] Fv, const double[::1] dinv, double[::1] x) -> None:
-    """Solve L U x = b in place (x holds b) with ``sparse_lu``'s factors."""
-    cdef long m = dpos.shape[0], i, t
-    cdef double acc
-    with nogil:
-        for i in range(m):                    # unit lower triangle, by rows
-            acc = x[i]
-            for t in range(Fp[i], dpos[i]):
-                acc = acc - Fv[t] * x[Fi[t]]
-            x[i] = acc
-        for i in range(m - 1, -1, -1):        # upper triangle, by rows
-            acc = x[i]
-            for t in range(dpos[i] + 1, Fp[i + 1]):
-                acc = acc - Fv[t] * x[Fi[t]]
-            x[i] = acc * dinv[i]

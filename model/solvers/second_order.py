@@ -14,15 +14,15 @@ A_v, of the kinematic rows and of the reduced matrix sits in ``J.data`` is worke
 pattern, so ``set_jacobian`` and ``factor`` are gathers into fixed arrays, not sparse slicing
 and sparse sums.
 
-``compiled=True`` goes one step further: the reduced matrix is factored by the fixed-pattern
-sparse LU of ``model.compiled.blocktree`` (the fill-reducing order SuperLU picks, its fill
-pattern worked out once, numeric LU without row interchanges), instead of SuperLU's ordering,
-symbolic analysis and pivoting at every factorization. The reduced matrix of a net is close to
-``I + a^2 K/m`` (tension stiffness: positive definite); a pivot below ``PIVOT_TOL`` of its row
-falls back to SuperLU for that matrix. When m is a multiple of 3 (a net: three velocity
-components per knot, consecutive in ``v``) the unknowns are taken in 3 x 3 blocks: the order is
-the minimum degree order of the block graph and ``model.compiled.net``'s block LU and fused solve
-do the numeric work (a nearly singular diagonal block falls back to SuperLU likewise).
+``compiled=True`` goes one step further when m is a multiple of 3 (a net: three velocity
+components per knot, consecutive in ``v``): the unknowns are taken in 3 x 3 blocks, ordered once
+by minimum degree on the block graph (asked of SuperLU), the filled block pattern is worked out
+once, and ``model.compiled.net``'s block LU (each diagonal block inverted by cofactors, no
+interchanges between blocks) and fused solve do the numeric work, instead of SuperLU's ordering,
+symbolic analysis and pivoting at every factorization. The reduced matrix of a net is close to ``I + a^2 K/m``
+(tension stiffness: positive definite); a nearly singular diagonal block (``PIVOT_TOL``) hands
+that matrix to SuperLU. (A scalar fixed-pattern LU for any m was measured 2.8x slower than the
+block LU on the net and removed: every second-order layout here has m = 3 x knots.)
 """
 from __future__ import annotations
 
@@ -47,13 +47,13 @@ class SecondOrderLU:
     rows (raises :class:`NotStructured` otherwise), ``factor(a)`` [s], ``solve(rhs)``."""
 
     KIN_TOL = 1e-6      # finite-difference round-off allowed on the kinematic rows
-    PIVOT_TOL = 1e-6    # compiled LU: smallest pivot relative to its row without row interchanges
+    PIVOT_TOL = 1e-6    # compiled block LU: smallest pivot of a diagonal block, relative to its row
 
     def __init__(self, layout: dict, n: int, *, compiled: bool = False) -> None:
         if compiled:
             kernels.require()
         self.compiled = bool(compiled)
-        self.pivot_fallbacks = 0     # compiled LU: factorizations handed to SuperLU (diagnostic)
+        self.pivot_fallbacks = 0     # compiled block LU: factorizations handed to SuperLU (diagnostic)
         q = np.asarray(layout["q"], dtype=np.int64)
         v = np.asarray(layout["v"], dtype=np.int64)
         if q.shape != v.shape or q.size * 2 != n or \
@@ -94,41 +94,16 @@ class SecondOrderLU:
         self._s_diag, self._s_aq, self._s_av = where(diag, diag), where(aq.row, aq.col), where(av.row, av.col)
         self._S = S
         self._pattern = (J.indptr.copy(), J.indices.copy())
-        self._block = self.compiled and m % 3 == 0 and kernels.net is not None
+        self._block = self.compiled and m % 3 == 0
         if self._block:
             self._build_block_fill(S)
             slot = self._slot           # S's stored entries -> Bv: compose with S's maps
             self._bslots = ((slot[self._s_diag], slot[self._s_av]), slot[self._s_aq])
-        elif self.compiled:
-            self._build_fill(S)
-
-    def _build_fill(self, S: sps.csc_matrix) -> None:
-        """Order (SuperLU's minimum degree on A^T + A, asked once on a diagonally dominant
-        matrix of S's pattern) and filled pattern of the compiled LU, and the slot of each of
-        S's stored entries in it."""
-        m = S.shape[0]
-        D = S.copy()
-        D.data[:] = 1.0
-        D = D + sps.diags(np.asarray(abs(D).sum(axis=1)).ravel() + 1.0, format="csc")
-        # perm_c[j] is the position SuperLU gives column j: the elimination order is its inverse
-        perm = np.argsort(splu(D.tocsc(), permc_spec="MMD_AT_PLUS_A").perm_c).astype(np.int64)
-        inv = np.empty(m, np.int64)
-        inv[perm] = np.arange(m)
-        Sp = sps.csr_matrix(S)[perm][:, perm]
-        Sp.sort_indices()
-        Fp, Fi, dpos = kernels.blocktree.symbolic_fill(m, Sp.indptr.astype(np.int64),
-                                                       Sp.indices.astype(np.int64))
-        keys = np.repeat(np.arange(m, dtype=np.int64), np.diff(Fp)) * m + Fi
-        col = np.repeat(np.arange(m, dtype=np.int64), np.diff(S.indptr))      # S is CSC
-        self._slot = np.searchsorted(keys, inv[S.indices.astype(np.int64)] * m + inv[col])
-        self._fill = (Fp, Fi, dpos)
-        self._perm = perm
-        self._Fv, self._dinv, self._w = np.zeros(Fi.size), np.zeros(m), np.zeros(m)
 
     def _build_block_fill(self, S: sps.csc_matrix) -> None:
-        """As ``_build_fill`` on the graph of 3 x 3 blocks (unknowns 3b, 3b+1, 3b+2): its minimum
-        degree order, its filled block pattern, and the slot in ``Bv.ravel()`` of each of S's
-        stored entries."""
+        """Order of the 3 x 3 blocks (unknowns 3b, 3b+1, 3b+2; SuperLU's minimum degree on
+        A^T + A, asked once on a diagonally dominant matrix of the block graph), the filled block
+        pattern, and the slot in ``Bv.ravel()`` of each of S's stored entries."""
         m = S.shape[0]
         mb = m // 3
         col = np.repeat(np.arange(m, dtype=np.int64), np.diff(S.indptr))      # S is CSC
@@ -182,14 +157,6 @@ class SecondOrderLU:
         S.data[self._s_diag] = 1.0
         S.data[self._s_av] -= a * self._av_vals        # each index once per array: no np.add.at
         S.data[self._s_aq] -= (a * a) * self._aq_vals
-        if self.compiled and not self._block:
-            Fv = self._Fv
-            Fv[:] = 0.0
-            Fv[self._slot] = S.data
-            if kernels.blocktree.sparse_lu(*self._fill, Fv, self._dinv, self._w, self.PIVOT_TOL) < 0:
-                self._lu = None
-                return self
-            self.pivot_fallbacks += 1       # small pivot without row interchanges: SuperLU
         # minimum degree on A^T + A: the reduced matrix is structurally symmetric (knot pairs),
         # and it fills less than COLAMD on the net (benchmarks/README.md)
         self._lu = splu(S, permc_spec="MMD_AT_PLUS_A")
@@ -204,13 +171,7 @@ class SecondOrderLU:
             return out
         rq, rv = rhs[self._qs], rhs[self._vs]
         r = rv + self._a * (self._Aq @ rq)
-        if self._lu is None:            # compiled LU of the permuted reduced matrix
-            x = np.ascontiguousarray(r[self._perm])
-            kernels.blocktree.sparse_solve(*self._fill, self._Fv, self._dinv, x)
-            dv = np.empty_like(x)
-            dv[self._perm] = x
-        else:
-            dv = self._lu.solve(r)
+        dv = self._lu.solve(r)
         out = np.empty(self.n)
         out[self._qs] = rq + self._a * dv
         out[self._vs] = dv
