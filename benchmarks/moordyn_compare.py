@@ -194,7 +194,7 @@ def variant_scene(sc, tmp: Path, name: str, segments: int | None = None, zeta: f
     f = tmp / f"{name}.toml"
     f.write_text(src)
     sc2 = load_scene(f)
-    assert sc2.mainline.end.motion_period == T_HEAVE
+    assert sc2.mainline.end.motion_period[2] == T_HEAVE
     return sc2
 
 
