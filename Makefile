@@ -51,6 +51,7 @@ test-fast: $(STAMP)
 bench: $(STAMP)
 	$(PY) -m pip install -q -e '.[bench]'
 	$(PY) benchmarks/run_all.py
+	$(PY) benchmarks/targets.py
 	$(PY) benchmarks/scaling.py
 	$(PY) benchmarks/jacobian_cost.py
 	$(PY) benchmarks/fmu_overhead.py
