@@ -160,14 +160,17 @@ class System(FluidEnvironment, OdeProblem):
         for g in self.place_groups:
             g.place_points(ev)
         # ---- fluid at nodes and body centres (one call), or at every point (panel model)
+        # (with a free surface the same call gives the elevation over the nodes and body centres:
+        # the compiled kernel has it from the phases it forms anyway)
+        with_eta = self.surface is not None and not self._fluid_at_points
         if self._fluid_at_points:
             ev.uf, ev.af = self._fluid(P, t)
         elif self.rigid is not None:
             fp = self._fluid_pts        # read by the fluid call only: reused across evaluations
             fp[:N], fp[N:] = pos, self.rigid.centres(x)
-            ev.uf, ev.af = self._fluid(fp, t)
+            ev.uf, ev.af, eta = self.fluid_and_elevation(fp, t, with_eta)
         else:
-            ev.uf, ev.af = self._fluid(pos, t)
+            ev.uf, ev.af, eta = self.fluid_and_elevation(pos, t, with_eta)
         # ---- segment forces on every point (eq 7-10), then the node loads
         self.springs.add_forces(ev)
         Fn = ev.point_force[:N].copy()
@@ -177,8 +180,8 @@ class System(FluidEnvironment, OdeProblem):
                 Fn += np.multiply(self._fluid_inertia_rows, ev.af[:N], out=self._node_work)
             ev.mass = self.node_mass_eff
         else:           # only the submerged part of each node floats and carries water
-            fp = pos if self.rigid is None else self._fluid_pts
-            ev.eta = self.surface_elevation(fp, t)
+            ev.eta = eta if with_eta else self.surface_elevation(
+                pos if self.rigid is None else self._fluid_pts, t)
             self.surface.wet_nodes(ev)
             self.surface.add_node_loads(ev, Fn)
         ev.node_force = Fn
