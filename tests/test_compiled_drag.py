@@ -2,8 +2,8 @@
 
 Random elements plus the edge cases (zero relative velocity, flow along and across the axis,
 zero length, slack segments, ends at supports and on rigid bodies, nothing to do); the
-compiled force and Jacobian blocks must equal the numpy ones to ~1e-12 relative, and a few
-values are checked against hand-worked formulas and finite differences.
+compiled force and Jacobian blocks of each group must equal the numpy ones to ~1e-12 relative,
+and a few values are checked against hand-worked formulas.
 """
 from __future__ import annotations
 
@@ -13,10 +13,6 @@ import pytest
 from model import compiled
 from model.components.base import Evaluation
 from model.components.knot_drag import KnotDrag
-from model.components.morison import (compiled_body_drag, compiled_cylinder_drag_jacobian,
-                                      compiled_drag_from_coefficients, compiled_isotropic_drag_jacobian,
-                                      cylinder_drag_jacobian, drag_from_coefficients)
-from model.components.point_bodies import isotropic_drag_jacobian
 from model.components.seabed import SeabedContact
 from model.components.segment_drag import SegmentDrag
 from model.components.springs import Segments, axial_springs
@@ -38,104 +34,6 @@ def test_drag_kernels_are_built():
     assert "drag" in compiled.KERNELS
 
 
-def _elements(rng: np.random.Generator, S: int):
-    """Random relative flows and unit axes with the edge cases in the first rows: zero flow,
-    flow along the axis, flow across it, a zero axis (a zero-length segment's tangent)."""
-    u = rng.standard_normal((S, 3))
-    t = rng.standard_normal((S, 3))
-    t /= np.linalg.norm(t, axis=1)[:, None]
-    u[0] = 0.0
-    u[1] = 1.7 * t[1]
-    u[2] = np.cross(t[2], rng.standard_normal(3))
-    t[3] = 0.0
-    L = rng.uniform(0.1, 3.0, S)
-    L[3] = 0.0
-    d, Cdt, Cdn = rng.uniform(0.01, 0.5, S), rng.uniform(0.0, 0.5, S), rng.uniform(0.5, 2.0, S)
-    return u, t, L, d, Cdt, Cdn
-
-
-@pytest.mark.parametrize("S", [0, 1, 40])
-def test_cylinder_drag_and_jacobian_equal_the_numpy_reference(S):
-    rng = np.random.default_rng(3)
-    u, t, L, d, Cdt, Cdn = _elements(rng, max(S, 4))
-    u, t, L, d, Cdt, Cdn = (a[:S] for a in (u, t, L, d, Cdt, Cdn))
-    ct, cn = 0.5 * RHO * Cdt * np.pi * d * L, 0.5 * RHO * Cdn * d * L
-    assert _rel(compiled_drag_from_coefficients(u, t, ct, cn), drag_from_coefficients(u, t, ct, cn)) < 1e-13
-    ref = cylinder_drag_jacobian(u, t, L, d, Cdt, Cdn, RHO, 0.5)
-    fast = compiled_cylinder_drag_jacobian(u, t, ct, cn, L)
-    for a, b in zip(fast, ref):
-        assert _rel(a, b) < 1e-12
-
-
-def test_drag_accepts_a_strided_axis():
-    """Rigid bodies pass their axes as R[:, :, 2], a strided view."""
-    rng = np.random.default_rng(5)
-    R = np.linalg.qr(rng.standard_normal((6, 3, 3)))[0]
-    u = rng.standard_normal((6, 3))
-    ct, cn = rng.uniform(1, 2, 6), rng.uniform(1, 2, 6)
-    assert _rel(compiled_drag_from_coefficients(u, R[:, :, 2], ct, cn),
-                drag_from_coefficients(u, R[:, :, 2], ct, cn)) < 1e-13
-
-
-def test_cylinder_drag_hand_values_and_finite_differences():
-    t = np.array([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
-    u = np.array([[-2.0, 0.0, 0.0], [0.0, 3.0, 0.0]])
-    ct, cn = np.array([5.0, 5.0]), np.array([7.0, 7.0])
-    F = compiled_drag_from_coefficients(u, t, ct, cn)
-    # along the axis: ct |s| s t; across it: cn |u| u
-    assert np.allclose(F, [[-20.0, 0.0, 0.0], [0.0, 63.0, 0.0]], rtol=0, atol=1e-12)
-    rng = np.random.default_rng(11)
-    u, t = rng.standard_normal((1, 3)), rng.standard_normal((1, 3))
-    t /= np.linalg.norm(t)
-    ct, cn, L = np.array([3.0]), np.array([4.0]), np.array([2.0])
-    dFdu, dFdt, FL = compiled_cylinder_drag_jacobian(u, t, ct, cn, L)
-    F0 = compiled_drag_from_coefficients(u, t, ct, cn)
-    assert np.allclose(FL, F0 / 2.0, rtol=1e-14)
-    h = 1e-6
-
-    def drag(u_, t_):
-        return compiled_drag_from_coefficients(u_, t_, ct, cn)
-
-    for q in range(3):
-        e = np.zeros((1, 3))
-        e[0, q] = h
-        du = (drag(u + e, t) - drag(u - e, t)) / (2 * h)
-        dt = (drag(u, t + e) - drag(u, t - e)) / (2 * h)
-        assert np.allclose(du[0], dFdu[0, :, q], rtol=1e-6, atol=1e-7)
-        assert np.allclose(dt[0], dFdt[0, :, q], rtol=1e-6, atol=1e-7)
-
-
-@pytest.mark.parametrize("S", [0, 30])
-def test_isotropic_drag_jacobian_equals_the_numpy_reference(S):
-    rng = np.random.default_rng(2)
-    u, c = rng.standard_normal((S, 3)), rng.uniform(1, 50, S)
-    if S:
-        u[0] = 0.0                      # zero relative velocity: |u| floored at 1e-12
-    assert _rel(compiled_isotropic_drag_jacobian(u, c), isotropic_drag_jacobian(u, c)) < 1e-13
-
-
-@pytest.mark.parametrize("S", [0, 25])
-def test_body_drag_of_cylinders_and_spheres_equals_the_numpy_reference(S):
-    """The point and rigid bodies' drag: cylinders, and spheres c |u| u where flagged."""
-    rng = np.random.default_rng(13)
-    u, t, L, d, Cdt, Cdn = _elements(rng, max(S, 4))
-    u, t, L, d, Cdt, Cdn = (a[:S] for a in (u, t, L, d, Cdt, Cdn))
-    ct, cn = 0.5 * RHO * Cdt * np.pi * d * L, 0.5 * RHO * Cdn * d * L
-    c_sphere = 0.5 * RHO * Cdn * np.pi * d ** 2 / 4.0
-    sphere = np.zeros(S, bool)
-    sphere[::3] = True                          # row 0 (zero flow) is a sphere
-    F = drag_from_coefficients(u, t, ct, cn)
-    F[sphere] = (c_sphere[sphere] * np.linalg.norm(u[sphere], axis=1))[:, None] * u[sphere]
-    dFdu, dFdt, _ = cylinder_drag_jacobian(u, t, L, d, Cdt, Cdn, RHO, 0.5)
-    dFdu[sphere] = isotropic_drag_jacobian(u[sphere], c_sphere[sphere])
-    dFdt[sphere] = 0.0
-    F1, dFdu1, dFdt1 = compiled_body_drag(u, t, ct, cn, c_sphere, sphere, jacobian=True)
-    assert _rel(F1, F) < 1e-13 and _rel(dFdu1, dFdu) < 1e-12 and _rel(dFdt1, dFdt) < 1e-12
-    F2, none, _ = compiled_body_drag(u, t, ct, cn)          # all cylinders, the force only
-    assert none is None and _rel(F2, drag_from_coefficients(u, t, ct, cn)) < 1e-13
-
-
-# ---------------------------------------------------------------- the groups, both backends
 N_NODES, N_POINTS, BODY = 14, 18, 14      # points 14, 15 on a rigid body (component 14), 16, 17 fixed
 
 

@@ -1,5 +1,5 @@
-"""Compiled kernels of the drag groups: ``model.components.morison`` (element drag and its
-Jacobian, callable by any group), ``model.components.segment_drag`` (half-segment drag),
+"""Compiled kernels of the drag groups, on the formulas of ``model.components.morison``:
+``model.components.segment_drag`` (half-segment drag),
 ``model.components.knot_drag`` (sphere drag on net knots) and ``model.components.seabed``
 (penalty seabed). The numpy functions in those modules are the reference; the formulas here are
 the same, written as one loop over elements instead of a dozen array passes.
@@ -45,109 +45,6 @@ cdef inline void cylinder_local(const double* u, const double* t, double ct, dou
             dFdu[3 * r + q] = 2.0 * cta * t[r] * t[q] + cn * (Dn[3 * r + q] - Dt_[r] * t[q])
             dFdt[3 * r + q] = cta * ((s if r == q else 0.0) + 2.0 * t[r] * u[q]) \
                 - cn * (s * Dn[3 * r + q] + Dt_[r] * u[q])
-
-
-def drag_forces(const double[:, :] u, const double[:, :] t, const double[::1] ct,
-                const double[::1] cn, double[:, ::1] F) -> None:
-    """F (S,3) [N] = ct |u_t| u_t + cn |u_n| u_n
-    (``model.components.morison.drag_from_coefficients``); ``t`` may be a strided view such as
-    the third columns of body rotations."""
-    cdef Py_ssize_t i, S = u.shape[0]
-    cdef double uu[3]
-    cdef double tt[3]
-    cdef double f[3]
-    with nogil:
-        for i in range(S):
-            uu[0], uu[1], uu[2] = u[i, 0], u[i, 1], u[i, 2]
-            tt[0], tt[1], tt[2] = t[i, 0], t[i, 1], t[i, 2]
-            cylinder_local(uu, tt, ct[i], cn[i], f, NULL, NULL)
-            F[i, 0], F[i, 1], F[i, 2] = f[0], f[1], f[2]
-
-
-def cylinder_drag_blocks(const double[:, :] u, const double[:, :] t, const double[::1] ct,
-                         const double[::1] cn, const double[::1] L, double[:, :, ::1] dFdu,
-                         double[:, :, ::1] dFdt, double[:, ::1] FL) -> None:
-    """dF/du, dF/dt (S,3,3) and F/max(L, 1e-12) (S,3) [N/m]
-    (``model.components.morison.cylinder_drag_jacobian``, with its constants folded: ct, cn as
-    in :func:`drag_forces`, L [m] the element lengths they include)."""
-    cdef Py_ssize_t i, S = u.shape[0]
-    cdef int r, q
-    cdef double uu[3]
-    cdef double tt[3]
-    cdef double f[3]
-    cdef double Du[9]
-    cdef double Dt[9]
-    cdef double Lc
-    with nogil:
-        for i in range(S):
-            uu[0], uu[1], uu[2] = u[i, 0], u[i, 1], u[i, 2]
-            tt[0], tt[1], tt[2] = t[i, 0], t[i, 1], t[i, 2]
-            cylinder_local(uu, tt, ct[i], cn[i], f, Du, Dt)
-            Lc = L[i] if L[i] > 1e-12 else 1e-12
-            for r in range(3):
-                FL[i, r] = f[r] / Lc
-                for q in range(3):
-                    dFdu[i, r, q] = Du[3 * r + q]
-                    dFdt[i, r, q] = Dt[3 * r + q]
-
-
-def isotropic_drag_blocks(const double[:, :] u, const double[::1] c,
-                          double[:, :, ::1] dFdu) -> None:
-    """d(c |u| u)/du = c (|u| I + u u^T/|u|) (S,3,3) [kg/s], |u| at least 1e-12
-    (``model.components.point_bodies.isotropic_drag_jacobian``)."""
-    cdef Py_ssize_t i, S = u.shape[0]
-    cdef int r, q
-    cdef double mag
-    with nogil:
-        for i in range(S):
-            mag = sqrt(u[i, 0] * u[i, 0] + u[i, 1] * u[i, 1] + u[i, 2] * u[i, 2])
-            if mag < 1e-12:
-                mag = 1e-12
-            for r in range(3):
-                for q in range(3):
-                    dFdu[i, r, q] = c[i] * ((mag if r == q else 0.0) + u[i, r] * u[i, q] / mag)
-
-
-def body_drag(const double[:, :] u, const double[:, :] t, const double[::1] ct,
-              const double[::1] cn, const double[::1] c_sphere, const unsigned char[::1] sphere,
-              double[:, ::1] F, double[:, :, ::1] dFdu, double[:, :, ::1] dFdt) -> None:
-    """Drag F (S,3) [N] of whole bodies, a cylinder (``ct``, ``cn`` as in :func:`drag_forces`) or,
-    where ``sphere[i]``, a sphere ``c_sphere |u| u`` (c_sphere [kg/m]); ``sphere`` empty: all
-    cylinders. With ``dFdu``, ``dFdt`` of S rows (empty: the force only) also their blocks
-    (S,3,3); a sphere's dF/dt is zero."""
-    cdef Py_ssize_t i, S = u.shape[0]
-    cdef bint mixed = sphere.shape[0] > 0, blocks = dFdu.shape[0] > 0
-    cdef int r, q
-    cdef double uu[3]
-    cdef double tt[3]
-    cdef double f[3]
-    cdef double Du[9]
-    cdef double Dt[9]
-    cdef double mag, safe
-    with nogil:
-        for i in range(S):
-            uu[0], uu[1], uu[2] = u[i, 0], u[i, 1], u[i, 2]
-            if mixed and sphere[i]:
-                mag = sqrt(uu[0] * uu[0] + uu[1] * uu[1] + uu[2] * uu[2])
-                for r in range(3):
-                    F[i, r] = c_sphere[i] * mag * uu[r]
-                if blocks:
-                    safe = mag if mag > 1e-12 else 1e-12
-                    for r in range(3):
-                        for q in range(3):
-                            dFdu[i, r, q] = c_sphere[i] * ((safe if r == q else 0.0) + uu[r] * uu[q] / safe)
-                            dFdt[i, r, q] = 0.0
-                continue
-            tt[0], tt[1], tt[2] = t[i, 0], t[i, 1], t[i, 2]
-            if blocks:
-                cylinder_local(uu, tt, ct[i], cn[i], f, Du, Dt)
-                for r in range(3):
-                    for q in range(3):
-                        dFdu[i, r, q] = Du[3 * r + q]
-                        dFdt[i, r, q] = Dt[3 * r + q]
-            else:
-                cylinder_local(uu, tt, ct[i], cn[i], f, NULL, NULL)
-            F[i, 0], F[i, 1], F[i, 2] = f[0], f[1], f[2]
 
 
 def segment_drag_forces(const double[:, ::1] uf, const double[:, ::1] vel, const long[::1] node,
