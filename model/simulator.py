@@ -250,6 +250,8 @@ class Simulator:
         opts: dict[str, Any] = dict(rtol=s.rtol, atol=s.atol, max_step=s.max_step)
         if s.method == "sdirk":
             opts["newton_refresh"] = s.newton_refresh
+            if s.newton_tol > 0:
+                opts["newton_tol"] = s.newton_tol
             if s.fixed_step > 0:
                 opts["fixed_step"] = s.fixed_step
         self.solver = make_solver(s.method, self.system, self.t, x, **opts)

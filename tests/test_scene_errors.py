@@ -101,6 +101,7 @@ CASES = [
     ("solver_method", _set(("solver", "method"), "euler"), "solver.method", "'euler'"),
     ("rtol_zero", _set(("solver", "rtol"), 0.0), "solver.rtol", "0.0"),
     ("newton_refresh_negative", _set(("solver", "newton_refresh"), -1), "solver.newton_refresh", "-1"),
+    ("newton_tol_above_one", _set(("solver", "newton_tol"), 2.0), "solver.newton_tol", "2.0"),
     ("wave_theory", _set(("wave", "theory"), "cnoidal"), "wave.theory", "'cnoidal'"),
     # names and node selections
     ("unknown_anchor", _set(("mainline", "start"), "middle"), "mainline.start", "'middle'"),

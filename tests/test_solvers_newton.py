@@ -185,3 +185,18 @@ def test_auto_predictor_follows_the_problem_structure():
     assert make_solver("sdirk", Drift(), 0.0, np.zeros(2)).predictor == "slope"
     with pytest.raises(SceneError, match="solver.predictor"):
         make_solver("sdirk", Drift(), 0.0, np.zeros(2), predictor="euler")
+
+
+@pytest.mark.parametrize("rtol, expected", [(1e-2, 0.1), (1e-4, 1e-2), (1e-8, 1e-4), (1e-12, 10 * np.finfo(float).eps / 1e-12)])
+def test_newton_tolerance_rule_and_scene_key(rtol, expected):
+    """Default Newton tolerance max(10 eps/rtol, min(0.1, sqrt(rtol))) (RADAU5's rule with CVODE's
+    0.1 as the cap); ``solver.newton_tol`` > 0 replaces it."""
+    sim = Simulator(load_scene("single_line"))
+    sim.set("solver.rtol", rtol)
+    sim.initialize(0.0)
+    assert sim.solver.newton_tol == pytest.approx(expected, rel=1e-12)
+    sc = load_scene("single_line")
+    from dataclasses import replace
+    sim = Simulator(replace(sc, solver=replace(sc.solver, newton_tol=0.25)))
+    sim.initialize(0.0)
+    assert sim.solver.newton_tol == 0.25

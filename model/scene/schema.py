@@ -208,7 +208,9 @@ SOLVER = Section("solver", "[solver]", "Time integration.", (
     Field("max_step", "real", "largest internal step", "s", 1.0, POSITIVE),
     Field("fixed_step", "real", "fixed internal step of sdirk (0 = adaptive)", "s", 0.0, Range(0.0, 100.0)),
     Field("newton_refresh", "integer", "sdirk: Jacobian re-evaluations inside Newton per step",
-          default=3, lo_int=0),
+          default=6, lo_int=0),
+    Field("newton_tol", "real", "sdirk: Newton stopping tolerance on the scaled increment, a fraction of "
+          "the local error tolerance (0 = automatic: min(0.1, sqrt(rtol)))", "1", 0.0, Range(0.0, 1.0)),
     Field("backend", "string", "numerical kernels: compiled (C, built by the install; the default) or "
           "numpy (the reference implementation the tests compare the compiled one with)",
           default="compiled", choices=("compiled", "numpy")),

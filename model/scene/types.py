@@ -150,7 +150,8 @@ class SolverSpec:
     atol: float = 1e-6
     max_step: float = 1.0              # [s]
     fixed_step: float = 0.0            # [s]; 0 = adaptive
-    newton_refresh: int = 3            # sdirk: Jacobians re-evaluated inside Newton per step
+    newton_refresh: int = 6            # sdirk: Jacobians re-evaluated inside Newton per step
+    newton_tol: float = 0.0            # sdirk: Newton stopping tolerance [-]; 0 = min(0.1, sqrt(rtol))
     backend: str = "compiled"          # "compiled" | "numpy" (the reference)
 
 

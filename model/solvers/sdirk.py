@@ -30,7 +30,7 @@ stiffness over the node mass, v h / L the rotation of a segment over the step (t
 stiffness k t t^T turns with the segment); on the Cascapedia line that alone held steps far
 below the wave's time scale. So when a
 stage's Newton diverges or converges too slowly, J is re-evaluated at the last iterate and M
-refactored, up to ``newton_refresh`` times per step attempt (default 3), before the attempt is
+refactored, up to ``newton_refresh`` times per step attempt (default 6), before the attempt is
 rejected and h halved (the retry starts from a Jacobian at the step start; its effect on
 Cascapedia is in benchmarks/README.md, and tests/test_solvers.py StiffRotor shows the mechanism
 against a closed form).
@@ -99,13 +99,15 @@ class SDIRK(Solver):
     """ESDIRK3(2)4L[2]SA with sparse simplified Newton (see the module docstring).
 
     Options: ``fixed_step`` [s] or None (adaptive), ``newton_tol`` [-] (on the scaled Newton
-    increment; default max(10 eps/rtol, min(0.03, sqrt(rtol))) as scipy's Radau),
+    increment, a fraction of the local error tolerance; default max(10 eps/rtol, min(0.1,
+    sqrt(rtol))): Hairer's RADAU5 rule with CVODE's coefficient 0.1 as the cap instead of 0.03,
+    measured in benchmarks/README.md "Newton tolerance and refreshes"),
     ``max_newton`` (iterations per stage, default 7), ``jac_rate`` (default 0.5),
     ``jac_h_ratio`` (default 10), ``linear_solver`` ("auto": :class:`BlockTreeLU` when the
     problem has a ``linear_layout`` and its Jacobian fits it, else :class:`SecondOrderLU` when
     it has a ``second_order_layout``, else SuperLU; "superlu"),
     ``newton_refresh`` (Jacobians re-evaluated inside Newton per step attempt before a rejection,
-    default 3; 0 = plain simplified Newton), ``newton_growth`` (factor >= 1 by which the step
+    default 6; 0 = plain simplified Newton), ``newton_growth`` (factor >= 1 by which the step
     bound after a Newton failure grows per easy step, default 1.1; inf = no bound),
     ``predictor`` (Newton's start for each stage: "stage" the last stage value, x for the first,
     then at least two iterations per stage;
@@ -124,7 +126,7 @@ class SDIRK(Solver):
 
     def __init__(self, problem, t0: float, x0: np.ndarray, *, fixed_step: float | None = None,
                  newton_tol: float | None = None, max_newton: int = 7, jac_rate: float = 0.5,
-                 jac_h_ratio: float = 10.0, linear_solver: str = "auto", newton_refresh: int = 3,
+                 jac_h_ratio: float = 10.0, linear_solver: str = "auto", newton_refresh: int = 6,
                  newton_growth: float = 1.1, predictor: str = "auto", **kw: Any) -> None:
         if fixed_step is not None and not (np.isfinite(fixed_step) and fixed_step > 0):
             raise SceneError("solver.fixed_step", fixed_step, "None or a finite float > 0 [s]")
@@ -135,7 +137,7 @@ class SDIRK(Solver):
         super().__init__(problem, t0, x0, **kw)
         self.fixed_step = None if fixed_step is None else float(fixed_step)
         self.newton_tol = float(newton_tol) if newton_tol is not None else \
-            max(10 * EPS / self.rtol, min(0.03, self.rtol ** 0.5))
+            max(10 * EPS / self.rtol, min(0.1, self.rtol ** 0.5))
         if not self.newton_tol > 0:
             raise SceneError("solver.newton_tol", newton_tol, "a float > 0")
         if int(max_newton) < 1:
