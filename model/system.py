@@ -306,7 +306,10 @@ class System(FluidEnvironment, OdeProblem):
         """Block-tree structure of df/dx for ``model.solvers.blocktree.BlockTreeLU``: the
         main-line nodes form a chain (core, position and velocity of each node, coupled to
         the next node only), every rigid body, point-mass body and Coulomb block is a leaf
-        coupled to one node. None for a scene without a chain (a net)."""
+        coupled to one node. ``kinematic``: the q states (node positions, body centres and
+        quaternions: their rates depend on their own component's states only), for the
+        velocity-half solver ``model.solvers.velocity_tree``. None for a scene without a chain
+        (a net)."""
         nm = self.structure.chain
         if not nm:
             return None
@@ -315,7 +318,7 @@ class System(FluidEnvironment, OdeProblem):
         ar3 = np.arange(3)
         core = np.concatenate([lay.s_pos.start + 3 * i + ar3, lay.s_vel.start + 3 * i + ar3], 1)
         leaves = [leaf for g in self.groups for leaf in g.tree_leaves()]
-        return {"core": core, "core_bandwidth": 1, "leaves": leaves}
+        return {"core": core, "core_bandwidth": 1, "leaves": leaves, "kinematic": np.arange(lay.n_q)}
 
     def second_order_layout(self) -> dict | None:
         """Positions and velocities (dq/dt = v) for ``model.solvers.second_order``; None with

@@ -286,6 +286,17 @@ cdef class BlockTreeKernel:
     def factor(self, double a) -> tuple:
         """Factor ``I - a J`` (a [s]) from the values in ``buf``. Returns (0, 0) on success,
         (1, leaf) for an exactly singular leaf block, (2, info) for a singular band."""
+        cdef long bad = -1
+        cdef int info
+        with nogil:
+            info = self.factor_c(a, &bad)
+        if info != 0:
+            return (1, int(bad)) if bad >= 0 else (2, int(info))
+        return (0, 0)
+
+    cdef int factor_c(self, double a, long* bad) noexcept nogil:
+        """``factor`` at C level: 0, or the info of the singular leaf (``bad`` its index) or
+        band (``bad`` untouched)."""
         cdef long nc = self.nc, dc = self.dc, e, j, r, p, d, i, col
         cdef int kl = self.kl, ku = self.ku, ldab = self.ldab, nb = kl + ku + 1, info = 0
         cdef int di, dci = <int>dc
@@ -296,93 +307,321 @@ cdef class BlockTreeKernel:
         cdef double* MCL
         cdef const double* CL
         cdef int* pv
-        cdef long bad = -1
-        with nogil:
-            # band: rows kl.. of ab hold -a J_band plus the identity on the diagonal (row kl + ku)
-            for j in range(nc):
-                col = j * ldab
-                for r in range(kl):
-                    ab[col + r] = 0.0
-                for r in range(nb):
-                    ab[col + kl + r] = -a * buf[r * nc + j]
-                ab[col + kl + ku] += 1.0
-            for e in range(self.nleaf):
-                d = self.dim[e]
-                di = <int>d
-                p = self.parent[e]
-                M = &self.lu[0] + self.lu_off[e]
-                W = &self.w[0] + self.w_off[e]
-                MCL = &self.mcl[0] + self.w_off[e]
-                CL = buf + self.cl[e]
-                for i in range(d * dc):       # -a CL, kept for the solves
-                    MCL[i] = -a * CL[i]
-                pv = &self.piv[self.st_off[e]]
-                # literal sizes for the longline's leaves: the compiler unrolls their loops
-                if d == 13 and dc == 6:       # rigid body on a node
-                    info = leaf_factor(a, 13, 6, buf + self.ll[e], buf + self.lc[e], CL, M, W, pv,
-                                       ab + p * dc * ldab, ldab, kl + ku)
-                elif d == 6 and dc == 6:      # point mass on a node
-                    info = leaf_factor(a, 6, 6, buf + self.ll[e], buf + self.lc[e], CL, M, W, pv,
-                                       ab + p * dc * ldab, ldab, kl + ku)
-                else:
-                    info = leaf_factor(a, di, dci, buf + self.ll[e], buf + self.lc[e], CL, M, W, pv,
-                                       ab + p * dc * ldab, ldab, kl + ku)
-                if info != 0:
-                    bad = e
-                    break
-            if info == 0:
-                info = band_lu(<int>nc, kl, ku, ab, ldab, &self.bpiv[0])
-        if info != 0:
-            return (1, int(bad)) if bad >= 0 else (2, int(info))
-        return (0, 0)
+        # band: rows kl.. of ab hold -a J_band plus the identity on the diagonal (row kl + ku)
+        for j in range(nc):
+            col = j * ldab
+            for r in range(kl):
+                ab[col + r] = 0.0
+            for r in range(nb):
+                ab[col + kl + r] = -a * buf[r * nc + j]
+            ab[col + kl + ku] += 1.0
+        for e in range(self.nleaf):
+            d = self.dim[e]
+            di = <int>d
+            p = self.parent[e]
+            M = &self.lu[0] + self.lu_off[e]
+            W = &self.w[0] + self.w_off[e]
+            MCL = &self.mcl[0] + self.w_off[e]
+            CL = buf + self.cl[e]
+            for i in range(d * dc):           # -a CL, kept for the solves
+                MCL[i] = -a * CL[i]
+            pv = &self.piv[self.st_off[e]]
+            # literal sizes for the longline's leaves: the compiler unrolls their loops
+            if d == 13 and dc == 6:           # rigid body on a node
+                info = leaf_factor(a, 13, 6, buf + self.ll[e], buf + self.lc[e], CL, M, W, pv,
+                                   ab + p * dc * ldab, ldab, kl + ku)
+            elif d == 6 and dc == 6:          # point mass on a node
+                info = leaf_factor(a, 6, 6, buf + self.ll[e], buf + self.lc[e], CL, M, W, pv,
+                                   ab + p * dc * ldab, ldab, kl + ku)
+            elif d == 6 and dc == 3:          # velocity half: rigid body on a node
+                info = leaf_factor(a, 6, 3, buf + self.ll[e], buf + self.lc[e], CL, M, W, pv,
+                                   ab + p * dc * ldab, ldab, kl + ku)
+            elif d == 3 and dc == 3:          # velocity half: point mass on a node
+                info = leaf_factor(a, 3, 3, buf + self.ll[e], buf + self.lc[e], CL, M, W, pv,
+                                   ab + p * dc * ldab, ldab, kl + ku)
+            else:
+                info = leaf_factor(a, di, dci, buf + self.ll[e], buf + self.lc[e], CL, M, W, pv,
+                                   ab + p * dc * ldab, ldab, kl + ku)
+            if info != 0:
+                bad[0] = e
+                return info
+        return band_lu(<int>nc, kl, ku, ab, ldab, &self.bpiv[0])
 
     def solve(self, const double[::1] rhs, double[::1] out) -> None:
         """``out = (I - a J)^-1 rhs`` (n,) with the last successful factorization."""
+        if rhs.shape[0] != self.n or out.shape[0] != self.n:
+            raise ValueError(f"rhs and out must have {self.n} entries")
+        with nogil:
+            self.solve_c(&rhs[0], &out[0])
+
+    cdef void solve_c(self, const double* rhs, double* out) noexcept nogil:
+        """``solve`` at C level (rhs and out of n entries)."""
         cdef long nc = self.nc, dc = self.dc, e, k, d, p, r, i, c, o
         cdef double acc
         cdef double* rc = &self.rc[0]
         cdef double* y
         cdef const double* MCL
         cdef const double* W
+        for k in range(nc):
+            rc[k] = rhs[self.core[k]]
+        for e in range(self.nleaf):
+            d = self.dim[e]
+            p = self.parent[e]
+            o = self.st_off[e]
+            y = &self.y[0] + o
+            for i in range(d):
+                y[i] = rhs[self.states[o + i]]
+            if d == 13:                       # literal sizes: unrolled
+                leaf_solve1(&self.lu[0] + self.lu_off[e], 13, &self.piv[o], y)
+            elif d == 6:
+                leaf_solve1(&self.lu[0] + self.lu_off[e], 6, &self.piv[o], y)
+            elif d == 3:
+                leaf_solve1(&self.lu[0] + self.lu_off[e], 3, &self.piv[o], y)
+            else:
+                leaf_solve1(&self.lu[0] + self.lu_off[e], <int>d, &self.piv[o], y)
+            MCL = &self.mcl[0] + self.w_off[e]
+            for r in range(dc):               # rC -= (-a CL) y
+                acc = 0.0
+                for i in range(d):
+                    acc = acc + MCL[r * d + i] * y[i]
+                rc[p * dc + r] -= acc
+        band_solve(<int>nc, self.kl, self.ku, &self.ab[0], self.ldab, &self.bpiv[0], rc)
+        for k in range(nc):
+            out[self.core[k]] = rc[k]
+        for e in range(self.nleaf):
+            d = self.dim[e]
+            p = self.parent[e]
+            o = self.st_off[e]
+            W = &self.w[0] + self.w_off[e]
+            y = &self.y[0] + o
+            for c in range(dc):               # x_leaf = y - W x_parent, down W's columns
+                acc = rc[p * dc + c]
+                for i in range(d):
+                    y[i] -= W[c * d + i] * acc
+            for i in range(d):
+                out[self.states[o + i]] = y[i]
+
+
+# ---- velocity half (``model.solvers.velocity_tree``) -------------------------------------------
+cdef enum:
+    # columns of VelocityTreeKernel's component table
+    C_DQ, C_DK, C_Q, C_K, C_QQ, C_QK, C_LU, C_P, C_Q0, C_COLS
+cdef enum:
+    # columns of its pair table
+    P_ROW, P_COL, P_KK, P_KQ, P_DST, P_COLS
+
+
+cdef inline void unit_pair(double a, int dk, int dkj, const double* A, const double* B, double* X,
+                           const long* slot) noexcept nogil:
+    """X = A + a B (dk, dkj) into its slots: a pair whose column component has P = I. Inline,
+    called with literal sizes for a node (the loops unrolled)."""
+    cdef int r, s
+    for r in range(dk):
+        for s in range(dkj):
+            X[slot[r * dkj + s]] = A[r * dkj + s] + a * B[r * dkj + s]
+
+
+cdef inline void kq_apply(double a, int dk, int dq, const double* B, const double* u, double* rk,
+                          const long* kc) noexcept nogil:
+    """rk[kc] += a B u for the row-major (dk, dq) B (a pair's J_kq). Inline, called with
+    literal sizes for the longline's pairs."""
+    cdef int r, t
+    cdef double acc
+    for r in range(dk):
+        acc = 0.0
+        for t in range(dq):
+            acc = acc + B[r * dq + t] * u[t]
+        rk[kc[r]] += a * acc
+
+
+cdef class VelocityTreeKernel:
+    """Factor and solve ``I - a J`` by the velocity half: per component D = I - a J_qq and
+    P = D^-1 J_qk; per coupled component pair (i, j) X_ij = J_kk,ij + a J_kq,ij P_j written
+    into the reduced block tree's value buffer, so that ``tree`` (a :class:`BlockTreeKernel`
+    on the k states) factors S = I - a X; the solve eliminates and restores the q states
+    around ``tree``'s solve.
+
+    ``comp`` (components, C_COLS): dq, dk, offset of its q states in ``qstates`` (also of its
+    pivots and of ``u``), offset of its k-space positions in ``kc`` (also of its P column
+    ranges in ``prange``, two each), offsets of J_qq (dq, dq) and J_qk (dq, dk) in ``jbuf``
+    (row-major), of D's LU in ``dlu`` and of P (column-major) in ``pw``, and q0: J_qq has
+    entries in rows and columns >= q0 only, so D = diag(I, D22) and only D22 (dq - q0 square,
+    column-major) is factored (q0 = dq: D = I). ``pair`` (pairs, P_COLS): row and column
+    component, offsets of J_kk (dk_i, dk_j) and J_kq (dk_i, dq_j) in ``jbuf`` (row-major), of
+    the slots of X's entries in ``dst``. ``kstates`` (m,): the state of each k-space position.
+    The products skip P's zero rows, and a pair whose column component has P = I (a node,
+    ``unit``, found per factorization) is a sum (``unit_pair``).
+    """
+    cdef BlockTreeKernel tree
+    cdef long n, m, ncomp, npair
+    cdef double a
+    cdef const long[:, ::1] comp, pair
+    cdef const long[::1] qstates, kstates, kc, dst
+    cdef const double[::1] jbuf
+    cdef double[::1] xbuf, dlu, pw, u, rk, dk
+    cdef int[::1] dpiv, prange, unit
+
+    def __init__(self, BlockTreeKernel tree, long n, const long[:, ::1] comp,
+                 const long[:, ::1] pair, const long[::1] qstates, const long[::1] kstates,
+                 const long[::1] kc, const long[::1] dst, const double[::1] jbuf,
+                 double[::1] xbuf, double[::1] dlu, double[::1] pw, int[::1] dpiv,
+                 int[::1] prange, int[::1] unit, double[::1] u, double[::1] rk, double[::1] dk):
+        cdef long m = kstates.shape[0]
+        if comp.shape[1] != C_COLS or pair.shape[1] != P_COLS:
+            raise ValueError("component or pair table of the wrong width")
+        if tree.n != m or kc.shape[0] != m or rk.shape[0] != m or dk.shape[0] != m \
+                or prange.shape[0] != 2 * m or qstates.shape[0] + m != n \
+                or u.shape[0] != qstates.shape[0] or dpiv.shape[0] != qstates.shape[0] \
+                or xbuf.shape[0] != tree.buf.shape[0] or unit.shape[0] != comp.shape[0]:
+            raise ValueError("arrays do not match the layout")
+        self.tree, self.n, self.m, self.a = tree, n, m, 0.0
+        self.ncomp, self.npair = comp.shape[0], pair.shape[0]
+        self.comp, self.pair, self.qstates, self.kstates, self.kc, self.dst = comp, pair, qstates, kstates, kc, dst
+        self.jbuf, self.xbuf, self.dlu, self.pw, self.dpiv, self.prange = jbuf, xbuf, dlu, pw, dpiv, prange
+        self.u, self.rk, self.dk, self.unit = u, rk, dk, unit
+
+    def factor(self, double a) -> tuple:
+        """Factor ``I - a J`` (a [s]) from the values in ``jbuf``. Returns (0, 0) on success,
+        (1, leaf) or (2, info) as ``BlockTreeKernel.factor`` for S, (3, component) for a
+        singular D."""
+        cdef long c, e, dq, dk, dqj, dkj, q0, nd, r, s, t, lo, hi, bad = -1
+        cdef int info = 0, what = 0
+        cdef double acc
+        cdef const double* J = &self.jbuf[0]
+        cdef const double* A
+        cdef const double* B
+        cdef const double* Pj
+        cdef const long* row
+        cdef const long* col
+        cdef double* D
+        cdef double* P
+        cdef double* X = &self.xbuf[0]
+        cdef const long* slot
+        cdef int* rng
+        cdef const int* rj
+        with nogil:
+            self.a = a
+            for c in range(self.ncomp):
+                row = &self.comp[c, 0]
+                dq, dk, q0 = row[C_DQ], row[C_DK], row[C_Q0]
+                A = J + row[C_QK]
+                P = &self.pw[0] + row[C_P]
+                for t in range(dq):           # P = J_qk, column-major
+                    for s in range(dk):
+                        P[s * dq + t] = A[t * dk + s]
+                if q0 < dq:                   # P's rows q0.. = D22^-1 (J_qk's rows q0..)
+                    nd = dq - q0
+                    A = J + row[C_QQ]
+                    D = &self.dlu[0] + row[C_LU]
+                    for t in range(nd):       # D22 = I - a J_qq[q0:, q0:], column-major
+                        for s in range(nd):
+                            D[s * nd + t] = -a * A[(q0 + t) * dq + q0 + s]
+                        D[t * nd + t] += 1.0
+                    info = leaf_lu(D, <int>nd, &self.dpiv[row[C_Q]])
+                    if info != 0:
+                        bad, what = c, 3
+                        break
+                    leaf_solve(D, <int>nd, &self.dpiv[row[C_Q]], P + q0, <int>dk, <int>dq)
+                rng = &self.prange[2 * row[C_K]]
+                self.unit[c] = dq == dk
+                for s in range(dk):           # the rows of P's column s that are not zero
+                    lo, hi = dq, 0
+                    for t in range(dq):
+                        if P[s * dq + t] != 0.0:
+                            if t < lo:
+                                lo = t
+                            hi = t + 1
+                            if P[s * dq + t] != (1.0 if t == s else 0.0):
+                                self.unit[c] = 0
+                        elif t == s:
+                            self.unit[c] = 0
+                    rng[2 * s], rng[2 * s + 1] = <int>lo, <int>max(hi, lo)
+            if info == 0:
+                for e in range(self.npair):   # X = J_kk + a J_kq P_j into S's slots
+                    row = &self.pair[e, 0]
+                    col = &self.comp[row[P_COL], 0]
+                    dk, dqj, dkj = self.comp[row[P_ROW], C_DK], col[C_DQ], col[C_DK]
+                    A = J + row[P_KK]
+                    B = J + row[P_KQ]
+                    Pj = &self.pw[0] + col[C_P]
+                    rj = &self.prange[2 * col[C_K]]
+                    slot = &self.dst[0] + row[P_DST]
+                    if self.unit[row[P_COL]]:     # P_j = I (a node): X = J_kk + a J_kq
+                        if dk == 3 and dkj == 3:
+                            unit_pair(a, 3, 3, A, B, X, slot)
+                        else:
+                            unit_pair(a, <int>dk, <int>dkj, A, B, X, slot)
+                        continue
+                    for r in range(dk):
+                        for s in range(dkj):
+                            acc = 0.0
+                            for t in range(rj[2 * s], rj[2 * s + 1]):
+                                acc = acc + B[r * dqj + t] * Pj[s * dqj + t]
+                            X[slot[r * dkj + s]] = A[r * dkj + s] + a * acc
+                info = self.tree.factor_c(a, &bad)
+        if what == 3:
+            return (3, int(bad))
+        if info != 0:
+            return (1, int(bad)) if bad >= 0 else (2, int(info))
+        return (0, 0)
+
+    def solve(self, const double[::1] rhs, double[::1] out) -> None:
+        """``out = (I - a J)^-1 rhs`` (n,) with the last successful factorization:
+        u = D^-1 r_q, dk = S^-1 (r_k + a J_kq u), dq = u + a P dk."""
+        cdef long c, e, dq, dk, dqj, q0, r, s, t, i, o
+        cdef double acc, a = self.a
+        cdef double* u = &self.u[0]
+        cdef double* rk = &self.rk[0]
+        cdef double* x = &self.dk[0]
+        cdef const double* B
+        cdef const double* P
+        cdef const long* row
+        cdef const long* kc
+        cdef const int* rng
         if rhs.shape[0] != self.n or out.shape[0] != self.n:
             raise ValueError(f"rhs and out must have {self.n} entries")
         with nogil:
-            for k in range(nc):
-                rc[k] = rhs[self.core[k]]
-            for e in range(self.nleaf):
-                d = self.dim[e]
-                p = self.parent[e]
-                o = self.st_off[e]
-                y = &self.y[0] + o
-                for i in range(d):
-                    y[i] = rhs[self.states[o + i]]
-                if d == 13:                   # literal sizes: unrolled
-                    leaf_solve1(&self.lu[0] + self.lu_off[e], 13, &self.piv[o], y)
-                elif d == 6:
-                    leaf_solve1(&self.lu[0] + self.lu_off[e], 6, &self.piv[o], y)
+            for i in range(self.qstates.shape[0]):
+                u[i] = rhs[self.qstates[i]]
+            for c in range(self.ncomp):
+                row = &self.comp[c, 0]
+                q0, o = row[C_Q0], row[C_Q]
+                if q0 < row[C_DQ]:
+                    leaf_solve1(&self.dlu[0] + row[C_LU], <int>(row[C_DQ] - q0), &self.dpiv[o], u + o + q0)
+            for i in range(self.m):
+                rk[i] = rhs[self.kstates[i]]
+            for e in range(self.npair):       # r_k += a J_kq u
+                row = &self.pair[e, 0]
+                c = row[P_COL]
+                dk, dqj = self.comp[row[P_ROW], C_DK], self.comp[c, C_DQ]
+                B = &self.jbuf[0] + row[P_KQ]
+                o = self.comp[c, C_Q]
+                kc = &self.kc[0] + self.comp[row[P_ROW], C_K]
+                if dk == 3 and dqj == 3:      # literal sizes (node, rigid body): unrolled
+                    kq_apply(a, 3, 3, B, u + o, rk, kc)
+                elif dk == 6 and dqj == 7:
+                    kq_apply(a, 6, 7, B, u + o, rk, kc)
+                elif dk == 3 and dqj == 7:
+                    kq_apply(a, 3, 7, B, u + o, rk, kc)
+                elif dk == 6 and dqj == 3:
+                    kq_apply(a, 6, 3, B, u + o, rk, kc)
                 else:
-                    leaf_solve1(&self.lu[0] + self.lu_off[e], <int>d, &self.piv[o], y)
-                MCL = &self.mcl[0] + self.w_off[e]
-                for r in range(dc):           # rC -= (-a CL) y
-                    acc = 0.0
-                    for i in range(d):
-                        acc = acc + MCL[r * d + i] * y[i]
-                    rc[p * dc + r] -= acc
-            band_solve(<int>nc, self.kl, self.ku, &self.ab[0], self.ldab, &self.bpiv[0], rc)
-            for k in range(nc):
-                out[self.core[k]] = rc[k]
-            for e in range(self.nleaf):
-                d = self.dim[e]
-                p = self.parent[e]
-                o = self.st_off[e]
-                W = &self.w[0] + self.w_off[e]
-                y = &self.y[0] + o
-                for c in range(dc):           # x_leaf = y - W x_parent, down W's columns
-                    acc = rc[p * dc + c]
-                    for i in range(d):
-                        y[i] -= W[c * d + i] * acc
-                for i in range(d):
-                    out[self.states[o + i]] = y[i]
+                    kq_apply(a, <int>dk, <int>dqj, B, u + o, rk, kc)
+            self.tree.solve_c(rk, x)
+            for i in range(self.m):
+                out[self.kstates[i]] = x[i]
+            for c in range(self.ncomp):       # dq = u + a P dk
+                row = &self.comp[c, 0]
+                dq, dk, o = row[C_DQ], row[C_DK], row[C_Q]
+                P = &self.pw[0] + row[C_P]
+                kc = &self.kc[0] + row[C_K]
+                rng = &self.prange[2 * row[C_K]]
+                for s in range(dk):
+                    acc = a * x[kc[s]]
+                    for t in range(rng[2 * s], rng[2 * s + 1]):
+                        u[o + t] += P[s * dq + t] * acc
+                for t in range(dq):
+                    out[self.qstates[o + t]] = u[o + t]
 
 
 # ---- fill pattern of a fixed-pattern sparse LU (``model.solvers.second_order``'s block LU) ------

@@ -72,8 +72,13 @@ class BlockTreeLU:
         self._diag_rows = (self.kl + self.ku + r - s)
         self._diag_cols = s
         self.J_band = None
+        #: the value buffer ``factor`` reads (band (kl+ku+1, nc) row-major, then each group's
+        #: LL, LC, CL), of the last ``set_jacobian``; ``J_band`` and ``J_leaf`` are views of it,
+        #: so a caller may overwrite its values in place between factorizations
+        #: (``model.solvers.velocity_tree`` does)
+        self.values = np.zeros(0)
         self._map = None           # (format, indptr, indices, entry map) of the last J
-        self._kernel = None        # compiled kernel of the current map (compiled only)
+        self.kernel = None         # compiled kernel of the current map (compiled only)
         self._buf = np.zeros(0)
 
     # ---- J -> blocks (once per Jacobian) -------------------------------------------------
@@ -88,13 +93,14 @@ class BlockTreeLU:
                              and np.array_equal(m[2], J.indices)):
             self._map = m = (J.format, J.indptr.copy(), J.indices.copy(), *self._entry_map(J))
             if self.compiled:
-                self._kernel = self._build_kernel(*m[3:])
+                self.kernel = self._build_kernel(*m[3:])
         target, size, views = m[3:]
         if self.compiled:
             buf = self._buf
             kernels.blocktree.scatter(target, np.ascontiguousarray(J.data, dtype=float), buf)
         else:
             buf = np.bincount(target, J.data, size)
+        self.values = buf
         self.J_band = buf[views[0][0]:views[0][1]].reshape(views[0][2])
         self.J_leaf = [tuple(buf[a:b].reshape(shape) for a, b, shape in g) for g in views[1:]]
 
@@ -169,7 +175,7 @@ class BlockTreeLU:
         """Factor ``I - a J`` (a [s]) of the last ``set_jacobian``; ``np.linalg.LinAlgError``
         for an exactly singular leaf block or banded Schur complement."""
         if self.compiled:
-            what, which = self._kernel.factor(float(a))
+            what, which = self.kernel.factor(float(a))
             if what == 1:
                 raise np.linalg.LinAlgError(f"singular leaf block (leaf {which} of the layout)")
             if what == 2:
@@ -202,7 +208,7 @@ class BlockTreeLU:
         """``(I - a J)^-1 rhs`` with the last factorization."""
         if self.compiled:
             out = np.empty(self.n)
-            self._kernel.solve(np.ascontiguousarray(rhs, dtype=float), out)
+            self.kernel.solve(np.ascontiguousarray(rhs, dtype=float), out)
             return out
         rC = rhs[self.core].copy()
         ys = []
