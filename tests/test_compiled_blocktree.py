@@ -17,6 +17,7 @@ import scipy.sparse as sps
 from model import compiled
 from model.scene import load_scene, scene_from_dict
 from model.simulator import Simulator
+from model.solvers import make_solver
 from model.solvers.blocktree import BlockTreeLU, NotStructured
 
 MODES = [dict(compiled=False), dict(compiled=True)]
@@ -225,7 +226,10 @@ def test_cascapedia_jacobian_compiled_equals_numpy(cascapedia, a):
 
 
 # ---------------------------------------------------------------- sdirk with the compiled tree
-def _blocks_scene(backend: str) -> Simulator:
+def _blocks_scene(backend: str, linear_solver: str = "block-tree") -> Simulator:
+    """The test problem with a paper and a Coulomb block, moving; sdirk's solver made again
+    with ``linear_solver`` ("block-tree": this module's solver, not the velocity tree that
+    "auto" takes first, tests/test_velocity_tree.py)."""
     d = tomllib.loads(load_scene("test_problem").source)
     d["current"] = {"speed": 0.4, "direction": 30.0}
     d["wave"] = {"theory": "airy", "height": 1.0, "period": 3.0}   # moving: Jacobians refreshed
@@ -237,6 +241,10 @@ def _blocks_scene(backend: str) -> Simulator:
     d.setdefault("solver", {})["backend"] = backend
     sim = Simulator(scene_from_dict(d))
     sim.initialize(0.0)
+    sc = sim.scene.solver
+    sim.solver = make_solver("sdirk", sim.system, sim.t, sim.solver.x, rtol=sc.rtol, atol=sc.atol,
+                             max_step=sc.max_step, newton_refresh=sc.newton_refresh,
+                             linear_solver=linear_solver)
     return sim
 
 

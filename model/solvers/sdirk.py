@@ -19,8 +19,10 @@ drifts by more than ``jac_h_ratio`` from the h at which J was taken, or the disc
 changes. On Newton failure with a J from an earlier step, J is re-evaluated at the step start
 and the same h tried again; otherwise h is halved. When the problem describes its
 Jacobian as a chain with leaves (``linear_layout``: a longline's main-line nodes with bodies,
-point masses and block sliders hanging off them) M is factored by :class:`BlockTreeLU`
-(leaves eliminated in batch, banded LAPACK on the chain); when it describes its state as
+point masses and block sliders hanging off them) M is factored by :class:`VelocityTreeLU`
+(the kinematic rows eliminated, the velocity half by the block tree; 2x cheaper factorizations,
+benchmarks/README.md), or where its Jacobian does not fit that by :class:`BlockTreeLU`
+(leaves eliminated in batch, banded LU on the chain); when it describes its state as
 positions and velocities (``second_order_layout``, a net's knots) by :class:`SecondOrderLU` on
 the velocity half; otherwise by SuperLU (their costs: ``benchmarks/results/``).
 
@@ -79,6 +81,7 @@ from model.solvers.blocktree import BlockTreeLU, NotStructured
 from model.solvers.jacobian import ColoredJacobian
 from model.solvers.rk45 import ButcherTableau
 from model.solvers.second_order import SecondOrderLU
+from model.solvers.velocity_tree import VelocityTreeLU
 
 _G = "1767732205903/4055673282236"
 ESDIRK32 = ButcherTableau.from_fractions(
@@ -101,9 +104,11 @@ class SDIRK(Solver):
     Options: ``fixed_step`` [s] or None (adaptive), ``newton_tol`` [-] (on the scaled Newton
     increment; default max(10 eps/rtol, min(0.03, sqrt(rtol))) as scipy's Radau),
     ``max_newton`` (iterations per stage, default 7), ``jac_rate`` (default 0.5),
-    ``jac_h_ratio`` (default 10), ``linear_solver`` ("auto": :class:`BlockTreeLU` when the
-    problem has a ``linear_layout`` and its Jacobian fits it, else :class:`SecondOrderLU` when
-    it has a ``second_order_layout``, else SuperLU; "superlu"),
+    ``jac_h_ratio`` (default 10), ``linear_solver`` ("auto": :class:`VelocityTreeLU` when the
+    problem has a ``linear_layout`` with its kinematic states and its Jacobian fits it, else
+    :class:`BlockTreeLU` on the whole state, else :class:`SecondOrderLU` when it has a
+    ``second_order_layout``, else SuperLU; "block-tree": the same without the velocity tree;
+    "superlu"),
     ``newton_refresh`` (Jacobians re-evaluated inside Newton per step attempt before a rejection,
     default 3; 0 = plain simplified Newton), ``newton_growth`` (factor >= 1 by which the step
     bound after a Newton failure grows per easy step, default 1.1; inf = no bound),
@@ -130,8 +135,8 @@ class SDIRK(Solver):
             raise SceneError("solver.fixed_step", fixed_step, "None or a finite float > 0 [s]")
         if fixed_step is not None:
             kw.setdefault("first_step", fixed_step)
-        if linear_solver not in ("auto", "superlu"):
-            raise SceneError("solver.linear_solver", linear_solver, "one of 'auto', 'superlu'")
+        if linear_solver not in ("auto", "block-tree", "superlu"):
+            raise SceneError("solver.linear_solver", linear_solver, "one of 'auto', 'block-tree', 'superlu'")
         super().__init__(problem, t0, x0, **kw)
         self.fixed_step = None if fixed_step is None else float(fixed_step)
         self.newton_tol = float(newton_tol) if newton_tol is not None else \
@@ -167,21 +172,34 @@ class SDIRK(Solver):
         self._h_jac = np.nan
         self._worst, self._why = 0, "no step taken"
         # linear solver: the first layout the problem describes and its Jacobian fits, else SuperLU
-        self._tree, self._tree_J, self.linear_solver = None, None, "superlu"
-        for layout, cls, label in ((problem.linear_layout, BlockTreeLU, "block-tree"),
-                                   (problem.second_order_layout, SecondOrderLU, "second-order")):
-            lay = layout() if linear_solver != "superlu" else None
-            if lay is not None:
-                try:
-                    self._tree, self.linear_solver = cls(lay, self.n, compiled=(problem.backend == "compiled")), label
-                    break
-                except NotStructured:
-                    pass
+        self._candidates: list = []
+        if linear_solver != "superlu":
+            tree = problem.linear_layout()
+            if linear_solver == "auto":
+                self._candidates.append((tree, VelocityTreeLU, "velocity-tree"))
+            self._candidates += [(tree, BlockTreeLU, "block-tree"),
+                                 (problem.second_order_layout(), SecondOrderLU, "second-order")]
+        self._next_linear_solver()
         self._setup_jacobian(problem)
         if not self._need_jac:
             self._h_jac = self.h_abs
 
     # ---- Jacobian and LU ------------------------------------------------------------------
+    def _next_linear_solver(self) -> None:
+        """The first remaining candidate whose layout the problem describes (SuperLU when
+        none is left)."""
+        self._tree, self._tree_J, self.linear_solver = None, None, "superlu"
+        while self._candidates:
+            lay, cls, label = self._candidates.pop(0)
+            if lay is None:
+                continue
+            try:
+                self._tree = cls(lay, self.n, compiled=(self.problem.backend == "compiled"))
+            except NotStructured:
+                continue
+            self.linear_solver = label
+            return
+
     def _setup_jacobian(self, problem) -> None:
         jac = problem.jac
         J0 = jac(self.t, self.x)
@@ -227,17 +245,17 @@ class SDIRK(Solver):
     def _factor(self, h: float) -> None:
         self.nlu += 1
         self._h_lu = h
-        if self._tree is not None:
+        while self._tree is not None:
             try:
                 if self._tree_J is not self._J:
                     self._tree.set_jacobian(self._J)
                     self._tree_J = self._J
                 self._lu = self._tree.factor(h * self.gamma)
                 return
-            except NotStructured:       # the structure does not fit: SuperLU from now on
-                self._tree, self.linear_solver = None, "superlu"
+            except NotStructured:       # the structure does not fit: the next candidate from now on
+                self._next_linear_solver()
             except (np.linalg.LinAlgError, RuntimeError):
-                pass                    # singular leaf or band at this matrix: SuperLU this once
+                break                   # singular block or band at this matrix: SuperLU this once
         M = sps.identity(self.n, format="csc") - (h * self.gamma) * self._J.tocsc()
         self._lu = splu(sps.csc_matrix(M))
 
