@@ -1,6 +1,11 @@
 """Compiled kernels of the implicit solver's linear algebra: ``model.solvers.blocktree`` (the numpy
-path of ``BlockTreeLU`` is the reference) and the fixed-pattern sparse LU of
+path of ``BlockTreeLU`` is the reference), ``model.solvers.velocity_tree`` (``VelocityTreeKernel``;
+the numpy path of ``VelocityTreeLU`` is the reference) and the fixed-pattern sparse LU of
 ``model.solvers.second_order`` (SuperLU is the reference), at the end of this module.
+
+The module is longer than 400 lines because the velocity-half kernel calls the block tree's
+factor and solve and the leaf LU at C level, and the FMU build vendors the compiled modules
+under another name (no ``cimport`` between them): they share this one extension.
 
 Same elimination, loops instead of batched arrays: the scatter of J's stored values into the
 band / leaf buffer, the factorization of ``M = I - a J`` (each leaf block by its own LU with
@@ -408,7 +413,7 @@ cdef enum:
     C_DQ, C_DK, C_Q, C_K, C_QQ, C_QK, C_LU, C_P, C_Q0, C_COLS
 cdef enum:
     # columns of its pair table
-    P_ROW, P_COL, P_KK, P_KQ, P_DST, P_COLS
+    P_ROW, P_COL, P_KK, P_KQ, P_DST, P_DKI, P_DQJ, P_DKJ, P_UJ, P_KI, P_COLS
 
 
 cdef inline void unit_pair(double a, int dk, int dkj, const double* A, const double* B, double* X,
@@ -448,7 +453,9 @@ cdef class VelocityTreeKernel:
     entries in rows and columns >= q0 only, so D = diag(I, D22) and only D22 (dq - q0 square,
     column-major) is factored (q0 = dq: D = I). ``pair`` (pairs, P_COLS): row and column
     component, offsets of J_kk (dk_i, dk_j) and J_kq (dk_i, dq_j) in ``jbuf`` (row-major), of
-    the slots of X's entries in ``dst``. ``kstates`` (m,): the state of each k-space position.
+    the slots of X's entries in ``dst``, then (read in the loops without going through
+    ``comp``) dk_i, dq_j, dk_j, the column component's q offset and the row component's k
+    offset. ``kstates`` (m,): the state of each k-space position.
     The products skip P's zero rows, and a pair whose column component has P = I (a node,
     ``unit``, found per factorization) is a sum (``unit_pair``).
     """
@@ -540,7 +547,7 @@ cdef class VelocityTreeKernel:
                 for e in range(self.npair):   # X = J_kk + a J_kq P_j into S's slots
                     row = &self.pair[e, 0]
                     col = &self.comp[row[P_COL], 0]
-                    dk, dqj, dkj = self.comp[row[P_ROW], C_DK], col[C_DQ], col[C_DK]
+                    dk, dqj, dkj = row[P_DKI], row[P_DQJ], row[P_DKJ]
                     A = J + row[P_KK]
                     B = J + row[P_KQ]
                     Pj = &self.pw[0] + col[C_P]
@@ -586,17 +593,17 @@ cdef class VelocityTreeKernel:
             for c in range(self.ncomp):
                 row = &self.comp[c, 0]
                 q0, o = row[C_Q0], row[C_Q]
-                if q0 < row[C_DQ]:
+                if q0 + 4 == row[C_DQ]:       # a quaternion: literal size, unrolled
+                    leaf_solve1(&self.dlu[0] + row[C_LU], 4, &self.dpiv[o], u + o + q0)
+                elif q0 < row[C_DQ]:
                     leaf_solve1(&self.dlu[0] + row[C_LU], <int>(row[C_DQ] - q0), &self.dpiv[o], u + o + q0)
             for i in range(self.m):
                 rk[i] = rhs[self.kstates[i]]
             for e in range(self.npair):       # r_k += a J_kq u
                 row = &self.pair[e, 0]
-                c = row[P_COL]
-                dk, dqj = self.comp[row[P_ROW], C_DK], self.comp[c, C_DQ]
+                dk, dqj, o = row[P_DKI], row[P_DQJ], row[P_UJ]
                 B = &self.jbuf[0] + row[P_KQ]
-                o = self.comp[c, C_Q]
-                kc = &self.kc[0] + self.comp[row[P_ROW], C_K]
+                kc = &self.kc[0] + row[P_KI]
                 if dk == 3 and dqj == 3:      # literal sizes (node, rigid body): unrolled
                     kq_apply(a, 3, 3, B, u + o, rk, kc)
                 elif dk == 6 and dqj == 7:

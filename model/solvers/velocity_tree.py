@@ -195,9 +195,11 @@ class VelocityTreeLU:
 
     def _build_kernel(self):
         """The compiled kernel's tables for the current entry map."""
-        comp, pair = [], []
+        comp, pair, qoff, koff = [], [], [], []
         qo = ko = lo = po = 0
         for cl in self.classes:
+            qoff.append(qo)
+            koff.append(ko)
             G, dq, dk = cl["Q"].shape[0], cl["Q"].shape[1], cl["K"].shape[1]
             e = np.arange(G, dtype=np.int64)
             comp.append(np.stack([np.full(G, dq), np.full(G, dk), qo + e * dq, ko + e * dk,
@@ -211,7 +213,9 @@ class VelocityTreeLU:
             dki, dkj, dqj = rc["K"].shape[1], cc["K"].shape[1], cc["Q"].shape[1]
             e = np.arange(P, dtype=np.int64)
             pair.append(np.stack([rc["first"] + pc["ri"], cc["first"] + pc["ci"], pc["kk"] + e * dki * dkj,
-                                  pc["kq"] + e * dki * dqj, o + e * dki * dkj], 1))
+                                  pc["kq"] + e * dki * dqj, o + e * dki * dkj, np.full(P, dki),
+                                  np.full(P, dqj), np.full(P, dkj), qoff[pc["cc"]] + pc["ci"] * dqj,
+                                  koff[pc["rc"]] + pc["ri"] * dki], 1))
             o += P * dki * dkj
         arr = lambda x: np.ascontiguousarray(x, dtype=np.int64)   # noqa: E731
         nq = self.qstates.size
