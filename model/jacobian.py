@@ -40,11 +40,6 @@ from model.components.base import Evaluation
 from model.jacobian_blocks import MAX_PATTERNS, Blocks, JacobianContext, Pattern, csr_from_structure
 from model.rigid import qrate_jacobian, xi_matrix
 
-# empty inputs of the compiled kernels (no signs, no rigid bodies)
-_NO_SIGN = np.zeros(0)
-_NO_XI, _NO_OM, _NO_QM = np.zeros((0, 3, 4)), np.zeros((0, 4, 4)), np.zeros((0, 4, 3))
-
-
 class Jacobian:
     """``jac(t, x)`` for a :class:`model.system.System` as a CSR matrix (n x n) of the state."""
 
@@ -59,6 +54,7 @@ class Jacobian:
         self.ndof = np.r_[np.full(self.Nn, 3), np.full(self.B, 6)]
         self._patterns: dict[tuple, Pattern] = {}
         self._maps_key: bytes | None = None
+        self._row_scale_cache: tuple | None = None
         self._dof = self._dof_table()
         self._state_maps = self._maps_of_state()
         #: the compiled block sums, body accelerations and CSR gather, else numpy
@@ -99,9 +95,10 @@ class Jacobian:
         return self._state_maps
 
     # ---------------------------------------------------------------- point maps
-    def _point_maps(self, ev: Evaluation) -> JacobianContext:
+    def _point_maps(self, ev: Evaluation, key: bytes | None = None) -> JacobianContext:
         sysm = self.sys
-        key = sysm.discrete_key()
+        if key is None:
+            key = sysm.discrete_key()
         if self._maps_key != key:       # point ownership depends on the discrete state only
             P, Nn = sysm.n_points, self.Nn
             owner = -np.ones(P, np.int64)       # -1: fixed point
@@ -116,7 +113,7 @@ class Jacobian:
         G, Gw = G0.copy(), np.zeros_like(G0)
         for g in sysm.groups:
             g.move_point_maps(ev, G, Gw)
-        return JacobianContext(owner, G, Gw, plain, Blocks())
+        return JacobianContext(owner, G, Gw, plain, Blocks(key))
 
     def collect(self, t: float, x: np.ndarray, ev: Evaluation | None = None,
                 general: bool = False) -> tuple[Blocks, Evaluation]:
@@ -124,7 +121,7 @@ class Jacobian:
         point through its G maps, no shortcut for plain nodes (reference for the tests)."""
         if ev is None:      # the solver's latest f is often at this very state
             ev = self.sys.evaluation_at(t, x)
-        jc = self._point_maps(ev)
+        jc = self._point_maps(ev, self.sys.discrete_key())
         if general:
             jc.plain = np.zeros_like(jc.plain)
         for g in self.sys.groups:
@@ -134,25 +131,25 @@ class Jacobian:
     # ---------------------------------------------------------------- summed blocks
     def _pattern(self, blk: Blocks) -> Pattern:
         # a group's blocks (how many, between which components) depend on the discrete state
-        # only (model.components.base), so the block layout and that state identify the pattern
-        # without hashing every component index
-        key = (blk.key_meta(), self.sys.discrete_key())
-        pat = self._patterns.get(key)
-        if pat is None:
-            if len(self._patterns) >= MAX_PATTERNS:
+        # only (model.components.base), so that state identifies the pattern; the block layout
+        # is compared, not hashed (a list compare), without reading every component index
+        pat = self._patterns.get(blk.discrete_key)
+        if pat is None or pat.meta != blk.meta:
+            if pat is None and len(self._patterns) >= MAX_PATTERNS:
                 self._patterns.pop(next(iter(self._patterns)))
-            pat = self._patterns[key] = Pattern(self, blk)
+            pat = self._patterns[blk.discrete_key] = Pattern(self, blk)
         return pat
 
     def _sums(self, t: float, x: np.ndarray, ev: Evaluation | None = None):
-        """(pattern, dQ/dq and dQ/du summed per component pair (U,w,w) each, evaluation)."""
+        """(pattern, dQ/dq and dQ/du summed per component pair (U,w,w) each, evaluation).
+        Compiled: views of the pattern's buffer ``work``, valid until the next call."""
         blk, ev = self.collect(t, x, ev)
         pat = self._pattern(blk)
         w = self.w
         if self.compiled:
-            KC = np.empty(pat.nsum)
-            compiled.assembly.pair_sums(np.ascontiguousarray(blk.vector(), float), pat.vsrc,
-                                        _NO_SIGN if pat.sign is None else pat.sign, pat.tgt, KC)
+            KC = pat.work[:pat.nsum]
+            compiled.assembly.pair_sums(np.ascontiguousarray(blk.vector(), float), pat.sums_vsrc,
+                                        pat.sums_sign, pat.sums_tgt, pat.n_first, KC)
         else:
             v = blk.vector()[pat.vsrc]
             if pat.sign is not None:
@@ -171,8 +168,10 @@ class Jacobian:
     def _accelerations(self, t: float, x: np.ndarray):
         """(pattern, dacc/dq_red and dacc/du per component pair (U,w,w), evaluation) with
         acc = M^-1 Q, the rotating mass matrix included."""
+        return self._accelerations_of(*self._sums(t, x))
+
+    def _accelerations_of(self, pat: Pattern, Kb: np.ndarray, Cb: np.ndarray, ev: Evaluation):
         sysm = self.sys
-        pat, Kb, Cb, ev = self._sums(t, x)
         if not self.B and ev.mass is sysm.node_mass_eff and ev.node_mass_inv is None:
             # constant node masses: a row scale by 1/m per pair, cached, in place
             inv = pat.row_scale
@@ -194,6 +193,19 @@ class Jacobian:
             Au[rows, :3] = Minv @ Cb[rows, :3]
         return pat, Aq, Au, ev
 
+    def _row_scale(self, ev: Evaluation) -> np.ndarray:
+        """(n,) scale of each row of df/dx in the compiled assembly: 1/m [1/kg] on the node
+        velocity rows, 1 elsewhere (cached while the node masses are the constant ones)."""
+        cached = self._row_scale_cache
+        if cached is not None and cached[0] is ev.mass:
+            return cached[1]
+        lay = self.sys.layout
+        rs = np.ones(lay.n)
+        rs[lay.s_vel] = np.repeat(1.0 / ev.mass, 3)
+        if ev.mass is self.sys.node_mass_eff:
+            self._row_scale_cache = (ev.mass, rs)
+        return rs
+
     def acceleration(self, t: float, x: np.ndarray):
         """(dacc/dq_red, dacc/du) (nr x nr, CSR) with acc = M^-1 Q and the evaluation."""
         pat, Aq, Au, ev = self._accelerations(t, x)
@@ -204,26 +216,38 @@ class Jacobian:
     def __call__(self, t: float, x: np.ndarray) -> sps.csr_matrix:
         """Jacobian of f in the solver's state (quaternions), CSR (n x n)."""
         lay, B = self.sys.layout, self.B
-        pat, Aq, Au, ev = self._accelerations(t, x)
         if self.compiled:
-            if B:
-                quat = x[lay.s_quat].reshape(B, 4)
-                Xi = xi_matrix(quat)
-                Om, Qm = qrate_jacobian(quat, x[lay.s_omega].reshape(B, 3))
-            else:
-                Xi, Om, Qm = _NO_XI, _NO_OM, _NO_QM
-            data = np.empty(len(pat.csr[2]))
-            compiled.assembly.state_data(np.ascontiguousarray(Aq), np.ascontiguousarray(Au), Xi,
-                                         pat.bcol, pat.bj, Om, Qm, pat.csr[2], data)
-            return csr_from_structure(pat.csr, data)
-        parts = [Aq.ravel()]
+            return self._compiled_call(t, x)
+        pat, Aq, Au, ev = self._accelerations(t, x)
+        parts = [Aq.ravel(), Au.ravel()]
         if B:
             quat = x[lay.s_quat].reshape(B, 4)
             # rotation columns to quaternion columns: dtheta = Xi dq
             parts.append((Aq[pat.bcol, :, 3:] @ xi_matrix(quat)[pat.bj]).ravel())
-            parts.append(Au.ravel())
             parts += [M.ravel() for M in qrate_jacobian(quat, x[lay.s_omega].reshape(B, 3))]
-        else:
-            parts.append(Au.ravel())
         parts.append(np.ones(1))
         return csr_from_structure(pat.csr, np.concatenate(parts)[pat.csr[2]])
+
+    def _compiled_call(self, t: float, x: np.ndarray) -> sps.csr_matrix:
+        """``__call__`` on the compiled kernels, in the pattern's buffer ``work`` ([sums of
+        dQ/dq | of dQ/du | quaternion columns | Om | Qm | 1]): the body rows made accelerations
+        in place, the node rows' 1/m applied in the final gather, row by row."""
+        lay, B = self.sys.layout, self.B
+        pat, Kb, Cb, ev = self._sums(t, x)
+        if ev.node_mass_inv is None:
+            if B:
+                self.sys.rigid.body_rows(ev, pat, Kb, Cb)
+            rs = self._row_scale(ev)
+        else:           # split line added mass: a 3x3 M^-1 per node (numpy)
+            _, Aq, Au, _ = self._accelerations_of(pat, Kb, Cb, ev)
+            Kb[...], Cb[...] = Aq, Au
+            rs = np.ones(lay.n)
+        if B:
+            quat = np.ascontiguousarray(x[lay.s_quat]).reshape(B, 4)
+            omega = np.ascontiguousarray(x[lay.s_omega]).reshape(B, 3)
+            compiled.assembly.quaternion_terms(Kb, quat, omega, pat.bcol, pat.bj,
+                                               pat.work[pat.nsum:])
+        indices, indptr, src = pat.csr[:3]
+        data = np.empty(len(src))
+        compiled.assembly.row_gather(pat.work, rs, indptr, src, data)
+        return csr_from_structure(pat.csr, data)

@@ -27,7 +27,9 @@ class Blocks:
     pair (ci[s], cj[s]); entries of a fixed point (component -1) or on a node's padding DOFs
     3..5 (scenes with rigid bodies) are dropped. An array added several times (other signs or targets) is stored once."""
 
-    def __init__(self) -> None:
+    def __init__(self, discrete_key: bytes = b"") -> None:
+        #: the System's discrete state the blocks were collected in (it selects the pattern)
+        self.discrete_key = discrete_key
         self.values: list[np.ndarray] = []     # also keeps the arrays alive: ids stay unique
         self._offset: dict[int, int] = {}
         self.size = 0
@@ -88,6 +90,7 @@ class Pattern:
 
     def __init__(self, jac: Any, blocks: Blocks) -> None:
         Nn, Nc, ndof, w = jac.Nn, jac.Nc, jac.ndof, jac.w
+        self.meta = list(blocks.meta)       # the layout of the adds it was built for
         comps = np.concatenate(blocks.comps)
         K, P, R, C, V, G = [], [], [], [], [], []
         pos = 0
@@ -105,10 +108,17 @@ class Pattern:
         U = self.U = len(keys)
         tgt = ((np.concatenate(K) * U + pid) * w + np.concatenate(R)) * w + np.concatenate(C)
         order = np.argsort(tgt, kind="stable")      # ordered targets: cache-friendly sums
-        self.tgt, self.vsrc = tgt[order], np.concatenate(V)[order]
-        sign = np.concatenate(G)[order]
+        tgt, vsrc, sign = tgt[order], np.concatenate(V)[order], np.concatenate(G)[order]
+        self.tgt, self.vsrc = tgt, vsrc
         self.sign = None if np.all(sign == 1.0) else sign
         self.nsum = 2 * U * w * w
+        # the compiled sums: each target's first entry (stored), then the others (added), in
+        # order; the slots no entry targets stay zero in the buffer ``work`` (_state_csr)
+        first = np.r_[True, tgt[1:] != tgt[:-1]] if len(tgt) else np.zeros(0, bool)
+        split = np.r_[np.flatnonzero(first), np.flatnonzero(~first)]
+        self.n_first = int(first.sum())
+        self.sums_tgt, self.sums_vsrc = tgt[split], vsrc[split]
+        self.sums_sign = np.zeros(0) if self.sign is None else sign[split]
         self.ci, self.cj = keys // Nc, keys % Nc
         self.brow = np.flatnonzero(self.ci >= Nn); self.bi = self.ci[self.brow] - Nn
         self.bcol = np.flatnonzero(self.cj >= Nn); self.bj = self.cj[self.bcol] - Nn
@@ -121,20 +131,21 @@ class Pattern:
         self.row_scale: np.ndarray | None = None    # 1/m per pair row (nodes-only scenes)
 
     def _state_csr(self, jac: Any) -> None:
-        """CSR of df/dx: value sources in [Aq | Aq rot @ Xi | Au | Om | Qm | 1]."""
+        """CSR of df/dx: value sources in [Aq | Au | Aq rot @ Xi | Om | Qm | 1]; ``work`` holds
+        them for the compiled assembly (the pair sums first, zero where no entry targets)."""
         lay, U, B, w = jac.sys.layout, self.U, jac.B, jac.w
         rows_m, q_m, u_m = jac.state_maps()
         I, J, S = [], [], []
         p, r, c = _grid(U, w, 3)                                     # position columns
         I.append(rows_m[self.ci[p], r]); J.append(q_m[self.cj[p], c]); S.append((p * w + r) * w + c)
         o = U * w * w
+        p, r, c = _grid(U, w, w)                                     # velocity columns
+        I.append(rows_m[self.ci[p], r]); J.append(u_m[self.cj[p], c]); S.append(o + (p * w + r) * w + c)
+        o += U * w * w
         k, r, c = _grid(len(self.bcol), w, 4)                        # quaternion columns
         I.append(rows_m[self.ci[self.bcol[k]], r]); J.append(q_m[self.cj[self.bcol[k]], 3 + c])
         S.append(o + (k * w + r) * 4 + c)
         o += len(self.bcol) * w * 4
-        p, r, c = _grid(U, w, w)                                     # velocity columns
-        I.append(rows_m[self.ci[p], r]); J.append(u_m[self.cj[p], c]); S.append(o + (p * w + r) * w + c)
-        o += U * w * w
         j, r, c = _grid(B, 4, 4)
         qs = lay.s_quat.start + 4 * j
         I.append(qs + r); J.append(qs + c); S.append(o + (j * 4 + r) * 4 + c)
@@ -149,6 +160,8 @@ class Pattern:
         I, J, S = np.concatenate(I), np.concatenate(J), np.concatenate(S)
         ok = (I >= 0) & (J >= 0)                                     # node padding slots
         self.csr = csr_structure(I[ok], J[ok], S[ok], lay.n, lay.n)
+        self.work = np.zeros(o + 1)
+        self.work[o] = 1.0
 
     def reduced_csr(self, jac: Any) -> tuple:
         """CSR (nr x nr) structure of the reduced matrices; sources in a (U,w,w) array."""
@@ -162,19 +175,33 @@ class Pattern:
 
 
 def csr_structure(I: np.ndarray, J: np.ndarray, S: np.ndarray, n: int, m: int | None = None) -> tuple:
-    """(indices, indptr, source of each entry, shape (n, m or n)) in CSR order; entries must be
-    unique."""
+    """(indices, indptr, source of each entry, shape (n, m or n), template matrix) in CSR
+    order; entries must be unique."""
     order = np.lexsort((J, I))
     I, J = I[order], J[order]
     if np.any((I[1:] == I[:-1]) & (J[1:] == J[:-1])):
         raise RuntimeError("duplicate Jacobian entries")
     indptr = np.zeros(n + 1, np.int32)
     np.cumsum(np.bincount(I, minlength=n), out=indptr[1:])
-    return J.astype(np.int32), indptr, S[order], (n, n if m is None else m)
+    indices, shape = J.astype(np.int32), (n, n if m is None else m)
+    template = sps.csr_matrix((np.zeros(len(indices)), indices.copy(), indptr.copy()), shape=shape)
+    # checked once here (sorted, no duplicates), kept with the matrix; the index arrays are
+    # shared by every matrix of this structure, so read-only: a caller that would change a
+    # structure in place (eliminate_zeros ...) gets an error, not another matrix's structure
+    if not (template.has_sorted_indices and template.has_canonical_format):
+        raise RuntimeError("a Jacobian structure not in canonical CSR form")
+    template.indices.flags.writeable = template.indptr.flags.writeable = False
+    return indices, indptr, S[order], shape, template
 
 
 def csr_from_structure(structure: tuple, data: np.ndarray) -> sps.csr_matrix:
-    """The CSR matrix of a :func:`csr_structure` with its values ``data`` (in CSR order)."""
-    indices, indptr, _, shape = structure
-    # copies: callers may change a matrix's structure in place (eliminate_zeros, sort ...)
-    return sps.csr_matrix((data, indices.copy(), indptr.copy()), shape=shape)
+    """The CSR matrix of a :func:`csr_structure` with its values ``data`` (in CSR order): the
+    structure's template with ``data``, without scipy's constructor checks (~10 us a call),
+    which the structure passed once."""
+    template = structure[4]
+    if len(data) != len(template.indices):
+        raise ValueError(f"{len(data)} values for a structure of {len(template.indices)} entries")
+    J = object.__new__(type(template))
+    J.__dict__.update(template.__dict__)
+    J.data = data
+    return J

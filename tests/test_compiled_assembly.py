@@ -13,6 +13,7 @@ import pytest
 
 from model import compiled
 from model.scene import load_scene, scene_from_dict
+from model.rigid import qrate_jacobian, xi_matrix
 from model.simulator import Simulator
 
 asm = compiled.assembly
@@ -25,97 +26,106 @@ def _sums_reference(values, vsrc, sign, tgt, n):
     return np.bincount(tgt, v, n)
 
 
+def _first_split(tgt):
+    """Entry order of a Pattern's compiled sums: each target's first entry, then the others."""
+    first = np.r_[True, tgt[1:] != tgt[:-1]]
+    return np.r_[np.flatnonzero(first), np.flatnonzero(~first)], int(first.sum())
+
+
 @pytest.mark.parametrize("signed", [True, False])
 def test_pair_sums_equal_bincount_bit_for_bit(signed):
     rng = np.random.default_rng(3)
     values = rng.normal(size=500) * 10.0 ** rng.integers(-6, 7, 500)
     E, n = 4000, 300
     vsrc = rng.integers(0, len(values), E)
-    tgt = np.sort(rng.integers(0, n, E))
+    tgt = np.sort(rng.integers(0, n // 2, E) * 2)          # odd slots: no entry
     sign = rng.choice([-1.0, 1.0, 0.5], E) if signed else None
-    out = np.full(n, np.nan)          # stale content must be overwritten
-    asm.pair_sums(values, vsrc, np.zeros(0) if sign is None else sign, tgt, out)
+    order, n_first = _first_split(tgt)
+    out = np.full(n, np.nan)          # stale content of a hit slot must be overwritten
+    asm.pair_sums(values, vsrc[order], np.zeros(0) if sign is None else sign[order], tgt[order],
+                  n_first, out)
     ref = _sums_reference(values, vsrc, sign, tgt, n)
-    # same entry order, same products: the same floating-point sums
-    assert np.array_equal(out, ref)
-    # unsorted targets too (the kernel does not rely on the order)
-    perm = rng.permutation(E)
-    asm.pair_sums(values, vsrc[perm], np.zeros(0) if sign is None else sign[perm], tgt[perm], out)
-    assert np.array_equal(out, _sums_reference(values, vsrc[perm], None if sign is None else sign[perm],
-                                               tgt[perm], n))
+    hit = np.zeros(n, bool)
+    hit[tgt] = True
+    # same entry order per target, same products: the same floating-point sums
+    assert np.array_equal(out[hit], ref[hit])
+    assert np.isnan(out[~hit]).all() and (~hit).any()      # slots no entry targets: untouched
     # a target out of range is refused, never written past the end
     with pytest.raises(ValueError, match=r"\[0, 300\), got 300"):
-        asm.pair_sums(values, vsrc, np.zeros(0), tgt + 1, out)
+        asm.pair_sums(values, vsrc, np.zeros(0), tgt + 2, 0, out)
     with pytest.raises(ValueError, match=r"\[0, 300\)"):
-        asm.pair_sums(values, vsrc, np.zeros(0), tgt - 1, out)
+        asm.pair_sums(values, vsrc, np.zeros(0), tgt - 2, 0, out)
 
 
-def test_pair_sums_empty_and_untouched_slots():
+def test_pair_sums_empty_and_cancelling_entries():
     out = np.full(5, 7.0)
-    asm.pair_sums(np.zeros(0), np.zeros(0, np.int64), np.zeros(0), np.zeros(0, np.int64), out)
-    assert np.array_equal(out, np.zeros(5))
-    asm.pair_sums(np.zeros(0), np.zeros(0, np.int64), np.zeros(0), np.zeros(0, np.int64), np.zeros(0))
-    # slots no entry targets are zero, a slot hit by +v and -v is exactly zero
+    asm.pair_sums(np.zeros(0), np.zeros(0, np.int64), np.zeros(0), np.zeros(0, np.int64), 0, out)
+    assert np.array_equal(out, np.full(5, 7.0))
+    asm.pair_sums(np.zeros(0), np.zeros(0, np.int64), np.zeros(0), np.zeros(0, np.int64), 0,
+                  np.zeros(0))
+    # a slot hit by +v and -v is exactly zero, the others keep their content
     out = np.full(4, 7.0)
-    asm.pair_sums(np.array([2.5]), np.array([0, 0]), np.array([1.0, -1.0]), np.array([2, 2]), out)
-    assert np.array_equal(out, np.zeros(4))
+    asm.pair_sums(np.array([2.5]), np.array([0, 0]), np.array([1.0, -1.0]), np.array([2, 2]), 1, out)
+    assert np.array_equal(out, [7.0, 7.0, 0.0, 7.0])
 
 
 def test_pair_sums_refuse_mismatched_lengths():
     with pytest.raises(ValueError, match="one entry per target"):
-        asm.pair_sums(np.ones(3), np.array([0, 1]), np.zeros(0), np.array([0, 1, 2]), np.zeros(3))
+        asm.pair_sums(np.ones(3), np.array([0, 1]), np.zeros(0), np.array([0, 1, 2]), 0, np.zeros(3))
     with pytest.raises(ValueError, match="one entry per target"):
-        asm.pair_sums(np.ones(3), np.array([0, 1, 2]), np.ones(2), np.array([0, 1, 2]), np.zeros(3))
+        asm.pair_sums(np.ones(3), np.array([0, 1, 2]), np.ones(2), np.array([0, 1, 2]), 0, np.zeros(3))
+    with pytest.raises(ValueError, match=r"n_first must lie in \[0, 3\], got 4"):
+        asm.pair_sums(np.ones(3), np.array([0, 1, 2]), np.zeros(0), np.array([0, 1, 2]), 4, np.zeros(3))
 
 
-def _state_reference(Aq, Au, Xi, bcol, bj, Om, Qm, src):
-    Xq = Aq[bcol, :, 3:] @ Xi[bj] if len(bcol) else np.zeros(0)   # (w = 3: no rotation columns)
-    S = np.concatenate([Aq.ravel(), Xq.ravel(), Au.ravel(), Om.ravel(), Qm.ravel(), np.ones(1)])
-    return S[src]
-
-
-def _state_inputs(rng, U, w, K, B):
-    Aq, Au = rng.normal(size=(U, w, w)) * 1e4, rng.normal(size=(U, w, w))
-    Xi, Om, Qm = rng.normal(size=(B, 3, 4)), rng.normal(size=(B, 4, 4)), rng.normal(size=(B, 4, 3))
-    bcol = rng.integers(0, U, K) if U else np.zeros(0, np.int64)
-    bj = rng.integers(0, B, K) if B else np.zeros(0, np.int64)
-    return Aq, Au, Xi, bcol, bj, Om, Qm
-
-
-@pytest.mark.parametrize("U,w,K,B", [(40, 6, 12, 5), (30, 3, 0, 0), (0, 3, 0, 0), (1, 6, 1, 1)])
-def test_state_data_equals_the_concatenated_gather(U, w, K, B):
+@pytest.mark.parametrize("U,K,B", [(40, 12, 5), (1, 1, 1), (7, 0, 3), (0, 0, 0)])
+def test_quaternion_terms_equal_model_rigid(U, K, B):
     rng = np.random.default_rng(11)
-    args = _state_inputs(rng, U, w, K, B)
-    n_src = 2 * U * w * w + K * w * 4 + B * 28 + 1
-    src = np.r_[rng.permutation(n_src), rng.integers(0, n_src, 50)]   # every source, some twice
-    out = np.full(len(src), np.nan)
-    asm.state_data(*args, src, out)
-    ref = _state_reference(*args, src)
-    assert np.all(np.isfinite(out))
-    assert np.abs(out - ref).max() <= 1e-12 * np.abs(ref).max()
-    # the plain copies (everything but the quaternion columns) are exact
-    o1, o2 = U * w * w, U * w * w + K * w * 4
-    copy = (src < o1) | (src >= o2)
-    assert np.array_equal(out[copy], ref[copy])
+    Aq = rng.normal(size=(U, 6, 6)) * 1e4
+    quat = rng.normal(size=(B, 4))
+    quat /= np.linalg.norm(quat, axis=1)[:, None] if B else 1.0
+    omega = rng.normal(size=(B, 3))
+    bcol, bj = rng.integers(0, max(U, 1), K), rng.integers(0, max(B, 1), K)
+    out = np.full(K * 24 + 28 * B + 1, np.nan)
+    asm.quaternion_terms(Aq, quat, omega, bcol, bj, out)
+    Xq = Aq[bcol, :, 3:] @ xi_matrix(quat)[bj] if K else np.zeros(0)
+    Om, Qm = qrate_jacobian(quat, omega)
+    ref = np.concatenate([Xq.ravel(), Om.ravel(), Qm.ravel(), np.ones(1)])
+    assert np.abs(out - ref).max() <= 1e-12 * max(np.abs(ref).max(), 1.0)
+    assert np.array_equal(out[K * 24:], ref[K * 24:])     # Om, Qm and the 1: exact
 
 
-def test_state_data_refuses_bad_shapes():
-    rng = np.random.default_rng(1)
-    Aq, Au, Xi, bcol, bj, Om, Qm = _state_inputs(rng, 4, 6, 2, 1)
-    with pytest.raises(ValueError, match=r"\(U, w, w\)"):
-        asm.state_data(Aq, Au[:3], Xi, bcol, bj, Om, Qm, np.zeros(2, np.int64), np.zeros(2))
-    with pytest.raises(ValueError, match="out has 1 entries for 2 sources"):
-        asm.state_data(Aq, Au, Xi, bcol, bj, Om, Qm, np.zeros(2, np.int64), np.zeros(1))
-    n_src = 2 * 4 * 36 + 2 * 24 + 28     # the last source is the 1 of the kinematic rows
-    with pytest.raises(ValueError, match=f"sources must lie in \\[0, {n_src}\\], got {n_src + 1}"):
-        asm.state_data(Aq, Au, Xi, bcol, bj, Om, Qm, np.array([0, n_src + 1]), np.zeros(2))
-    with pytest.raises(ValueError, match="got -1"):
-        asm.state_data(Aq, Au, Xi, bcol, bj, Om, Qm, np.array([-1, 0]), np.zeros(2))
-    with pytest.raises(ValueError, match="body 3 of 1"):
-        asm.state_data(Aq, Au, Xi, bcol, np.array([0, 3]), Om, Qm, np.zeros(2, np.int64), np.zeros(2))
-    A3 = rng.normal(size=(4, 3, 3))
+def test_quaternion_terms_refuse_bad_shapes():
+    Aq, q, w = np.zeros((4, 6, 6)), np.ones((2, 4)), np.zeros((2, 3))
+    i = np.array([0, 1])
+    with pytest.raises(ValueError, match="out has 10 entries for 105"):
+        asm.quaternion_terms(Aq, q, w, i, i, np.zeros(10))
+    with pytest.raises(ValueError, match="pair 4 of 4, body 1 of 2"):
+        asm.quaternion_terms(Aq, q, w, np.array([0, 4]), i, np.zeros(105))
     with pytest.raises(ValueError, match="w = 6"):
-        asm.state_data(A3, A3, Xi, bcol, bj, Om, Qm, np.zeros(2, np.int64), np.zeros(2))
+        asm.quaternion_terms(np.zeros((4, 3, 3)), q, w, i, i, np.zeros(2 * 12 + 57))
+    with pytest.raises(ValueError, match="omega"):
+        asm.quaternion_terms(Aq, q, w[:1], i, i, np.zeros(105))
+
+
+def test_row_gather_equals_a_scaled_gather():
+    rng = np.random.default_rng(2)
+    n, V = 30, 200
+    counts = rng.integers(0, 8, n)
+    indptr = np.r_[0, np.cumsum(counts)].astype(np.int32)
+    src = rng.integers(0, V, indptr[-1])
+    values, scale = rng.normal(size=V), rng.uniform(0.1, 3.0, n)
+    out = np.full(len(src), np.nan)
+    asm.row_gather(values, scale, indptr, src, out)
+    assert np.array_equal(out, np.repeat(scale, counts) * values[src])
+    with pytest.raises(ValueError, match="row pointer"):
+        asm.row_gather(values, scale, indptr[:-1], src, out)
+    with pytest.raises(ValueError, match=f"sources must lie in \\[0, {V}\\), got {V}"):
+        asm.row_gather(values, scale, indptr, np.r_[src[:-1], V], out)
+    bad = indptr.copy()
+    bad[5] = -3
+    with pytest.raises(ValueError, match="indptr"):
+        asm.row_gather(values, scale, bad, src, out)
 
 
 def _jacobian(backend: str, waves: bool = False):
@@ -147,7 +157,18 @@ def test_jacobian_uses_the_compiled_assembly_by_backend():
     x2[lay.s_vel] *= 2.0
     J2 = fast.jac(0.5, x2)
     assert np.array_equal(J1.data, d1) and not np.shares_memory(J1.data, J2.data)
-    assert not np.shares_memory(J1.indices, J2.indices)
+    # the structure is shared, read-only: changing it in place is refused, not propagated
+    assert not J1.indices.flags.writeable and not J1.indptr.flags.writeable
+    with pytest.raises(ValueError, match="read-only"):
+        J1.indices[0] = 1
+    J1.data[:] = 0.0
+    with pytest.raises(ValueError, match="read-only"):
+        J1.eliminate_zeros()
+    assert fast.jac(0.5, x2).nnz == J2.nnz          # the next matrix has the full structure
+    # a copy (as the solvers' hand-over makes) is an ordinary matrix
+    C = J2.copy()
+    C.eliminate_zeros()
+    assert C.nnz <= J2.nnz and J2.nnz == len(J2.indices)
 
 
 # ---------------------------------------------------------------- the reused evaluation

@@ -284,7 +284,7 @@ def test_kernels_accept_empty_arrays():
     kernels.rigid_blocks(e3, e2, e2, e2, e2, e2, e1, e1, e1, u8, e2, e2, e2, e1, e1, e1,
                          np.empty((0, 6, 6)), e3)
     e6 = np.empty((0, 6, 6))
-    kernels.rigid_accelerations(i8, i8, 0, np.empty((0, 6)), e6, e6, e3, e2, e2, e2, e2, e6, e6)
+    kernels.rigid_body_rows(i8, i8, i8, 0, e2, e6, e6, e3, e2, e2, e2, e2)
     assert not kernels.touchdown_forces(e3, e2, e2, u8, 1e5, 10.0, e1, e2, e2)
     kernels.touchdown_blocks(e3, e2, e1, i8, 1e5, e6)
     F = np.ones((2, 3))

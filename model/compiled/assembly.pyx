@@ -3,96 +3,127 @@ reference).
 
 Same sums, one loop instead of a gather, a sign multiply and a ``bincount`` (each a full pass
 with its own temporary): the groups' blocks summed into one w x w block per coupled component
-pair, and the CSR data of df/dx gathered from the acceleration blocks, the quaternion columns
-and the quaternion-rate blocks without concatenating them first.
+pair (into a buffer the pattern keeps: slots no entry targets stay as they are, zero), the
+quaternion columns and quaternion-rate blocks written after those sums, and the CSR data of
+df/dx gathered from that buffer with one scale per row (the nodes' 1/m).
 """
-from libc.string cimport memset
 
 
 def pair_sums(const double[::1] values, const long[::1] vsrc, const double[::1] sign,
-              const long[::1] tgt, double[::1] out) -> None:
-    """``out[tgt[e]] += sign[e] * values[vsrc[e]]`` over the entries e, after ``out`` is zeroed
-    (``sign`` empty: all +1); targets in [0, len(out)). The numpy reference is
-    ``np.bincount(tgt, values[vsrc] * sign)``: the same products summed from 0.0 in the same
-    (entry) order, so the results are equal bit for bit. (No branch per entry: most targets of
-    a longline get one or two entries, where summing runs in a register loses to mispredicted
-    branches.)"""
+              const long[::1] tgt, Py_ssize_t n_first, double[::1] out) -> None:
+    """``out[tgt[e]] = sign[e] * values[vsrc[e]]`` for the first ``n_first`` entries (one per
+    target hit), ``+=`` for the others, in entry order (``sign`` empty: all +1); targets in
+    [0, len(out)); slots no entry targets are left as they are. With every target's first
+    entry among the first ``n_first`` and the others after them in their order, this is
+    ``np.bincount(tgt, values[vsrc] * sign)`` at the targets hit, bit for bit (the same
+    products summed in the same order; bincount's 0.0 + v is v). No memset of the slots no
+    entry targets (a w = 6 pattern's node pairs are 3/4 padding), no branch per entry."""
     cdef Py_ssize_t e, E = tgt.shape[0], n = out.shape[0], bad = -1
     cdef bint signed = sign.shape[0] > 0
     if vsrc.shape[0] != E or (signed and sign.shape[0] != E):
         raise ValueError(f"pair_sums: vsrc ({vsrc.shape[0]}) and sign ({sign.shape[0]}) must have "
                          f"one entry per target ({E})")
+    if not 0 <= n_first <= E:
+        raise ValueError(f"pair_sums: n_first must lie in [0, {E}], got {n_first}")
     with nogil:
-        if n:
-            memset(&out[0], 0, n * sizeof(double))
-        if signed:      # two loops: a test of `signed` per entry costs a third of the time
+        if signed:      # separate loops: a test of `signed` per entry costs a third of the time
             for e in range(E):
                 if <size_t>tgt[e] >= <size_t>n:    # never taken for a Pattern: predicted
                     bad = e
                     break
-                out[tgt[e]] += sign[e] * values[vsrc[e]]
+                if e < n_first:
+                    out[tgt[e]] = sign[e] * values[vsrc[e]]
+                else:
+                    out[tgt[e]] += sign[e] * values[vsrc[e]]
         else:
             for e in range(E):
                 if <size_t>tgt[e] >= <size_t>n:
                     bad = e
                     break
-                out[tgt[e]] += values[vsrc[e]]
+                if e < n_first:
+                    out[tgt[e]] = values[vsrc[e]]
+                else:
+                    out[tgt[e]] += values[vsrc[e]]
     if bad >= 0:
         raise ValueError(f"pair_sums: targets must lie in [0, {n}), got {tgt[bad]} at entry {bad}")
 
-
-def state_data(const double[:, :, ::1] Aq, const double[:, :, ::1] Au,
-               const double[:, :, ::1] Xi, const long[::1] bcol, const long[::1] bj,
-               const double[:, :, ::1] Om, const double[:, :, ::1] Qm, const long[::1] src,
-               double[::1] out) -> None:
-    """CSR data of df/dx: ``out[e] = S[src[e]]`` with S the concatenation (never built) of
-    ``Aq`` (U,w,w) dacc/dq, the quaternion columns ``Aq[bcol, :, 3:] @ Xi[bj]`` (K,w,4),
-    ``Au`` (U,w,w) dacc/du, ``Om`` (B,4,4) dqdot/dq, ``Qm`` (B,4,3) dqdot/domega and a 1
-    (the kinematic rows), as ``model.jacobian_blocks.Pattern`` numbers the sources."""
-    cdef Py_ssize_t U = Aq.shape[0], w = Aq.shape[1], K = bcol.shape[0], B = Om.shape[0]
-    cdef Py_ssize_t o1 = U * w * w, o2 = o1 + K * w * 4, o3 = o2 + U * w * w
-    cdef Py_ssize_t o4 = o3 + B * 16, o5 = o4 + B * 12
-    cdef Py_ssize_t e, E = src.shape[0], s, k, r, c, p, m, bad = -1
-    cdef const double* aq = &Aq[0, 0, 0] if U else NULL
-    cdef const double* au = &Au[0, 0, 0] if U else NULL
-    cdef const double* om = &Om[0, 0, 0] if B else NULL
-    cdef const double* qm = &Qm[0, 0, 0] if B else NULL
-    cdef double acc
-    if Au.shape[0] != U or Au.shape[1] != w or Au.shape[2] != w or (U and Aq.shape[2] != w):
-        raise ValueError("state_data: Aq and Au must both be (U, w, w)")
-    if out.shape[0] != E:
-        raise ValueError(f"state_data: out has {out.shape[0]} entries for {E} sources")
+def quaternion_terms(const double[:, :, ::1] Aq, const double[:, ::1] quat,
+                     const double[:, ::1] omega, const long[::1] bcol, const long[::1] bj,
+                     double[::1] out) -> None:
+    """The sources of df/dx after the pair sums, into ``out`` (K*w*4 + 28 B + 1): the quaternion
+    columns ``Aq[bcol, :, 3:] @ Xi[bj]`` (K,w,4) with Xi (B,3,4) of ``model.rigid.xi_matrix``
+    (dtheta = Xi dq), then ``Om`` (B,4,4) and ``Qm`` (B,4,3) of ``model.rigid.qrate_jacobian``
+    (d qdot/dq, d qdot/domega for qdot = 1/2 q (x) (0, omega)) and a 1 (the kinematic rows)."""
+    cdef Py_ssize_t U = Aq.shape[0], w = Aq.shape[1], K = bcol.shape[0], B = quat.shape[0]
+    cdef Py_ssize_t k, r, c, m, b, o
+    cdef double qw, qx, qy, qz, p, q, s
+    cdef double Xi[3][4]
+    if out.shape[0] != K * w * 4 + 28 * B + 1:
+        raise ValueError(f"quaternion_terms: out has {out.shape[0]} entries for "
+                         f"{K * w * 4 + 28 * B + 1}")
     if K and w != 6:
-        raise ValueError(f"state_data: quaternion columns need w = 6 (got {w})")
-    if bj.shape[0] != K:
-        raise ValueError(f"state_data: bcol ({K}) and bj ({bj.shape[0]}) must have equal lengths")
+        raise ValueError(f"quaternion_terms: quaternion columns need w = 6 (got {w})")
+    if bj.shape[0] != K or omega.shape[0] != B or quat.shape[1] != 4 or omega.shape[1] != 3:
+        raise ValueError("quaternion_terms: bcol and bj of equal lengths, quat (B,4), omega (B,3)")
     for k in range(K):
-        if not (0 <= bcol[k] < U and 0 <= bj[k] < Xi.shape[0]):
-            raise ValueError(f"state_data: quaternion column {k} names pair {bcol[k]} of {U}, "
-                             f"body {bj[k]} of {Xi.shape[0]}")
+        if not (0 <= bcol[k] < U and 0 <= bj[k] < B):
+            raise ValueError(f"quaternion_terms: quaternion column {k} names pair {bcol[k]} of "
+                             f"{U}, body {bj[k]} of {B}")
     with nogil:
-        for e in range(E):
-            s = src[e]
-            if <size_t>s > <size_t>o5:       # never taken for a Pattern: predicted, free
-                bad = e
+        for k in range(K):
+            b = bj[k]
+            qw, qx, qy, qz = 2.0 * quat[b, 0], 2.0 * quat[b, 1], 2.0 * quat[b, 2], 2.0 * quat[b, 3]
+            Xi[0][0], Xi[0][1], Xi[0][2], Xi[0][3] = -qx, qw, qz, -qy
+            Xi[1][0], Xi[1][1], Xi[1][2], Xi[1][3] = -qy, -qz, qw, qx
+            Xi[2][0], Xi[2][1], Xi[2][2], Xi[2][3] = -qz, qy, -qx, qw
+            for r in range(w):
+                for c in range(4):
+                    s = 0.0
+                    for m in range(3):
+                        s = s + Aq[bcol[k], r, 3 + m] * Xi[m][c]
+                    out[(k * w + r) * 4 + c] = s
+        o = K * w * 4
+        for b in range(B):
+            p, q, s = 0.5 * omega[b, 0], 0.5 * omega[b, 1], 0.5 * omega[b, 2]
+            out[o + 0], out[o + 1], out[o + 2], out[o + 3] = 0.0, -p, -q, -s
+            out[o + 4], out[o + 5], out[o + 6], out[o + 7] = p, 0.0, s, -q
+            out[o + 8], out[o + 9], out[o + 10], out[o + 11] = q, -s, 0.0, p
+            out[o + 12], out[o + 13], out[o + 14], out[o + 15] = s, q, -p, 0.0
+            o += 16
+        for b in range(B):
+            qw, qx, qy, qz = 0.5 * quat[b, 0], 0.5 * quat[b, 1], 0.5 * quat[b, 2], 0.5 * quat[b, 3]
+            out[o + 0], out[o + 1], out[o + 2] = -qx, -qy, -qz
+            out[o + 3], out[o + 4], out[o + 5] = qw, -qz, qy
+            out[o + 6], out[o + 7], out[o + 8] = qz, qw, -qx
+            out[o + 9], out[o + 10], out[o + 11] = -qy, qx, qw
+            o += 12
+        out[o] = 1.0
+
+
+def row_gather(const double[::1] values, const double[::1] row_scale, const int[::1] indptr,
+               const long[::1] src, double[::1] out) -> None:
+    """CSR data ``out[e] = row_scale[i] * values[src[e]]`` for the entries e of row i
+    (``indptr`` (n+1,) of the CSR structure, ``row_scale`` (n,)); sources in [0, len(values))."""
+    cdef Py_ssize_t n = row_scale.shape[0], E = src.shape[0], V = values.shape[0], i, e, bad = -1
+    cdef double s
+    if indptr.shape[0] != n + 1 or out.shape[0] != E or indptr[0] != 0 or indptr[n] != E:
+        raise ValueError(f"row_gather: indptr ({indptr.shape[0]}) must be the row pointer of "
+                         f"{n} rows over the {E} sources, out ({out.shape[0]}) one per source")
+    with nogil:
+        for i in range(n):
+            s = row_scale[i]
+            if indptr[i + 1] > E or indptr[i] < 0:
+                bad = i
                 break
-            if s < o1:
-                out[e] = aq[s]
-            elif s < o2:                    # a quaternion column: one row of the 6x3 @ 3x4
-                s -= o1
-                k, r, c = s // (w * 4), (s // 4) % w, s % 4
-                p = bcol[k]
-                acc = 0.0
-                for m in range(3):
-                    acc = acc + Aq[p, r, 3 + m] * Xi[bj[k], m, c]
-                out[e] = acc
-            elif s < o3:
-                out[e] = au[s - o2]
-            elif s < o4:
-                out[e] = om[s - o3]
-            elif s < o5:
-                out[e] = qm[s - o4]
-            else:
-                out[e] = 1.0
-    if bad >= 0:
-        raise ValueError(f"state_data: sources must lie in [0, {o5}], got {src[bad]} at entry {bad}")
+            for e in range(indptr[i], indptr[i + 1]):
+                if <size_t>src[e] >= <size_t>V:     # never taken for a Pattern: predicted
+                    bad = n + e
+                    break
+                out[e] = s * values[src[e]]
+            if bad >= 0:
+                break
+    if 0 <= bad < n:
+        raise ValueError(f"row_gather: indptr[{bad}:{bad + 2}] outside [0, {E}]")
+    if bad >= n:
+        raise ValueError(f"row_gather: sources must lie in [0, {V}), got {src[bad - n]} at entry "
+                         f"{bad - n}")

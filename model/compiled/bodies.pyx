@@ -336,17 +336,17 @@ def rigid_blocks(const double[:, :, ::1] R, const double[:, ::1] F_line, const d
                     Kd[b, 3 + i, 3 + j] += s
 
 
-def rigid_accelerations(const long[::1] ci, const long[::1] bdiag, long n_nodes,
-                        const double[:, ::1] scale, const double[:, :, ::1] Kb,
-                        const double[:, :, ::1] Cb, const double[:, :, ::1] R,
-                        const double[:, ::1] Dinv, const double[:, ::1] acc,
-                        const double[:, ::1] omega, const double[:, ::1] inertia,
-                        double[:, :, ::1] Aq, double[:, :, ::1] Au) -> None:
-    """dacc/dq and dacc/du per component pair (U,6,6) from the generalised-force sums Kb, Cb
-    (``RigidBodies.accelerations``): rows scaled by ``scale`` (Nc,6) [1/kg, 1/(kg m^2)], a
-    body's translation rows by R D^-1 R^T (Dinv (B,3) [1/kg]); on each body's diagonal pair
-    ``bdiag`` the rotation derivative of M^-1 F and the gyroscopic term."""
-    cdef Py_ssize_t p, U = ci.shape[0], B = R.shape[0], b, c, i, j, k
+def rigid_body_rows(const long[::1] ci, const long[::1] brow, const long[::1] bdiag,
+                    long n_nodes, const double[:, ::1] Jinv, double[:, :, ::1] Aq,
+                    double[:, :, ::1] Au, const double[:, :, ::1] R, const double[:, ::1] Dinv,
+                    const double[:, ::1] acc, const double[:, ::1] omega,
+                    const double[:, ::1] inertia) -> None:
+    """In place, the rows of the bodies in the generalised-force sums Aq, Au (U,6,6) -> dacc/dq,
+    dacc/du (``RigidBodies.accelerations``): on the pairs ``brow`` (those of a body row,
+    ``ci[p] - n_nodes`` the body) the translation rows times R D^-1 R^T (Dinv (B,3) [1/kg]),
+    the rotation rows times Jinv (B,3) [1/(kg m^2)]; on each body's diagonal pair ``bdiag`` the
+    rotation derivative of M^-1 F and the gyroscopic term. Other pairs are not touched."""
+    cdef Py_ssize_t U = ci.shape[0], B = R.shape[0], P = brow.shape[0], b, p, q, i, j, k
     cdef double fb[3]
     cdef double Sf[9]
     cdef double Sd[9]
@@ -355,13 +355,24 @@ def rigid_accelerations(const long[::1] ci, const long[::1] bdiag, long n_nodes,
     cdef double Sw[9]
     cdef double SJ[9]
     cdef double Jw[3]
+    cdef double kt[18]
+    cdef double ct[18]
     cdef double s, t, m
-    cdef const double* kp
-    cdef const double* cp
     cdef double* aq
     cdef double* au
     cdef const double* M
     cdef double[:, ::1] Minv = np.empty((B, 9))        # R D^-1 R^T per body
+    if Aq.shape[0] != U or Au.shape[0] != U or (U and (Aq.shape[1] != 6 or Aq.shape[2] != 6
+                                                      or Au.shape[1] != 6 or Au.shape[2] != 6)):
+        raise ValueError("rigid_body_rows: Aq and Au must be (U, 6, 6), one per pair of ci")
+    if bdiag.shape[0] != B or Jinv.shape[0] != B or Dinv.shape[0] != B:
+        raise ValueError("rigid_body_rows: bdiag, Jinv and Dinv need one row per body")
+    for q in range(P):
+        if not (0 <= brow[q] < U and 0 <= ci[brow[q]] - n_nodes < B):
+            raise ValueError(f"rigid_body_rows: pair {brow[q]} is not a body row")
+    for b in range(B):
+        if not (0 <= bdiag[b] < U and ci[bdiag[b]] == n_nodes + b):
+            raise ValueError(f"rigid_body_rows: bdiag[{b}] is not body {b}'s diagonal pair")
     with nogil:
         for b in range(B):
             for i in range(3):
@@ -370,29 +381,28 @@ def rigid_accelerations(const long[::1] ci, const long[::1] bdiag, long n_nodes,
                     for j in range(3):
                         s += R[b, i, j] * Dinv[b, j] * R[b, k, j]
                     Minv[b, 3 * i + k] = s
-        for p in range(U):
-            c = ci[p]
-            kp, cp, aq, au = &Kb[p, 0, 0], &Cb[p, 0, 0], &Aq[p, 0, 0], &Au[p, 0, 0]
-            if c >= n_nodes:
-                M = &Minv[c - n_nodes, 0]
-                for i in range(3):
-                    for j in range(6):
-                        s = 0.0
-                        t = 0.0
-                        for k in range(3):
-                            s += M[3 * i + k] * kp[6 * k + j]
-                            t += M[3 * i + k] * cp[6 * k + j]
-                        aq[6 * i + j] = s
-                        au[6 * i + j] = t
-                i = 3
-            else:
-                i = 0
-            while i < 6:
-                m = scale[c, i]
+        for q in range(P):
+            p = brow[q]
+            b = ci[p] - n_nodes
+            aq, au = &Aq[p, 0, 0], &Au[p, 0, 0]
+            M = &Minv[b, 0]
+            for j in range(18):
+                kt[j] = aq[j]
+                ct[j] = au[j]
+            for i in range(3):
+                for j in range(6):
+                    s = 0.0
+                    t = 0.0
+                    for k in range(3):
+                        s += M[3 * i + k] * kt[6 * k + j]
+                        t += M[3 * i + k] * ct[6 * k + j]
+                    aq[6 * i + j] = s
+                    au[6 * i + j] = t
+            for i in range(3, 6):
+                m = Jinv[b, i - 3]
                 for j in range(6 * i, 6 * i + 6):
-                    aq[j] = m * kp[j]
-                    au[j] = m * cp[j]
-                i += 1
+                    aq[j] = m * aq[j]
+                    au[j] = m * au[j]
         for b in range(B):
             p = bdiag[b]
             # d(M^-1 F)/dtheta = R (D^-1 [f_b]x - [D^-1 f_b]x), f_b = D R^T acc

@@ -295,21 +295,30 @@ class RigidBodies(ElementGroup):
         jc.blocks.add(K_, comp, comp, Kd)
         jc.blocks.add(C_, comp, comp, dFdu, -1.0)
 
+    def body_rows(self, ev: Evaluation, pat: "Pattern", Kb: np.ndarray, Cb: np.ndarray) -> None:
+        """In place, compiled: the body rows of the generalised-force sums Kb, Cb (U,6,6)
+        become those of dacc/dq, dacc/du (:meth:`accelerations`); node rows are not touched."""
+        B = self.B
+        Dinv = self.inv_m if ev.body_mass is None else 1.0 / ev.body_mass    # (B,3) [1/kg]
+        kernels.rigid_body_rows(pat.ci, pat.brow, pat.bdiag, self.component0, 1.0 / self.data.inertia,
+                                Kb, Cb, ev.R, Dinv, ev.dx[self.layout.s_vb].reshape(B, 3),
+                                self.state_rows(ev.x)[3], self.data.inertia)
+
     def accelerations(self, ev: Evaluation, pat: "Pattern", Kb: np.ndarray, Cb: np.ndarray,
                       scale: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(dacc/dq, dacc/du) per component pair from the generalised-force sums Kb, Cb:
         M^-1 with the rotating mass matrix of the bodies, its rotation derivative and the
         gyroscopic term; ``scale`` (Nc, 6) holds the nodes' 1/m already."""
         b, B, R, lay = self.data, self.B, ev.R, self.layout
+        if self.compiled:       # the node rows here, the body rows in the kernel
+            sc = scale[pat.ci]
+            sc[pat.brow] = 1.0
+            Aq, Au = sc[:, :, None] * Kb, sc[:, :, None] * Cb
+            self.body_rows(ev, pat, Aq, Au)
+            return Aq, Au
         Jinv = 1.0 / b.inertia
         scale[self.component0:, 3:] = Jinv
         Dinv = self.inv_m if ev.body_mass is None else 1.0 / ev.body_mass    # (B,3) [1/kg]
-        if self.compiled:
-            Aq, Au = np.empty_like(Kb), np.empty_like(Cb)
-            kernels.rigid_accelerations(pat.ci, pat.bdiag, self.component0, scale, Kb, Cb, R, Dinv,
-                                        ev.dx[lay.s_vb].reshape(B, 3),
-                                        self.state_rows(ev.x)[3], b.inertia, Aq, Au)
-            return Aq, Au
         MinvB = (R * Dinv[:, None, :]) @ np.swapaxes(R, 1, 2)          # R D^-1 R^T
         sc = scale[pat.ci][:, :, None]
         Aq, Au = sc * Kb, sc * Cb
