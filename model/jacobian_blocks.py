@@ -25,7 +25,9 @@ class Blocks:
     """Jacobian blocks of one evaluation. ``add(kind, ci, cj, M, sign, r0, c0)`` puts
     ``sign * M[s]`` (S, a, b) at rows r0.., columns c0.. of the w x w block of the component
     pair (ci[s], cj[s]); entries of a fixed point (component -1) or on a node's padding DOFs
-    3..5 (scenes with rigid bodies) are dropped. An array added several times (other signs or targets) is stored once."""
+    3..5 (scenes with rigid bodies) are dropped. ``sign`` a tuple of n signs: M added n times,
+    the k-th time with sign[k] at the pairs ci[k S:(k+1) S], cj[...] (ci, cj of n S). An array
+    added several times (other signs or targets) is stored once."""
 
     def __init__(self, discrete_key: bytes = b"") -> None:
         #: the System's discrete state the blocks were collected in (it selects the pattern)
@@ -36,14 +38,16 @@ class Blocks:
         self.meta: list[tuple] = []
         self._pairs: list[tuple] = []           # (ci, cj) of each add, as given
 
-    def add(self, kind: int, ci, cj, M: np.ndarray, sign: float = 1.0, r0: int = 0, c0: int = 0) -> None:
+    def add(self, kind: int, ci, cj, M: np.ndarray, sign: float | tuple = 1.0, r0: int = 0,
+            c0: int = 0) -> None:
         off = self._offset.get(id(M))
         if off is None:
             off = self._offset[id(M)] = self.size
             self.values.append(M)
             self.size += M.size
         S, a, b = M.shape
-        self.meta.append((kind, S, a, b, r0, c0, float(sign), off))
+        signs = (float(sign),) if not isinstance(sign, tuple) else sign
+        self.meta.append((kind, S, a, b, r0, c0, signs, off))
         # the components are read only when a pattern is built (rarely): not converted here
         self._pairs.append((ci, cj))
 
@@ -52,7 +56,7 @@ class Blocks:
         """ci and cj of every add as int64 (S,) arrays (a scalar broadcast), in add order."""
         out = []
         for (ci, cj), m in zip(self._pairs, self.meta):
-            S = m[1]
+            S = m[1] * len(m[6])
             for c in (ci, cj):
                 c = np.asarray(c, np.int64)
                 out.append(c if c.shape == (S,) else np.broadcast_to(c, (S,)))
@@ -94,16 +98,18 @@ class Pattern:
         comps = np.concatenate(blocks.comps)
         K, P, R, C, V, G = [], [], [], [], [], []
         pos = 0
-        for kind, S, a, b, r0, c0, sign, off in blocks.meta:
-            ci, cj = comps[pos:pos + S], comps[pos + S:pos + 2 * S]
-            pos += 2 * S
-            s, r, c = _grid(S, a, b)
+        for kind, S, a, b, r0, c0, signs, off in blocks.meta:
+            n = S * len(signs)                  # the block array added len(signs) times
+            ci, cj = comps[pos:pos + n], comps[pos + n:pos + 2 * n]
+            pos += 2 * n
+            s, r, c = _grid(n, a, b)
             i, j = ci[s], cj[s]
             ok = (i >= 0) & (j >= 0)
             ok &= (r + r0 < ndof[np.maximum(i, 0)]) & (c + c0 < ndof[np.maximum(j, 0)])
             K.append(np.full(ok.sum(), kind)); P.append(i[ok] * Nc + j[ok])
             R.append(r[ok] + r0); C.append(c[ok] + c0)
-            V.append((off + (s * a + r) * b + c)[ok]); G.append(np.full(ok.sum(), sign))
+            V.append((off + ((s % S) * a + r) * b + c)[ok])
+            G.append(np.asarray(signs, float)[s // S][ok])
         keys, pid = np.unique(np.concatenate(P), return_inverse=True)
         U = self.U = len(keys)
         tgt = ((np.concatenate(K) * U + pid) * w + np.concatenate(R)) * w + np.concatenate(C)

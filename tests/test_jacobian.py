@@ -195,13 +195,16 @@ def _dense_reference(s: System, t: float, x: np.ndarray) -> tuple[np.ndarray, np
     blk, ev = jac.collect(t, x, general=True)
     v, comps, d = blk.vector(), np.concatenate(blk.comps), jac.dof_table()
     KC, pos = np.zeros((2, nr, nr)), 0
-    for kind, S, na, nb_, r0, c0, sign, off in blk.meta:
-        ci, cj = comps[pos:pos + S], comps[pos + S:pos + 2 * S]
-        pos += 2 * S
-        M = sign * v[off:off + S * na * nb_].reshape(S, na, nb_)
-        for k in np.flatnonzero((ci >= 0) & (cj >= 0)):
-            rr, cc = d[ci[k], r0:r0 + na], d[cj[k], c0:c0 + nb_]
-            KC[kind][np.ix_(rr[rr >= 0], cc[cc >= 0])] += M[k][np.ix_(rr >= 0, cc >= 0)]
+    for kind, S, na, nb_, r0, c0, signs, off in blk.meta:     # each add: len(signs) times M
+        n = S * len(signs)
+        ci_all, cj_all = comps[pos:pos + n], comps[pos + n:pos + 2 * n]
+        pos += 2 * n
+        for q, sign in enumerate(signs):
+            ci, cj = ci_all[q * S:(q + 1) * S], cj_all[q * S:(q + 1) * S]
+            M = sign * v[off:off + S * na * nb_].reshape(S, na, nb_)
+            for k in np.flatnonzero((ci >= 0) & (cj >= 0)):
+                rr, cc = d[ci[k], r0:r0 + na], d[cj[k], c0:c0 + nb_]
+                KC[kind][np.ix_(rr[rr >= 0], cc[cc >= 0])] += M[k][np.ix_(rr >= 0, cc >= 0)]
     Minv = np.diag(np.r_[np.repeat(1.0 / s.node_mass_eff, 3), np.zeros(6 * B)])
     Aq, Au = Minv @ KC[0], Minv @ KC[1]
     if B:

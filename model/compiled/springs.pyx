@@ -54,82 +54,129 @@ def end_forces(const double[::1] tension, const double[:, ::1] tangent, const lo
                 point_force[j, m] -= f
 
 
-def spring_blocks(const double[::1] length, const double[:, ::1] tangent,
-                  const unsigned char[::1] taut, const double[::1] tension,
-                  const double[:, ::1] rel_vel, const double[::1] k, const double[::1] c,
-                  const unsigned char[::1] capped, double[:, :, ::1] Kp,
-                  double[:, :, ::1] Kv) -> None:
-    """Blocks dF_a/dp_b and dF_a/dv_b (S,3,3) (``model.components.springs.axial_springs_jacobian``);
-    ``capped`` (S,) or empty: a capped segment keeps only its geometric term."""
-    cdef Py_ssize_t s, S = length.shape[0], r, q
-    cdef bint has_cap = capped.shape[0] > 0
+cdef inline void segment_blocks(Py_ssize_t s, const double[::1] length,
+                                const double[:, ::1] tangent, const unsigned char[::1] taut,
+                                const double[::1] tension, const double[:, ::1] rel_vel,
+                                const double[::1] k, const double[::1] c,
+                                const unsigned char[::1] capped, bint has_cap, double* Kp,
+                                double* Kv) noexcept nogil:
+    """dF_a/dp_b and dF_a/dv_b (3 x 3, row-major) of segment s."""
+    cdef Py_ssize_t r, q
     cdef double L, ks, cs, TL, proj
     cdef double dvP[3]
     cdef double dT[3]
-    with nogil:
-        for s in range(S):
-            if not taut[s]:
-                for r in range(3):
-                    for q in range(3):
-                        Kp[s, r, q] = 0.0
-                        Kv[s, r, q] = 0.0
-                continue
-            ks, cs = k[s], c[s]
-            if has_cap and capped[s]:
-                ks, cs = 0.0, 0.0
-            L = length[s] if length[s] > 1e-12 else 1e-12
-            TL = tension[s] / L
-            for q in range(3):
-                dvP[q] = 0.0
-                for r in range(3):
-                    proj = (1.0 if r == q else 0.0) - tangent[s, r] * tangent[s, q]
-                    dvP[q] += rel_vel[s, r] * proj
-                dvP[q] /= L
-                dT[q] = ks * tangent[s, q] + cs * dvP[q]
-            for r in range(3):
-                for q in range(3):
-                    proj = (1.0 if r == q else 0.0) - tangent[s, r] * tangent[s, q]
-                    Kp[s, r, q] = tangent[s, r] * dT[q] + TL * proj
-                    Kv[s, r, q] = cs * tangent[s, r] * tangent[s, q]
+    if not taut[s]:
+        for r in range(9):
+            Kp[r] = 0.0
+            Kv[r] = 0.0
+        return
+    ks, cs = k[s], c[s]
+    if has_cap and capped[s]:
+        ks, cs = 0.0, 0.0
+    L = length[s] if length[s] > 1e-12 else 1e-12
+    TL = tension[s] / L
+    for q in range(3):
+        dvP[q] = 0.0
+        for r in range(3):
+            proj = (1.0 if r == q else 0.0) - tangent[s, r] * tangent[s, q]
+            dvP[q] += rel_vel[s, r] * proj
+        dvP[q] /= L
+        dT[q] = ks * tangent[s, q] + cs * dvP[q]
+    for r in range(3):
+        for q in range(3):
+            proj = (1.0 if r == q else 0.0) - tangent[s, r] * tangent[s, q]
+            Kp[3 * r + q] = tangent[s, r] * dT[q] + TL * proj
+            Kv[3 * r + q] = cs * tangent[s, r] * tangent[s, q]
 
 
-def end_blocks(const double[:, :, ::1] Kp, const double[:, :, ::1] Kv, const long[::1] a,
-               const long[::1] b, const double[:, :, ::1] G, const double[:, :, ::1] Gw,
-               const long[::1] sel, double[:, :, :, ::1] XK, double[:, :, :, ::1] XC) -> None:
-    """The four component blocks (end pairs aa, ab, ba, bb, signs -, +, +, -) of the segments
-    ``sel`` through their ends' point maps G, Gw (P,3,w): XK[q, m] = +-G_i^T (K G_j + C Gw_j),
-    XC[q, m] = +-G_i^T C G_j, (4, M, w, w) (the products of ``AxialSprings.add_jacobian``)."""
-    cdef Py_ssize_t m, M = sel.shape[0], w = G.shape[2], q, i, j, r, c, e, s
+def spring_jacobian(const double[::1] length, const double[:, ::1] tangent,
+                    const unsigned char[::1] taut, const double[::1] tension,
+                    const double[:, ::1] rel_vel, const double[::1] k, const double[::1] c,
+                    const unsigned char[::1] capped, const long[::1] order, Py_ssize_t n_plain,
+                    const long[::1] a, const long[::1] b, const unsigned char[::1] plain,
+                    const double[:, :, ::1] G, const double[:, :, ::1] Gw, double[:, :, ::1] Kp,
+                    double[:, :, ::1] Kv, double[:, :, :, ::1] XK,
+                    double[:, :, :, ::1] XC) -> None:
+    """The Jacobian blocks of ``AxialSprings.add_jacobian``, in one loop over the segments
+    ``order``: for the first ``n_plain`` (both ends plain: a node or a fixed point) the blocks
+    dF_a/dp_b and dF_a/dv_b (n_plain,3,3) (``model.components.springs.axial_springs_jacobian``,
+    ``capped`` (S,) or empty: a capped segment keeps only its geometric term); for the others
+    (M = len(order) - n_plain) the four component blocks (end pairs aa, ab, ba, bb, signs -, +,
+    +, -) through their ends' point maps G, Gw (P,3,w): XK[q, m] = +-G_i^T (K G_j + C Gw_j),
+    XC[q, m] = +-G_i^T C G_j (4, M, w, w); a ``plain`` (P,) end's map is [I 0] (no product)."""
+    cdef Py_ssize_t S = length.shape[0], N = order.shape[0], M = N - n_plain, P = G.shape[0]
+    cdef Py_ssize_t w = G.shape[2], m, q, i, j, r, cc, e, e2, s, nr, nc
+    cdef bint has_cap = capped.shape[0] > 0
     cdef long ends[2]
     cdef double sgn, acc_k, acc_c, kg, cg
+    cdef double K3[9]
+    cdef double C3[9]
     cdef double KG[3][6]
     cdef double CG[3][6]
-    if w > 6:
-        raise ValueError(f"point maps of width {w}: at most 6")
+    if w > 6 or not 0 <= n_plain <= N:
+        raise ValueError(f"spring_jacobian: point maps of width {w} (at most 6), n_plain "
+                         f"{n_plain} of {N}")
+    if (tangent.shape[0] != S or taut.shape[0] != S or tension.shape[0] != S
+            or rel_vel.shape[0] != S or k.shape[0] != S or c.shape[0] != S
+            or a.shape[0] != S or b.shape[0] != S or (has_cap and capped.shape[0] != S)):
+        raise ValueError(f"spring_jacobian: every segment array needs {S} rows")
+    if (Kp.shape[0] != n_plain or Kv.shape[0] != n_plain or XK.shape[0] != 4 or XC.shape[0] != 4
+            or XK.shape[1] != M or XC.shape[1] != M or XK.shape[2] != w or XK.shape[3] != w
+            or XC.shape[2] != w or XC.shape[3] != w or plain.shape[0] != P
+            or Gw.shape[0] != P or Gw.shape[2] != w):
+        raise ValueError("spring_jacobian: Kp, Kv (n_plain,3,3), XK, XC (4,M,w,w), plain (P,), "
+                         "G and Gw (P,3,w)")
+    for m in range(N):
+        s = order[m]
+        if not 0 <= s < S:
+            raise ValueError(f"spring_jacobian: order[{m}] = {s} is not a segment of {S}")
+        if m >= n_plain and not (0 <= a[s] < P and 0 <= b[s] < P):
+            raise ValueError(f"spring_jacobian: segment {s}'s ends are not points of {P}")
     with nogil:
+        for m in range(n_plain):
+            segment_blocks(order[m], length, tangent, taut, tension, rel_vel, k, c, capped,
+                           has_cap, &Kp[m, 0, 0], &Kv[m, 0, 0])
         for m in range(M):
-            s = sel[m]
+            s = order[n_plain + m]
+            segment_blocks(s, length, tangent, taut, tension, rel_vel, k, c, capped, has_cap, K3,
+                           C3)
             ends[0], ends[1] = a[s], b[s]
             for e in range(2):          # column end j: K G_j + C Gw_j and C G_j (3 x w)
                 j = ends[e]
+                nc = 3 if plain[j] else w
                 for r in range(3):
-                    for c in range(w):
-                        kg = 0.0
-                        cg = 0.0
-                        for q in range(3):
-                            kg = kg + Kp[s, r, q] * G[j, q, c] + Kv[s, r, q] * Gw[j, q, c]
-                            cg = cg + Kv[s, r, q] * G[j, q, c]
-                        KG[r][c] = kg
-                        CG[r][c] = cg
+                    for cc in range(w):
+                        if cc >= nc:
+                            KG[r][cc] = 0.0
+                            CG[r][cc] = 0.0
+                        elif plain[j]:
+                            KG[r][cc] = K3[3 * r + cc]
+                            CG[r][cc] = C3[3 * r + cc]
+                        else:
+                            kg = 0.0
+                            cg = 0.0
+                            for q in range(3):
+                                kg = kg + K3[3 * r + q] * G[j, q, cc] + C3[3 * r + q] * Gw[j, q, cc]
+                                cg = cg + C3[3 * r + q] * G[j, q, cc]
+                            KG[r][cc] = kg
+                            CG[r][cc] = cg
                 for q in range(2):      # row end i: G_i^T (.) with the pair's sign
                     i = ends[q]
                     sgn = -1.0 if q == e else 1.0
+                    nr = 3 if plain[i] else w
                     for r in range(w):
-                        for c in range(w):
-                            acc_k = 0.0
-                            acc_c = 0.0
-                            for e2 in range(3):
-                                acc_k = acc_k + G[i, e2, r] * KG[e2][c]
-                                acc_c = acc_c + G[i, e2, r] * CG[e2][c]
-                            XK[2 * q + e, m, r, c] = sgn * acc_k
-                            XC[2 * q + e, m, r, c] = sgn * acc_c
+                        for cc in range(w):
+                            if r >= nr:
+                                XK[2 * q + e, m, r, cc] = 0.0
+                                XC[2 * q + e, m, r, cc] = 0.0
+                            elif plain[i]:
+                                XK[2 * q + e, m, r, cc] = sgn * KG[r][cc]
+                                XC[2 * q + e, m, r, cc] = sgn * CG[r][cc]
+                            else:
+                                acc_k = 0.0
+                                acc_c = 0.0
+                                for e2 in range(3):
+                                    acc_k = acc_k + G[i, e2, r] * KG[e2][cc]
+                                    acc_c = acc_c + G[i, e2, r] * CG[e2][cc]
+                                XK[2 * q + e, m, r, cc] = sgn * acc_k
+                                XC[2 * q + e, m, r, cc] = sgn * acc_c

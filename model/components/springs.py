@@ -114,6 +114,7 @@ class AxialSprings(ElementGroup):
         # scatter of the segment end forces onto the points: one bincount, both ends, 3 comps
         self._scatter = np.concatenate([(3 * seg.a[:, None] + ar3).ravel(),
                                         (3 * seg.b[:, None] + ar3).ravel()])
+        self._jac_cache: tuple | None = None      # the compiled Jacobian's segment selection
 
     def add_forces(self, ev: Evaluation) -> None:
         sg, P, V = self.seg, ev.P, ev.V
@@ -163,29 +164,36 @@ class AxialSprings(ElementGroup):
 
     def _compiled_jacobian(self, ev: Evaluation, jc: "JacobianContext") -> None:
         """As the numpy path: segments with two plain ends add +-K directly, the others their
-        four end-pair blocks through the point maps, computed in one compiled loop."""
-        sg, plain, owner, blk = self.seg, jc.plain, jc.owner, jc.blocks
-        s, S = ev.springs, len(sg.L0)
-        Kp, Kv = np.empty((S, 3, 3)), np.empty((S, 3, 3))
-        capped = s.capped.view(np.uint8) if s.capped is not None else np.empty(0, np.uint8)
-        kernels.spring_blocks(s.length, s.tangent, s.taut.view(np.uint8), s.tension, s.rel_vel,
-                              sg.k, sg.c, capped, Kp, Kv)
-        both = plain[sg.a] & plain[sg.b]
-        if both.all():
-            sel_p, rest = None, np.empty(0, np.int64)
-        else:
-            sel_p, rest = np.flatnonzero(both), np.flatnonzero(~both)
-        if sel_p is None or len(sel_p):
-            K, C = (Kp, Kv) if sel_p is None else (Kp[sel_p], Kv[sel_p])
-            oa, ob = (owner[sg.a], owner[sg.b]) if sel_p is None else (owner[sg.a[sel_p]], owner[sg.b[sel_p]])
-            for oi, oj, sgn in ((oa, oa, -1.0), (oa, ob, 1.0), (ob, oa, 1.0), (ob, ob, -1.0)):
-                blk.add(K_, oi, oj, K, sgn)
-                blk.add(C_, oi, oj, C, sgn)
-        if len(rest):
-            w = jc.G.shape[2]
-            XK, XC = np.empty((4, len(rest), w, w)), np.empty((4, len(rest), w, w))
-            kernels.end_blocks(Kp, Kv, sg.a, sg.b, jc.G, jc.Gw, rest, XK, XC)
-            oa, ob = owner[sg.a[rest]], owner[sg.b[rest]]
-            for q, (oi, oj) in enumerate(((oa, oa), (oa, ob), (ob, oa), (ob, ob))):
-                blk.add(K_, oi, oj, XK[q])
-                blk.add(C_, oi, oj, XC[q])
+        four end-pair blocks through the point maps, from one compiled loop; each set in one
+        batched add per kind. Which segments are plain depends on the point maps' discrete
+        state only: the selection and the components are kept while jc.plain is the same."""
+        sg, s, S = self.seg, ev.springs, len(self.seg.L0)
+        c = self._jac_cache
+        if c is None or c[0] is not jc.plain or c[1] is not jc.owner:
+            plain, owner = jc.plain, jc.owner
+            both = plain[sg.a] & plain[sg.b]
+            sel, rest = np.flatnonzero(both), np.flatnonzero(~both)
+            pa, pb, ra, rb = owner[sg.a[sel]], owner[sg.b[sel]], owner[sg.a[rest]], owner[sg.b[rest]]
+            c = self._jac_cache = (plain, owner, np.r_[sel, rest], len(sel),
+                                   np.ascontiguousarray(plain, np.uint8),
+                                   np.r_[pa, pa, pb, pb], np.r_[pa, pb, pa, pb],
+                                   np.r_[ra, ra, rb, rb], np.r_[ra, rb, ra, rb])
+        _, _, order, n_plain, plain_u8, pi, pj, ri, rj = c
+        w, M = jc.G.shape[2], S - n_plain
+        Kp, Kv = np.empty((n_plain, 3, 3)), np.empty((n_plain, 3, 3))
+        XK, XC = np.empty((4 * M, w, w)), np.empty((4 * M, w, w))
+        capped = s.capped.view(np.uint8) if s.capped is not None else _NO_CAP
+        kernels.spring_jacobian(s.length, s.tangent, s.taut.view(np.uint8), s.tension, s.rel_vel,
+                                sg.k, sg.c, capped, order, n_plain, sg.a, sg.b, plain_u8, jc.G,
+                                jc.Gw, Kp, Kv, XK.reshape(4, M, w, w), XC.reshape(4, M, w, w))
+        blk = jc.blocks
+        if n_plain:     # dF_a/dp_a = -K, dF_a/dp_b = K, dF_b/dp_a = K, dF_b/dp_b = -K
+            blk.add(K_, pi, pj, Kp, _PLAIN_SIGNS)
+            blk.add(C_, pi, pj, Kv, _PLAIN_SIGNS)
+        if M:
+            blk.add(K_, ri, rj, XK)
+            blk.add(C_, ri, rj, XC)
+
+
+_NO_CAP = np.empty(0, np.uint8)
+_PLAIN_SIGNS = (-1.0, 1.0, 1.0, -1.0)     # end pairs aa, ab, ba, bb of a plain segment
