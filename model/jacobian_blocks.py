@@ -118,10 +118,14 @@ class Pattern:
         self.tgt, self.vsrc = tgt, vsrc
         self.sign = None if np.all(sign == 1.0) else sign
         self.nsum = 2 * U * w * w
-        # the compiled sums: each target's first entry (stored), then the others (added), in
-        # order; the slots no entry targets stay zero in the buffer ``work`` (_state_csr)
+        # the compiled sums: each target's first entry (stored), then every target's second
+        # (added), its third ...: no two entries of a pass hit one slot, so the adds do not wait
+        # on each other (sorted by target, a net's ~3 entries per slot chain their stores), and
+        # each slot still sums its entries in their order. The slots no entry targets stay zero
+        # in the buffer ``work`` (_state_csr).
         first = np.r_[True, tgt[1:] != tgt[:-1]] if len(tgt) else np.zeros(0, bool)
-        split = np.r_[np.flatnonzero(first), np.flatnonzero(~first)]
+        rank = np.arange(len(tgt)) - np.flatnonzero(first)[np.cumsum(first) - 1]
+        split = np.lexsort((tgt, rank))
         self.n_first = int(first.sum())
         self.sums_tgt, self.sums_vsrc = tgt[split], vsrc[split]
         self.sums_sign = np.zeros(0) if self.sign is None else sign[split]

@@ -14,7 +14,7 @@ def pair_sums(const double[::1] values, const long[::1] vsrc, const double[::1] 
     """``out[tgt[e]] = sign[e] * values[vsrc[e]]`` for the first ``n_first`` entries (one per
     target hit), ``+=`` for the others, in entry order (``sign`` empty: all +1); targets in
     [0, len(out)); slots no entry targets are left as they are. With every target's first
-    entry among the first ``n_first`` and the others after them in their order, this is
+    entry among the first ``n_first`` and its others after them in their order, this is
     ``np.bincount(tgt, values[vsrc] * sign)`` at the targets hit, bit for bit (the same
     products summed in the same order; bincount's 0.0 + v is v). No memset of the slots no
     entry targets (a w = 6 pattern's node pairs are 3/4 padding), no branch per entry."""
@@ -27,23 +27,27 @@ def pair_sums(const double[::1] values, const long[::1] vsrc, const double[::1] 
         raise ValueError(f"pair_sums: n_first must lie in [0, {E}], got {n_first}")
     with nogil:
         if signed:      # separate loops: a test of `signed` per entry costs a third of the time
-            for e in range(E):
+            for e in range(n_first):
                 if <size_t>tgt[e] >= <size_t>n:    # never taken for a Pattern: predicted
                     bad = e
                     break
-                if e < n_first:
-                    out[tgt[e]] = sign[e] * values[vsrc[e]]
-                else:
-                    out[tgt[e]] += sign[e] * values[vsrc[e]]
-        else:
-            for e in range(E):
+                out[tgt[e]] = sign[e] * values[vsrc[e]]
+            for e in range(n_first if bad < 0 else E, E):
                 if <size_t>tgt[e] >= <size_t>n:
                     bad = e
                     break
-                if e < n_first:
-                    out[tgt[e]] = values[vsrc[e]]
-                else:
-                    out[tgt[e]] += values[vsrc[e]]
+                out[tgt[e]] += sign[e] * values[vsrc[e]]
+        else:
+            for e in range(n_first):
+                if <size_t>tgt[e] >= <size_t>n:
+                    bad = e
+                    break
+                out[tgt[e]] = values[vsrc[e]]
+            for e in range(n_first if bad < 0 else E, E):
+                if <size_t>tgt[e] >= <size_t>n:
+                    bad = e
+                    break
+                out[tgt[e]] += values[vsrc[e]]
     if bad >= 0:
         raise ValueError(f"pair_sums: targets must lie in [0, {n}), got {tgt[bad]} at entry {bad}")
 
