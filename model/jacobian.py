@@ -22,8 +22,10 @@ batches of small dense blocks between components (node: 3 reduced DOFs, body: 6)
 (w = 6 with rigid bodies, 3 without) and scatter those into the result (:class:`Pattern`) are
 built once per pattern and reused while it holds: contacts only change values, the pattern
 changes when blocks slip. With ``solver.backend = "compiled"`` the block sums, the rigid
-bodies' M^-1 (``RigidBodies.accelerations``) and the CSR data of df/dx run in
-:mod:`model.compiled.assembly`; the numpy code is their reference. The evaluation a Jacobian
+bodies' M^-1 (``RigidBodies.body_rows``, in place) and the CSR data of df/dx run in
+:mod:`model.compiled.assembly` in one buffer per pattern (the nodes' 1/m is applied row by
+row in the final gather; the CSR matrix is built from the pattern's checked template, sharing
+its read-only structure); the numpy code is their reference. The evaluation a Jacobian
 needs is the System's latest one when that was made at the same state
 (:meth:`model.system.System.evaluation_at`): sdirk refreshes J at the Newton iterate it has just
 evaluated.
