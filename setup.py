@@ -8,12 +8,15 @@ information, which would make each extension (and every FMU carrying it) several
 """
 from pathlib import Path
 
+import numpy
 from Cython.Build import cythonize
 from setuptools import Extension, setup
 
 HERE = Path(__file__).parent
 extensions = [
-    Extension(f"model.compiled.{p.stem}", [str(p.relative_to(HERE))], extra_compile_args=["-O3", "-g0"])
+    Extension(f"model.compiled.{p.stem}", [str(p.relative_to(HERE))], extra_compile_args=["-O3", "-g0"],
+              include_dirs=[numpy.get_include()],     # the f-path kernels read arrays by its C API
+              define_macros=[("NPY_NO_DEPRECATED_API", "NPY_1_7_API_VERSION")])
     for p in sorted((HERE / "model" / "compiled").glob("*.pyx"))
 ]
 

@@ -10,21 +10,7 @@ from libc.math cimport sqrt, fabs
 
 import numpy as np
 
-
-cdef inline void rotation(const double[:, ::1] q, Py_ssize_t b, double[:, :, ::1] R) noexcept nogil:
-    """R of the normalised quaternion q[b] (``model.rigid.rotation_matrices``)."""
-    cdef double w = q[b, 0], x = q[b, 1], y = q[b, 2], z = q[b, 3]
-    cdef double ww = w * w, xx = x * x, yy = y * y, zz = z * z
-    cdef double n = ww + xx + yy + zz
-    R[b, 0, 0] = (ww + xx - yy - zz) / n
-    R[b, 0, 1] = (2.0 * x * y - 2.0 * w * z) / n
-    R[b, 0, 2] = (2.0 * x * z + 2.0 * w * y) / n
-    R[b, 1, 0] = (2.0 * x * y + 2.0 * w * z) / n
-    R[b, 1, 1] = (ww - xx + yy - zz) / n
-    R[b, 1, 2] = (2.0 * y * z - 2.0 * w * x) / n
-    R[b, 2, 0] = (2.0 * x * z - 2.0 * w * y) / n
-    R[b, 2, 1] = (2.0 * y * z + 2.0 * w * x) / n
-    R[b, 2, 2] = (ww - xx - yy + zz) / n
+include "arrays.pxi"
 
 
 cdef inline void cross3(const double* a, const double* c, double* out) noexcept nogil:
@@ -102,124 +88,179 @@ cdef inline void isotropic_drag_jacobian(const double* u, double c, double* dFdu
 
 
 # ---------------------------------------------------------------------------- rigid bodies
-cdef void rigid_place_core(const double[:, ::1] quat, const double[:, ::1] rb, const double[:, ::1] vb,
-                           const double[:, ::1] omega, const double[:, ::1] attach, double[:, :, ::1] R,
-                           double[:, ::1] P, double[:, ::1] V) noexcept:
-    cdef Py_ssize_t b, B = quat.shape[0], i
+cdef inline void rotation_of(const double* q, double* R) noexcept nogil:
+    """R (3x3 row major) of the normalised quaternion q (4) (``model.rigid.rotation_matrices``)."""
+    cdef double w = q[0], x = q[1], y = q[2], z = q[3]
+    cdef double ww = w * w, xx = x * x, yy = y * y, zz = z * z
+    cdef double n = ww + xx + yy + zz
+    R[0] = (ww + xx - yy - zz) / n
+    R[1] = (2.0 * x * y - 2.0 * w * z) / n
+    R[2] = (2.0 * x * z + 2.0 * w * y) / n
+    R[3] = (2.0 * x * y + 2.0 * w * z) / n
+    R[4] = (ww - xx + yy - zz) / n
+    R[5] = (2.0 * y * z - 2.0 * w * x) / n
+    R[6] = (2.0 * x * z - 2.0 * w * y) / n
+    R[7] = (2.0 * y * z + 2.0 * w * x) / n
+    R[8] = (ww - xx - yy + zz) / n
+
+
+cdef void rigid_place_core(const double* quat, const double* rb, const double* vb, const double* omega,
+                           const double* attach, Py_ssize_t B, double* R, double* P,
+                           double* V) noexcept nogil:
+    cdef Py_ssize_t b, i
     cdef double ws[3]
-    with nogil:
-        for b in range(B):
-            rotation(quat, b, R)
-            cross3(&omega[b, 0], &attach[b, 0], ws)
-            for i in range(3):
-                P[b, i] = rb[b, i] + (R[b, i, 0] * attach[b, 0] + R[b, i, 1] * attach[b, 1]
-                                      + R[b, i, 2] * attach[b, 2])
-                V[b, i] = vb[b, i] + (R[b, i, 0] * ws[0] + R[b, i, 1] * ws[1] + R[b, i, 2] * ws[2])
+    cdef double* Rb
+    cdef const double* s
+    for b in range(B):
+        Rb, s = R + 9 * b, attach + 3 * b
+        rotation_of(quat + 4 * b, Rb)
+        cross3(omega + 3 * b, s, ws)
+        for i in range(3):
+            P[3 * b + i] = rb[3 * b + i] + (Rb[3 * i] * s[0] + Rb[3 * i + 1] * s[1] + Rb[3 * i + 2] * s[2])
+            V[3 * b + i] = vb[3 * b + i] + (Rb[3 * i] * ws[0] + Rb[3 * i + 1] * ws[1] + Rb[3 * i + 2] * ws[2])
 
 
-def rigid_place(const double[:, ::1] quat, const double[:, ::1] rb, const double[:, ::1] vb,
-                const double[:, ::1] omega, const double[:, ::1] attach, double[:, :, ::1] R,
-                double[:, ::1] P, double[:, ::1] V) -> None:
+def rigid_place(quat, rb, vb, omega, attach, R, P, V) -> None:
     """Rotations R (B,3,3), attachment points P = r + R s [m] and their velocities
-    V = v + R (w x s) [m/s] (``RigidBodies.place_points``)."""
-    rigid_place_core(quat, rb, vb, omega, attach, R, P, V)
+    V = v + R (w x s) [m/s] (``RigidBodies.place_points``); quat (B,4), rb, vb, omega,
+    attach (B,3)."""
+    cdef Py_ssize_t B = nrows(quat)
+    cdef const double* q = rd(quat, B, 4, "quat")
+    cdef const double* r = rd(rb, B, 3, "rb")
+    cdef const double* v = rd(vb, B, 3, "vb")
+    cdef const double* w = rd(omega, B, 3, "omega")
+    cdef const double* s = rd(attach, B, 3, "attach")
+    cdef double* Ro = wr3(R, B, "R")
+    cdef double* Po = wr(P, B, 3, "P")
+    cdef double* Vo = wr(V, B, 3, "V")
+    with nogil:
+        rigid_place_core(q, r, v, w, s, B, Ro, Po, Vo)
 
 
-cdef void rigid_forces_core(const double[:, :, ::1] R, const double[:, ::1] F_line, const double[:, ::1] vb,
-                            const double[:, ::1] uf, const double[:, ::1] af, const double[::1] ct,
-                            const double[::1] cn, const double[::1] c_sphere, const unsigned char[::1] sphere,
-                            const double[::1] weight, const double[:, ::1] fluid_inertia,
-                            const double[:, ::1] attach, const double[::1] phi, const double[::1] rho_volume,
-                            const double[::1] mass, double g, double[:, ::1] F, double[:, ::1] torque) noexcept:
-    cdef Py_ssize_t b, B = R.shape[0], i
-    cdef bint waves = af.shape[0] > 0, surface = phi.shape[0] > 0
+cdef void rigid_forces_core(const double* R, const double* F_line, const double* vb, const double* uf,
+                            const double* af, const double* ct, const double* cn, const double* c_sphere,
+                            const unsigned char* sphere, const double* weight,
+                            const double* fluid_inertia, const double* attach, const double* phi,
+                            const double* rho_volume, const double* mass, double g, Py_ssize_t B,
+                            bint waves, bint surface, double* F, double* torque) noexcept nogil:
+    cdef Py_ssize_t b, i
     cdef double u[3]
     cdef double e3[3]
     cdef double Fd[3]
     cdef double ab[3]
     cdef double fb[3]
     cdef double ph
-    with nogil:
-        for b in range(B):
+    cdef const double* Rb
+    cdef const double* Fl
+    cdef const double* a
+    cdef double* Fo
+    for b in range(B):
+        Rb, Fl, Fo = R + 9 * b, F_line + 3 * b, F + 3 * b
+        for i in range(3):
+            u[i] = uf[3 * b + i] - vb[3 * b + i]
+            e3[i] = Rb[3 * i + 2]
+        if sphere[b]:
+            sphere_drag(u, c_sphere[b], Fd)
+        else:
+            cylinder_drag(u, e3, ct[b], cn[b], Fd)
+        for i in range(3):
+            Fo[i] = Fl[i]
+        ph = phi[b] if surface else 1.0
+        if surface:
+            Fo[2] += (rho_volume[b] * ph - mass[b]) * g
             for i in range(3):
-                u[i] = uf[b, i] - vb[b, i]
-                e3[i] = R[b, i, 2]
-            if sphere[b]:
-                sphere_drag(u, c_sphere[b], Fd)
-            else:
-                cylinder_drag(u, e3, ct[b], cn[b], Fd)
+                Fo[i] += ph * Fd[i]
+        else:
+            Fo[2] += weight[b]
             for i in range(3):
-                F[b, i] = F_line[b, i]
-            ph = phi[b] if surface else 1.0
-            if surface:
-                F[b, 2] += (rho_volume[b] * ph - mass[b]) * g
-                for i in range(3):
-                    F[b, i] += ph * Fd[i]
-            else:
-                F[b, 2] += weight[b]
-                for i in range(3):
-                    F[b, i] += Fd[i]
-            if waves:
-                for i in range(3):       # body-frame fluid acceleration times (rho V + A)
-                    ab[i] = (R[b, 0, i] * af[b, 0] + R[b, 1, i] * af[b, 1] + R[b, 2, i] * af[b, 2])
-                    ab[i] = (ph * fluid_inertia[b, i] if surface else fluid_inertia[b, i]) * ab[i]
-                for i in range(3):
-                    F[b, i] += R[b, i, 0] * ab[0] + R[b, i, 1] * ab[1] + R[b, i, 2] * ab[2]
+                Fo[i] += Fd[i]
+        if waves:
+            a = af + 3 * b
+            for i in range(3):       # body-frame fluid acceleration times (rho V + A)
+                ab[i] = Rb[i] * a[0] + Rb[3 + i] * a[1] + Rb[6 + i] * a[2]
+                ab[i] = (ph * fluid_inertia[3 * b + i] if surface else fluid_inertia[3 * b + i]) * ab[i]
             for i in range(3):
-                fb[i] = R[b, 0, i] * F_line[b, 0] + R[b, 1, i] * F_line[b, 1] + R[b, 2, i] * F_line[b, 2]
-            cross3(&attach[b, 0], fb, &torque[b, 0])
+                Fo[i] += Rb[3 * i] * ab[0] + Rb[3 * i + 1] * ab[1] + Rb[3 * i + 2] * ab[2]
+        for i in range(3):
+            fb[i] = Rb[i] * Fl[0] + Rb[3 + i] * Fl[1] + Rb[6 + i] * Fl[2]
+        cross3(attach + 3 * b, fb, torque + 3 * b)
 
 
-def rigid_forces(const double[:, :, ::1] R, const double[:, ::1] F_line, const double[:, ::1] vb,
-                 const double[:, ::1] uf, const double[:, ::1] af, const double[::1] ct,
-                 const double[::1] cn, const double[::1] c_sphere, const unsigned char[::1] sphere,
-                 const double[::1] weight, const double[:, ::1] fluid_inertia,
-                 const double[:, ::1] attach, const double[::1] phi, const double[::1] rho_volume,
-                 const double[::1] mass, double g, double[:, ::1] F, double[:, ::1] torque) -> None:
+def rigid_forces(R, F_line, vb, uf, af, ct, cn, c_sphere, sphere, weight, fluid_inertia, attach, phi,
+                 rho_volume, mass, double g, F, torque) -> None:
     """Total force F (B,3) [N] and body-frame torque of the line (B,3) [N m] on each body
     (``RigidBodies.add_forces``): line force at P, net weight, drag at the centre on u = u_f - v
     (cylinder about e3 or sphere), fluid inertia (rho V I + A) a_f. ``af`` empty: no waves.
     ``phi`` (B,) submerged fractions or empty (no free surface: fully wet, net weight
     ``weight``); with it the buoyancy rho_volume phi g, the drag and fluid inertia scale by phi."""
-    rigid_forces_core(R, F_line, vb, uf, af, ct, cn, c_sphere, sphere, weight, fluid_inertia, attach, phi,
-                      rho_volume, mass, g, F, torque)
+    cdef Py_ssize_t B = nrows(R)
+    cdef bint waves = none_or(af, B, "af") > 0, surface = none_or(phi, B, "phi") > 0
+    cdef const double* Rp = rd3(R, B, "R")
+    cdef const double* Fl = rd(F_line, B, 3, "F_line")
+    cdef const double* v = rd(vb, B, 3, "vb")
+    cdef const double* u = rd(uf, B, 3, "uf")
+    cdef const double* a = rd(af, -1, 3, "af")
+    cdef const double* t = rd(ct, B, 0, "ct")
+    cdef const double* n = rd(cn, B, 0, "cn")
+    cdef const double* cs = rd(c_sphere, B, 0, "c_sphere")
+    cdef const unsigned char* sp = ru8(sphere, B, "sphere")
+    cdef const double* w = rd(weight, B, 0, "weight")
+    cdef const double* fi = rd(fluid_inertia, B, 3, "fluid_inertia")
+    cdef const double* s = rd(attach, B, 3, "attach")
+    cdef const double* ph = rd(phi, -1, 0, "phi")
+    cdef const double* rv = rd(rho_volume, B, 0, "rho_volume")
+    cdef const double* m = rd(mass, B, 0, "mass")
+    cdef double* Fo = wr(F, B, 3, "F")
+    cdef double* To = wr(torque, B, 3, "torque")
+    with nogil:
+        rigid_forces_core(Rp, Fl, v, u, a, t, n, cs, sp, w, fi, s, ph, rv, m, g, B, waves, surface, Fo, To)
 
 
-cdef void rigid_rates_core(const double[:, :, ::1] R, const double[:, ::1] F, const double[:, ::1] torque,
-                           const double[:, ::1] inv_m, const double[:, ::1] inertia,
-                           const double[:, ::1] quat, const double[:, ::1] omega, double[:, ::1] dv,
-                           double[:, ::1] domega, double[:, ::1] dquat) noexcept:
-    cdef Py_ssize_t b, B = R.shape[0], i
+cdef void rigid_rates_core(const double* R, const double* F, const double* torque, const double* inv_m,
+                           const double* inertia, const double* quat, const double* omega, Py_ssize_t B,
+                           double* dv, double* domega, double* dquat) noexcept nogil:
+    cdef Py_ssize_t b, i
     cdef double fb[3]
     cdef double Jw[3]
     cdef double g[3]
     cdef double qw, qx, qy, qz, w0, w1, w2
-    with nogil:
-        for b in range(B):
-            for i in range(3):
-                fb[i] = (R[b, 0, i] * F[b, 0] + R[b, 1, i] * F[b, 1] + R[b, 2, i] * F[b, 2]) * inv_m[b, i]
-            for i in range(3):
-                dv[b, i] = R[b, i, 0] * fb[0] + R[b, i, 1] * fb[1] + R[b, i, 2] * fb[2]
-                Jw[i] = inertia[b, i] * omega[b, i]
-            cross3(&omega[b, 0], Jw, g)
-            for i in range(3):
-                domega[b, i] = (torque[b, i] - g[i]) / inertia[b, i]
-            qw, qx, qy, qz = quat[b, 0], quat[b, 1], quat[b, 2], quat[b, 3]
-            w0, w1, w2 = omega[b, 0], omega[b, 1], omega[b, 2]
-            dquat[b, 0] = 0.5 * (-qx * w0 - qy * w1 - qz * w2)
-            dquat[b, 1] = 0.5 * (qw * w0 + qy * w2 - qz * w1)
-            dquat[b, 2] = 0.5 * (qw * w1 + qz * w0 - qx * w2)
-            dquat[b, 3] = 0.5 * (qw * w2 + qx * w1 - qy * w0)
+    cdef const double* Rb
+    cdef const double* Fb
+    cdef const double* w
+    for b in range(B):
+        Rb, Fb, w = R + 9 * b, F + 3 * b, omega + 3 * b
+        for i in range(3):
+            fb[i] = (Rb[i] * Fb[0] + Rb[3 + i] * Fb[1] + Rb[6 + i] * Fb[2]) * inv_m[3 * b + i]
+        for i in range(3):
+            dv[3 * b + i] = Rb[3 * i] * fb[0] + Rb[3 * i + 1] * fb[1] + Rb[3 * i + 2] * fb[2]
+            Jw[i] = inertia[3 * b + i] * w[i]
+        cross3(w, Jw, g)
+        for i in range(3):
+            domega[3 * b + i] = (torque[3 * b + i] - g[i]) / inertia[3 * b + i]
+        qw, qx, qy, qz = quat[4 * b], quat[4 * b + 1], quat[4 * b + 2], quat[4 * b + 3]
+        w0, w1, w2 = w[0], w[1], w[2]
+        dquat[4 * b] = 0.5 * (-qx * w0 - qy * w1 - qz * w2)
+        dquat[4 * b + 1] = 0.5 * (qw * w0 + qy * w2 - qz * w1)
+        dquat[4 * b + 2] = 0.5 * (qw * w1 + qz * w0 - qx * w2)
+        dquat[4 * b + 3] = 0.5 * (qw * w2 + qx * w1 - qy * w0)
 
 
-def rigid_rates(const double[:, :, ::1] R, const double[:, ::1] F, const double[:, ::1] torque,
-                const double[:, ::1] inv_m, const double[:, ::1] inertia,
-                const double[:, ::1] quat, const double[:, ::1] omega, double[:, ::1] dv,
-                double[:, ::1] domega, double[:, ::1] dquat) -> None:
+def rigid_rates(R, F, torque, inv_m, inertia, quat, omega, dv, domega, dquat) -> None:
     """dv = R D^-1 R^T F (D = m + A, inv_m its inverse (B,3) [1/kg]), J dw/dt = tau - w x J w
     and dq/dt = 1/2 q ⊗ (0, w) (``RigidBodies.add_rates``)."""
-    rigid_rates_core(R, F, torque, inv_m, inertia, quat, omega, dv, domega, dquat)
-
+    cdef Py_ssize_t B = nrows(R)
+    cdef const double* Rp = rd3(R, B, "R")
+    cdef const double* f = rd(F, B, 3, "F")
+    cdef const double* t = rd(torque, B, 3, "torque")
+    cdef const double* im = rd(inv_m, B, 3, "inv_m")
+    cdef const double* J = rd(inertia, B, 3, "inertia")
+    cdef const double* q = rd(quat, B, 4, "quat")
+    cdef const double* w = rd(omega, B, 3, "omega")
+    cdef double* a = wr(dv, B, 3, "dv")
+    cdef double* dw = wr(domega, B, 3, "domega")
+    cdef double* dq = wr(dquat, B, 4, "dquat")
+    with nogil:
+        rigid_rates_core(Rp, f, t, im, J, q, w, B, a, dw, dq)
 
 
 def rigid_point_maps(const double[:, :, ::1] R, const double[:, ::1] omega,
@@ -424,100 +465,153 @@ def rigid_accelerations(const long[::1] ci, const long[::1] bdiag, long n_nodes,
 
 cdef class RigidKernels:
     """``rigid_place``, ``rigid_forces`` and ``rigid_rates`` with the bodies' constant arrays
-    taken once here: a call passes only what changes per evaluation (each array argument of a
-    kernel call costs a buffer acquisition, which for these short loops costs more than the
-    loop). Same arrays and meaning as those functions' arguments."""
-    cdef const double[::1] ct, cn, c_sphere, weight, rho_volume, mass
-    cdef const unsigned char[::1] sphere
-    cdef const double[:, ::1] fluid_inertia, attach, inertia
+    taken once here (held, not copied): a call passes only what changes per evaluation. Same
+    arrays and meaning as those functions' arguments."""
+    cdef object keep
+    cdef const double* ct
+    cdef const double* cn
+    cdef const double* c_sphere
+    cdef const double* weight
+    cdef const double* rho_volume
+    cdef const double* mass
+    cdef const unsigned char* sphere
+    cdef const double* fluid_inertia
+    cdef const double* attach
+    cdef const double* inertia
     cdef double g
+    cdef Py_ssize_t B
 
-    def __init__(self, const double[::1] ct, const double[::1] cn, const double[::1] c_sphere,
-                 const unsigned char[::1] sphere, const double[::1] weight,
-                 const double[:, ::1] fluid_inertia, const double[:, ::1] attach,
-                 const double[::1] rho_volume, const double[::1] mass, double g,
-                 const double[:, ::1] inertia) -> None:
-        self.ct, self.cn, self.c_sphere, self.sphere, self.weight = ct, cn, c_sphere, sphere, weight
-        self.fluid_inertia, self.attach, self.rho_volume, self.mass = fluid_inertia, attach, rho_volume, mass
-        self.g, self.inertia = g, inertia
+    def __init__(self, ct, cn, c_sphere, sphere, weight, fluid_inertia, attach, rho_volume, mass,
+                 double g, inertia) -> None:
+        cdef Py_ssize_t B = nrows(ct)
+        self.keep = (ct, cn, c_sphere, sphere, weight, fluid_inertia, attach, rho_volume, mass, inertia)
+        self.ct, self.cn, self.c_sphere = rd(ct, B, 0, "ct"), rd(cn, B, 0, "cn"), rd(c_sphere, B, 0, "c_sphere")
+        self.sphere, self.weight = ru8(sphere, B, "sphere"), rd(weight, B, 0, "weight")
+        self.fluid_inertia, self.attach = rd(fluid_inertia, B, 3, "fluid_inertia"), rd(attach, B, 3, "attach")
+        self.rho_volume, self.mass = rd(rho_volume, B, 0, "rho_volume"), rd(mass, B, 0, "mass")
+        self.g, self.inertia, self.B = g, rd(inertia, B, 3, "inertia"), B
 
-    def place(self, const double[:, ::1] quat, const double[:, ::1] rb, const double[:, ::1] vb,
-              const double[:, ::1] omega, double[:, :, ::1] R, double[:, ::1] P,
-              double[:, ::1] V) -> None:
+    def place(self, quat, rb, vb, omega, R, P, V) -> None:
         """``rigid_place`` with this set's attachment points."""
-        rigid_place_core(quat, rb, vb, omega, self.attach, R, P, V)
+        cdef Py_ssize_t B = self.B
+        cdef const double* q = rd(quat, B, 4, "quat")
+        cdef const double* r = rd(rb, B, 3, "rb")
+        cdef const double* v = rd(vb, B, 3, "vb")
+        cdef const double* w = rd(omega, B, 3, "omega")
+        cdef double* Ro = wr3(R, B, "R")
+        cdef double* Po = wr(P, B, 3, "P")
+        cdef double* Vo = wr(V, B, 3, "V")
+        with nogil:
+            rigid_place_core(q, r, v, w, self.attach, B, Ro, Po, Vo)
 
-    def forces(self, const double[:, :, ::1] R, const double[:, ::1] F_line, const double[:, ::1] vb,
-               const double[:, ::1] uf, const double[:, ::1] af, const double[::1] phi,
-               double[:, ::1] F, double[:, ::1] torque) -> None:
+    def forces(self, R, F_line, vb, uf, af, phi, F, torque) -> None:
         """``rigid_forces`` with this set's constants."""
-        rigid_forces_core(R, F_line, vb, uf, af, self.ct, self.cn, self.c_sphere, self.sphere,
-                          self.weight, self.fluid_inertia, self.attach, phi, self.rho_volume,
-                          self.mass, self.g, F, torque)
+        cdef Py_ssize_t B = self.B
+        cdef bint waves = none_or(af, B, "af") > 0, surface = none_or(phi, B, "phi") > 0
+        cdef const double* Rp = rd3(R, B, "R")
+        cdef const double* Fl = rd(F_line, B, 3, "F_line")
+        cdef const double* v = rd(vb, B, 3, "vb")
+        cdef const double* u = rd(uf, B, 3, "uf")
+        cdef const double* a = rd(af, -1, 3, "af")
+        cdef const double* ph = rd(phi, -1, 0, "phi")
+        cdef double* Fo = wr(F, B, 3, "F")
+        cdef double* To = wr(torque, B, 3, "torque")
+        with nogil:
+            rigid_forces_core(Rp, Fl, v, u, a, self.ct, self.cn, self.c_sphere, self.sphere, self.weight,
+                              self.fluid_inertia, self.attach, ph, self.rho_volume, self.mass, self.g, B,
+                              waves, surface, Fo, To)
 
-    def rates(self, const double[:, :, ::1] R, const double[:, ::1] F, const double[:, ::1] torque,
-              const double[:, ::1] inv_m, const double[:, ::1] quat, const double[:, ::1] omega,
-              double[:, ::1] dv, double[:, ::1] domega, double[:, ::1] dquat) -> None:
+    def rates(self, R, F, torque, inv_m, quat, omega, dv, domega, dquat) -> None:
         """``rigid_rates`` with this set's rotational inertia."""
-        rigid_rates_core(R, F, torque, inv_m, self.inertia, quat, omega, dv, domega, dquat)
+        cdef Py_ssize_t B = self.B
+        cdef const double* Rp = rd3(R, B, "R")
+        cdef const double* f = rd(F, B, 3, "F")
+        cdef const double* t = rd(torque, B, 3, "torque")
+        cdef const double* im = rd(inv_m, B, 3, "inv_m")
+        cdef const double* q = rd(quat, B, 4, "quat")
+        cdef const double* w = rd(omega, B, 3, "omega")
+        cdef double* a = wr(dv, B, 3, "dv")
+        cdef double* dw = wr(domega, B, 3, "domega")
+        cdef double* dq = wr(dquat, B, 4, "dquat")
+        with nogil:
+            rigid_rates_core(Rp, f, t, im, self.inertia, q, w, B, a, dw, dq)
 
 
 # ---------------------------------------------------------------------------- sock touchdown
-cdef bint touchdown_forces_core(const double[:, :, ::1] R, const double[:, ::1] rb,
-                                const double[:, ::1] bottom, const unsigned char[::1] sock, double kE,
-                                double depth, double[::1] contact, double[:, ::1] F,
-                                double[:, ::1] torque) noexcept:
-    cdef Py_ssize_t b, B = R.shape[0], i
+cdef bint touchdown_forces_core(const double* R, const double* rb, const double* bottom,
+                                const unsigned char* sock, double kE, double depth, Py_ssize_t B,
+                                double* contact, double* F, double* torque) noexcept nogil:
+    cdef Py_ssize_t b, i
     cdef double h, Fc
     cdef double fb[3]
     cdef double tq[3]
     cdef bint any_touch = False
-    with nogil:
-        for b in range(B):
-            contact[b] = 0.0
-            if not sock[b]:
-                continue
-            h = rb[b, 2] + (R[b, 2, 0] * bottom[b, 0] + R[b, 2, 1] * bottom[b, 1]
-                            + R[b, 2, 2] * bottom[b, 2]) + depth
-            if h < 0:
-                any_touch = True
-                Fc = -kE * h
-                contact[b] = Fc
-                F[b, 2] += Fc
-                for i in range(3):
-                    fb[i] = Fc * R[b, 2, i]
-                cross3(&bottom[b, 0], fb, tq)
-                for i in range(3):
-                    torque[b, i] += tq[i]
+    cdef const double* Rb
+    cdef const double* q
+    for b in range(B):
+        contact[b] = 0.0
+        if not sock[b]:
+            continue
+        Rb, q = R + 9 * b, bottom + 3 * b
+        h = rb[3 * b + 2] + (Rb[6] * q[0] + Rb[7] * q[1] + Rb[8] * q[2]) + depth
+        if h < 0:
+            any_touch = True
+            Fc = -kE * h
+            contact[b] = Fc
+            F[3 * b + 2] += Fc
+            for i in range(3):
+                fb[i] = Fc * Rb[6 + i]
+            cross3(q, fb, tq)
+            for i in range(3):
+                torque[3 * b + i] += tq[i]
     return any_touch
 
 
-def touchdown_forces(const double[:, :, ::1] R, const double[:, ::1] rb,
-                     const double[:, ::1] bottom, const unsigned char[::1] sock, double kE,
-                     double depth, double[::1] contact, double[:, ::1] F,
-                     double[:, ::1] torque) -> bool:
+def touchdown_forces(R, rb, bottom, sock, double kE, double depth, contact, F, torque) -> bool:
     """Penalty reaction k_E max(0, -h) [N] of each sock's free end Q at height h above the seabed
     into ``contact`` (B,), added to F[:, 2] and as the body-frame torque Q x R^T F_c
     (``SockTouchdown.add_forces``); True when a sock touches."""
-    return touchdown_forces_core(R, rb, bottom, sock, kE, depth, contact, F, torque)
+    cdef Py_ssize_t B = nrows(R)
+    cdef const double* Rp = rd3(R, B, "R")
+    cdef const double* r = rd(rb, B, 3, "rb")
+    cdef const double* q = rd(bottom, B, 3, "bottom")
+    cdef const unsigned char* s = ru8(sock, B, "sock")
+    cdef double* c = wr(contact, B, 0, "contact")
+    cdef double* f = wr(F, B, 3, "F")
+    cdef double* t = wr(torque, B, 3, "torque")
+    cdef bint touched
+    with nogil:
+        touched = touchdown_forces_core(Rp, r, q, s, kE, depth, B, c, f, t)
+    return touched
 
 
 cdef class TouchdownKernels:
     """``touchdown_forces`` with the socks' free ends, flags, k_E and depth taken once (see
     :class:`RigidKernels`)."""
-    cdef const double[:, ::1] bottom
-    cdef const unsigned char[::1] sock
+    cdef object keep
+    cdef const double* bottom
+    cdef const unsigned char* sock
     cdef double kE, depth
+    cdef Py_ssize_t B
 
-    def __init__(self, const double[:, ::1] bottom, const unsigned char[::1] sock, double kE,
-                 double depth) -> None:
-        self.bottom, self.sock, self.kE, self.depth = bottom, sock, kE, depth
+    def __init__(self, bottom, sock, double kE, double depth) -> None:
+        self.B = nrows(bottom)
+        self.keep = (bottom, sock)
+        self.bottom, self.sock = rd(bottom, self.B, 3, "bottom"), ru8(sock, self.B, "sock")
+        self.kE, self.depth = kE, depth
 
-    def forces(self, const double[:, :, ::1] R, const double[:, ::1] rb, double[::1] contact,
-               double[:, ::1] F, double[:, ::1] torque) -> bool:
+    def forces(self, R, rb, contact, F, torque) -> bool:
         """``touchdown_forces`` with this set's constants."""
-        return touchdown_forces_core(R, rb, self.bottom, self.sock, self.kE, self.depth, contact, F,
-                                     torque)
+        cdef Py_ssize_t B = self.B
+        cdef const double* Rp = rd3(R, B, "R")
+        cdef const double* r = rd(rb, B, 3, "rb")
+        cdef double* c = wr(contact, B, 0, "contact")
+        cdef double* f = wr(F, B, 3, "F")
+        cdef double* t = wr(torque, B, 3, "torque")
+        cdef bint touched
+        with nogil:
+            touched = touchdown_forces_core(Rp, r, self.bottom, self.sock, self.kE, self.depth, B, c, f, t)
+        return touched
 
 
 def touchdown_blocks(const double[:, :, ::1] R, const double[:, ::1] bottom,
@@ -573,37 +667,55 @@ cdef inline double axis_of(const double[:, ::1] pos, Py_ssize_t i, Py_ssize_t j,
     return L
 
 
-cdef void point_forces_core(const double[:, ::1] pos, const double[:, ::1] vel, const double[:, ::1] uf,
-                            const long[::1] node, const long[::1] parent, const double[::1] ct,
-                            const double[::1] cn, const double[::1] c_sphere, const unsigned char[::1] sphere,
-                            const double[::1] wet, double[:, ::1] node_force) noexcept:
-    cdef Py_ssize_t b, B = node.shape[0], i, n
-    cdef bint surface = wet.shape[0] > 0
+cdef void point_forces_core(const double* pos, const double* vel, const double* uf, const index_t* node,
+                            const index_t* parent, const double* ct, const double* cn,
+                            const double* c_sphere, const unsigned char* sphere, const double* wet,
+                            Py_ssize_t B, bint surface, double* node_force) noexcept nogil:
+    cdef Py_ssize_t b, i, n, j
     cdef double u[3]
     cdef double t[3]
     cdef double F[3]
-    with nogil:
-        for b in range(B):
-            n = node[b]
-            for i in range(3):
-                u[i] = uf[n, i] - vel[n, i]
-            if sphere[b]:
-                sphere_drag(u, c_sphere[b], F)
-            else:
-                axis_of(pos, n, parent[b], t)
-                cylinder_drag(u, t, ct[b], cn[b], F)
-            for i in range(3):
-                node_force[n, i] += F[i] * wet[n] if surface else F[i]
+    cdef double d0, d1, d2, L
+    for b in range(B):
+        n = node[b]
+        for i in range(3):
+            u[i] = uf[3 * n + i] - vel[3 * n + i]
+        if sphere[b]:
+            sphere_drag(u, c_sphere[b], F)
+        else:               # unit axis from the parent node to the body's node (``axis_of``)
+            j = parent[b]
+            d0, d1, d2 = pos[3 * n] - pos[3 * j], pos[3 * n + 1] - pos[3 * j + 1], pos[3 * n + 2] - pos[3 * j + 2]
+            L = sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+            if L < 1e-12:
+                L = 1e-12
+            t[0], t[1], t[2] = d0 / L, d1 / L, d2 / L
+            cylinder_drag(u, t, ct[b], cn[b], F)
+        for i in range(3):
+            node_force[3 * n + i] += F[i] * wet[n] if surface else F[i]
 
 
-def point_forces(const double[:, ::1] pos, const double[:, ::1] vel, const double[:, ::1] uf,
-                 const long[::1] node, const long[::1] parent, const double[::1] ct,
-                 const double[::1] cn, const double[::1] c_sphere, const unsigned char[::1] sphere,
-                 const double[::1] wet, double[:, ::1] node_force) -> None:
+def point_forces(pos, vel, uf, node, parent, ct, cn, c_sphere, sphere, wet, node_force) -> None:
     """Drag of each point body (on u = u_f - v at its node, about the parent -> node axis; a
     sphere isotropic), times the node's submerged fraction ``wet`` (N,) or empty (fully wet),
-    added to ``node_force`` (N,3) [N] (``PointBodies.add_forces``)."""
-    point_forces_core(pos, vel, uf, node, parent, ct, cn, c_sphere, sphere, wet, node_force)
+    added to ``node_force`` (N,3) [N] (``PointBodies.add_forces``); ``uf`` has at least N rows
+    (the fluid points: nodes, then body centres)."""
+    cdef Py_ssize_t B = nrows(node), N = nrows(pos)
+    cdef bint surface = none_or(wet, N, "wet") > 0
+    cdef const double* p = rd(pos, N, 3, "pos")
+    cdef const double* v = rd(vel, N, 3, "vel")
+    cdef const double* u = rd(uf, -1, 3, "uf")
+    cdef const index_t* nd = ri(node, B, "node")
+    cdef const index_t* pa = ri(parent, B, "parent")
+    cdef const double* t = rd(ct, B, 0, "ct")
+    cdef const double* n = rd(cn, B, 0, "cn")
+    cdef const double* cs = rd(c_sphere, B, 0, "c_sphere")
+    cdef const unsigned char* sp = ru8(sphere, B, "sphere")
+    cdef const double* w = rd(wet, -1, 0, "wet")
+    cdef double* f = wr(node_force, N, 3, "node_force")
+    if nrows(uf) < N:
+        raise ValueError("uf: at least a row per node")
+    with nogil:
+        point_forces_core(p, v, u, nd, pa, t, n, cs, sp, w, B, surface, f)
 
 
 def point_blocks(const double[:, ::1] pos, const double[:, ::1] vel, const double[:, ::1] uf,
@@ -659,23 +771,30 @@ def point_blocks(const double[:, ::1] pos, const double[:, ::1] vel, const doubl
 
 
 # ---------------------------------------------------------------------------- lumped bodies
-def lumped_forces(const double[:, ::1] vel, const double[:, ::1] uf, const long[::1] node,
-                  const double[::1] c, const double[::1] wet, double[:, ::1] node_force) -> None:
+def lumped_forces(vel, uf, node, c, wet, node_force) -> None:
     """Isotropic drag c |u| u [N] of each lumped body on u = u_f - v at its node, times the
     node's submerged fraction ``wet`` (N,) or empty, added to ``node_force`` (N,3)
-    (``LumpedBodies.add_forces``)."""
-    cdef Py_ssize_t b, B = node.shape[0], i, n
-    cdef bint surface = wet.shape[0] > 0
+    (``LumpedBodies.add_forces``); ``uf`` has at least N rows."""
+    cdef Py_ssize_t B = nrows(node), N = nrows(vel), b, i, n
+    cdef bint surface = none_or(wet, N, "wet") > 0
+    cdef const double* v = rd(vel, N, 3, "vel")
+    cdef const double* U = rd(uf, -1, 3, "uf")
+    cdef const index_t* nd = ri(node, B, "node")
+    cdef const double* cc = rd(c, B, 0, "c")
+    cdef const double* w = rd(wet, -1, 0, "wet")
+    cdef double* f = wr(node_force, N, 3, "node_force")
     cdef double u[3]
     cdef double F[3]
+    if nrows(uf) < N:
+        raise ValueError("uf: at least a row per node")
     with nogil:
         for b in range(B):
-            n = node[b]
+            n = nd[b]
             for i in range(3):
-                u[i] = uf[n, i] - vel[n, i]
-            sphere_drag(u, c[b], F)
+                u[i] = U[3 * n + i] - v[3 * n + i]
+            sphere_drag(u, cc[b], F)
             for i in range(3):
-                node_force[n, i] += F[i] * wet[n] if surface else F[i]
+                f[3 * n + i] += F[i] * w[n] if surface else F[i]
 
 
 def lumped_blocks(const double[:, ::1] vel, const double[:, ::1] uf, const long[::1] node,
@@ -715,64 +834,97 @@ def lumped_blocks(const double[:, ::1] vel, const double[:, ::1] uf, const long[
 cdef class PointKernels:
     """``point_forces`` with the point bodies' constant arrays taken once (see
     :class:`RigidKernels`)."""
-    cdef const long[::1] node, parent
-    cdef const double[::1] ct, cn, c_sphere
-    cdef const unsigned char[::1] sphere
+    cdef object keep
+    cdef const index_t* node
+    cdef const index_t* parent
+    cdef const double* ct
+    cdef const double* cn
+    cdef const double* c_sphere
+    cdef const unsigned char* sphere
+    cdef Py_ssize_t B
 
-    def __init__(self, const long[::1] node, const long[::1] parent, const double[::1] ct,
-                 const double[::1] cn, const double[::1] c_sphere,
-                 const unsigned char[::1] sphere) -> None:
-        self.node, self.parent, self.ct, self.cn, self.c_sphere = node, parent, ct, cn, c_sphere
-        self.sphere = sphere
+    def __init__(self, node, parent, ct, cn, c_sphere, sphere) -> None:
+        cdef Py_ssize_t B = nrows(node)
+        self.keep = (node, parent, ct, cn, c_sphere, sphere)
+        self.node, self.parent = ri(node, B, "node"), ri(parent, B, "parent")
+        self.ct, self.cn, self.c_sphere = rd(ct, B, 0, "ct"), rd(cn, B, 0, "cn"), rd(c_sphere, B, 0, "c_sphere")
+        self.sphere, self.B = ru8(sphere, B, "sphere"), B
 
-    def forces(self, const double[:, ::1] pos, const double[:, ::1] vel, const double[:, ::1] uf,
-               const double[::1] wet, double[:, ::1] node_force) -> None:
+    def forces(self, pos, vel, uf, wet, node_force) -> None:
         """``point_forces`` with this set's constants."""
-        point_forces_core(pos, vel, uf, self.node, self.parent, self.ct, self.cn, self.c_sphere,
-                          self.sphere, wet, node_force)
+        cdef Py_ssize_t N = nrows(pos)
+        cdef bint surface = none_or(wet, N, "wet") > 0
+        cdef const double* p = rd(pos, N, 3, "pos")
+        cdef const double* v = rd(vel, N, 3, "vel")
+        cdef const double* u = rd(uf, -1, 3, "uf")
+        cdef const double* w = rd(wet, -1, 0, "wet")
+        cdef double* f = wr(node_force, N, 3, "node_force")
+        if nrows(uf) < N:
+            raise ValueError("uf: at least a row per node")
+        with nogil:
+            point_forces_core(p, v, u, self.node, self.parent, self.ct, self.cn, self.c_sphere, self.sphere,
+                              w, self.B, surface, f)
 
 
 # ---------------------------------------------------------------------------- paper-rule blocks
-cdef void paper_place_core(const long[::1] idx, const long[::1] pts, const long[::1] node,
-                           const double[:, ::1] home, const unsigned char[::1] slipped,
-                           const double[:, ::1] pos, const double[:, ::1] vel, double[:, ::1] P,
-                           double[:, ::1] V) noexcept:
-    cdef Py_ssize_t k, K = idx.shape[0], b, p, n
-    with nogil:
-        for k in range(K):
-            b, p = idx[k], pts[k]
-            if slipped[b]:
-                n = node[b]
-                P[p, 0], P[p, 1], P[p, 2] = pos[n, 0], pos[n, 1], home[b, 2]
-                V[p, 0], V[p, 1] = vel[n, 0], vel[n, 1]
-            else:
-                P[p, 0], P[p, 1], P[p, 2] = home[b, 0], home[b, 1], home[b, 2]
-                V[p, 0], V[p, 1] = 0.0, 0.0
-            V[p, 2] = 0.0
+cdef void paper_place_core(const index_t* idx, const index_t* pts, const index_t* node, const double* home,
+                           const unsigned char* slipped, const double* pos, const double* vel,
+                           Py_ssize_t K, double* P, double* V) noexcept nogil:
+    cdef Py_ssize_t k, b, p, n
+    for k in range(K):
+        b, p = idx[k], 3 * pts[k]
+        if slipped[b]:
+            n = 3 * node[b]
+            P[p], P[p + 1], P[p + 2] = pos[n], pos[n + 1], home[3 * b + 2]
+            V[p], V[p + 1] = vel[n], vel[n + 1]
+        else:
+            P[p], P[p + 1], P[p + 2] = home[3 * b], home[3 * b + 1], home[3 * b + 2]
+            V[p], V[p + 1] = 0.0, 0.0
+        V[p + 2] = 0.0
 
 
-def paper_place(const long[::1] idx, const long[::1] pts, const long[::1] node,
-                const double[:, ::1] home, const unsigned char[::1] slipped,
-                const double[:, ::1] pos, const double[:, ::1] vel, double[:, ::1] P,
-                double[:, ::1] V) -> None:
+def paper_place(idx, pts, node, home, slipped, pos, vel, P, V) -> None:
     """Block points ``pts`` of the blocks ``idx`` (indices into the block set's ``node``,
-    ``home`` (K,3) [m] and ``slipped`` (K,)): at home while held, at the node's horizontal
-    position over the home depth once slipped, moving with the node horizontally
+    ``home`` (K,3) [m] and ``slipped`` (K,), uint8 or bool): at home while held, at the node's
+    horizontal position over the home depth once slipped, moving with the node horizontally
     (``PaperBlocks.place_points``)."""
-    paper_place_core(idx, pts, node, home, slipped, pos, vel, P, V)
+    cdef Py_ssize_t K = nrows(idx), Ks = nrows(node), N = nrows(pos)
+    cdef const index_t* i = ri(idx, K, "idx")
+    cdef const index_t* p = ri(pts, K, "pts")
+    cdef const index_t* nd = ri(node, Ks, "node")
+    cdef const double* h = rd(home, Ks, 3, "home")
+    cdef const unsigned char* s = ru8(slipped, Ks, "slipped")
+    cdef const double* x = rd(pos, N, 3, "pos")
+    cdef const double* v = rd(vel, N, 3, "vel")
+    cdef double* Po = wr(P, -1, 3, "P")
+    cdef double* Vo = wr(V, nrows(P), 3, "V")
+    with nogil:
+        paper_place_core(i, p, nd, h, s, x, v, K, Po, Vo)
 
 
 cdef class PaperKernels:
     """``paper_place`` with the group's blocks, their points, nodes and homes taken once (see
     :class:`RigidKernels`); the slip flags, which change, are passed per call."""
-    cdef const long[::1] idx, pts, node
-    cdef const double[:, ::1] home
+    cdef object keep
+    cdef const index_t* idx
+    cdef const index_t* pts
+    cdef const index_t* node
+    cdef const double* home
+    cdef Py_ssize_t K, Ks
 
-    def __init__(self, const long[::1] idx, const long[::1] pts, const long[::1] node,
-                 const double[:, ::1] home) -> None:
-        self.idx, self.pts, self.node, self.home = idx, pts, node, home
+    def __init__(self, idx, pts, node, home) -> None:
+        self.K, self.Ks = nrows(idx), nrows(node)
+        self.keep = (idx, pts, node, home)
+        self.idx, self.pts = ri(idx, self.K, "idx"), ri(pts, self.K, "pts")
+        self.node, self.home = ri(node, self.Ks, "node"), rd(home, self.Ks, 3, "home")
 
-    def place(self, const unsigned char[::1] slipped, const double[:, ::1] pos,
-              const double[:, ::1] vel, double[:, ::1] P, double[:, ::1] V) -> None:
+    def place(self, slipped, pos, vel, P, V) -> None:
         """``paper_place`` with this group's constants."""
-        paper_place_core(self.idx, self.pts, self.node, self.home, slipped, pos, vel, P, V)
+        cdef Py_ssize_t N = nrows(pos)
+        cdef const unsigned char* s = ru8(slipped, self.Ks, "slipped")
+        cdef const double* x = rd(pos, N, 3, "pos")
+        cdef const double* v = rd(vel, N, 3, "vel")
+        cdef double* Po = wr(P, -1, 3, "P")
+        cdef double* Vo = wr(V, nrows(P), 3, "V")
+        with nogil:
+            paper_place_core(self.idx, self.pts, self.node, self.home, s, x, v, self.K, Po, Vo)

@@ -11,6 +11,8 @@ surface), an empty ``hydro`` no drag output.
 """
 from libc.math cimport fabs, sqrt
 
+include "arrays.pxi"
+
 
 cdef inline void cylinder_local(const double* u, const double* t, double ct, double cn,
                                 double* F, double* dFdu, double* dFdt) noexcept nogil:
@@ -47,37 +49,45 @@ cdef inline void cylinder_local(const double* u, const double* t, double ct, dou
                 - cn * (s * Dn[3 * r + q] + Dt_[r] * u[q])
 
 
-def segment_drag_forces(const double[:, ::1] uf, const double[:, ::1] vel, const long[::1] node,
-                        const long[::1] sel, const double[::1] length,
-                        const double[:, ::1] tangent, const double[::1] ct,
-                        const double[::1] cn, const double[::1] wet, double[:, ::1] node_force,
-                        double[:, ::1] hydro) -> None:
+def segment_drag_forces(uf, vel, node, sel, length, tangent, ct, cn, wet, node_force, hydro) -> None:
     """Half-segment drag (``model.components.segment_drag.SegmentDrag.add_forces``): end e on
     node ``node[e]`` of segment ``sel[e]``, ``ct``, ``cn`` per unit length [kg/m^2] (times the
     segment's stretched length here), the relative flow uf - vel at the node; scaled by the
-    node's ``wet`` fraction and added to ``node_force`` (N,3) [N] (and ``hydro``)."""
-    cdef Py_ssize_t e, E = node.shape[0], n, s
-    cdef bint surface = wet.shape[0] > 0, record = hydro.shape[0] > 0
+    node's ``wet`` fraction and added to ``node_force`` (N,3) [N] (and ``hydro``). ``uf`` has
+    at least N rows (the fluid points: nodes first)."""
+    cdef Py_ssize_t E = nrows(node), N = nrows(vel), S = nrows(length), e, n, s
+    cdef bint surface = none_or(wet, N, "wet") > 0, record = none_or(hydro, N, "hydro") > 0
+    cdef const double* U = rd(uf, -1, 3, "uf")
+    cdef const double* v = rd(vel, N, 3, "vel")
+    cdef const index_t* nd = ri(node, E, "node")
+    cdef const index_t* sl = ri(sel, E, "sel")
+    cdef const double* ln = rd(length, S, 0, "length")
+    cdef const double* tg = rd(tangent, S, 3, "tangent")
+    cdef const double* t = rd(ct, E, 0, "ct")
+    cdef const double* c = rd(cn, E, 0, "cn")
+    cdef const double* w = rd(wet, -1, 0, "wet")
+    cdef double* f_out = wr(node_force, N, 3, "node_force")
+    cdef double* h_out = wr(hydro, -1, 3, "hydro")
     cdef double uu[3]
-    cdef double tt[3]
     cdef double f[3]
     cdef double phi, L
     cdef int r
+    if nrows(uf) < N:
+        raise ValueError("uf: at least a row per node")
     with nogil:
         for e in range(E):
-            n, s = node[e], sel[e]
+            n, s = nd[e], sl[e]
             for r in range(3):
-                uu[r] = uf[n, r] - vel[n, r]
-                tt[r] = tangent[s, r]
-            L = length[s]
-            cylinder_local(uu, tt, ct[e] * L, cn[e] * L, f, NULL, NULL)
-            phi = wet[n] if surface else 1.0
+                uu[r] = U[3 * n + r] - v[3 * n + r]
+            L = ln[s]
+            cylinder_local(uu, tg + 3 * s, t[e] * L, c[e] * L, f, NULL, NULL)
+            phi = w[n] if surface else 1.0
             for r in range(3):
                 if surface:
                     f[r] = f[r] * phi
-                node_force[n, r] += f[r]
+                f_out[3 * n + r] += f[r]
                 if record:
-                    hydro[n, r] += f[r]
+                    h_out[3 * n + r] += f[r]
 
 
 def segment_drag_blocks(const double[:, ::1] uf, const double[:, ::1] vel, const long[::1] node,
@@ -132,31 +142,37 @@ def segment_drag_blocks(const double[:, ::1] uf, const double[:, ::1] vel, const
                     Kw[e, r, 2] = fl[r] * L * dwet[n]
 
 
-def knot_drag_forces(const double[:, ::1] uf, const double[:, ::1] vel, const double[::1] c,
-                     const double[::1] wet, double[:, ::1] node_force,
-                     double[:, ::1] hydro) -> None:
+def knot_drag_forces(uf, vel, c, wet, node_force, hydro) -> None:
     """Sphere drag c |u| u [N], u = uf - vel, on nodes 0..N-1 (N = len(c), ``c`` [kg/m]) times
     their wet fraction, added to ``node_force`` and ``hydro`` (N,3)
-    (``model.components.knot_drag.KnotDrag.add_forces``)."""
-    cdef Py_ssize_t n, N = c.shape[0]
-    cdef bint surface = wet.shape[0] > 0
+    (``model.components.knot_drag.KnotDrag.add_forces``); ``uf`` has at least N rows."""
+    cdef Py_ssize_t N = nrows(c), n
+    cdef bint surface = none_or(wet, N, "wet") > 0
+    cdef const double* U = rd(uf, -1, 3, "uf")
+    cdef const double* v = rd(vel, N, 3, "vel")
+    cdef const double* cc = rd(c, N, 0, "c")
+    cdef const double* w = rd(wet, -1, 0, "wet")
+    cdef double* f = wr(node_force, N, 3, "node_force")
+    cdef double* h = wr(hydro, N, 3, "hydro")
     cdef double u0, u1, u2, cm
+    if nrows(uf) < N:
+        raise ValueError("uf: at least a row per node")
     with nogil:
         for n in range(N):
-            u0 = uf[n, 0] - vel[n, 0]
-            u1 = uf[n, 1] - vel[n, 1]
-            u2 = uf[n, 2] - vel[n, 2]
-            cm = c[n] * sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+            u0 = U[3 * n] - v[3 * n]
+            u1 = U[3 * n + 1] - v[3 * n + 1]
+            u2 = U[3 * n + 2] - v[3 * n + 2]
+            cm = cc[n] * sqrt(u0 * u0 + u1 * u1 + u2 * u2)
             if surface:
-                u0, u1, u2 = cm * u0 * wet[n], cm * u1 * wet[n], cm * u2 * wet[n]
+                u0, u1, u2 = cm * u0 * w[n], cm * u1 * w[n], cm * u2 * w[n]
             else:
                 u0, u1, u2 = cm * u0, cm * u1, cm * u2
-            node_force[n, 0] += u0
-            node_force[n, 1] += u1
-            node_force[n, 2] += u2
-            hydro[n, 0] += u0
-            hydro[n, 1] += u1
-            hydro[n, 2] += u2
+            f[3 * n] += u0
+            f[3 * n + 1] += u1
+            f[3 * n + 2] += u2
+            h[3 * n] += u0
+            h[3 * n + 1] += u1
+            h[3 * n + 2] += u2
 
 
 def knot_drag_blocks(const double[:, ::1] uf, const double[:, ::1] vel, const double[::1] c,
@@ -186,19 +202,23 @@ def knot_drag_blocks(const double[:, ::1] uf, const double[:, ::1] vel, const do
                     Kw[n, r, 2] = c[n] * mag * u[r] * dwet[n]
 
 
-def seabed_forces(const double[:, ::1] pos, const double[:, ::1] vel, const long[::1] nodes,
-                  const double[::1] k, const double[::1] c, double depth,
-                  double[:, ::1] node_force) -> None:
+def seabed_forces(pos, vel, nodes, k, c, double depth, node_force) -> None:
     """Penalty seabed at z = -depth [m] (``model.components.seabed.SeabedContact.add_forces``):
     k pen - c z' [N] on the z of each node below it, k [N/m], c [N s/m]."""
-    cdef Py_ssize_t i, M = nodes.shape[0], n
+    cdef Py_ssize_t M = nrows(nodes), N = nrows(pos), i, n
+    cdef const double* p = rd(pos, N, 3, "pos")
+    cdef const double* v = rd(vel, N, 3, "vel")
+    cdef const index_t* nd = ri(nodes, M, "nodes")
+    cdef const double* kk = rd(k, M, 0, "k")
+    cdef const double* cc = rd(c, M, 0, "c")
+    cdef double* f = wr(node_force, N, 3, "node_force")
     cdef double pen
     with nogil:
         for i in range(M):
-            n = nodes[i]
-            pen = -depth - pos[n, 2]
+            n = nd[i]
+            pen = -depth - p[3 * n + 2]
             if pen > 0:
-                node_force[n, 2] += k[i] * pen - c[i] * vel[n, 2]
+                f[3 * n + 2] += kk[i] * pen - cc[i] * v[3 * n + 2]
 
 
 def seabed_blocks(const double[:, ::1] pos, const long[::1] nodes, const double[::1] k,

@@ -6,52 +6,109 @@ springs with structural damping (paper eq 7-10) and their Jacobian blocks.
 from libc.math cimport sqrt
 
 
-def segment_state(const double[:, ::1] P, const double[:, ::1] V, const long[::1] a,
-                  const long[::1] b, const double[::1] L0, const double[::1] k,
-                  const double[::1] c, double[::1] length, double[:, ::1] tangent,
-                  unsigned char[::1] taut, double[::1] tension, double[:, ::1] rel_vel) -> None:
-    """Per segment s (ends a[s], b[s] in the point arrays P, V (P,3) [m], [m/s]): length [m],
-    unit tangent a -> b, taut flag, tension [N] and velocity of b relative to a [m/s], into the
-    output arrays (as ``model.components.springs.axial_springs``)."""
-    cdef Py_ssize_t s, S = a.shape[0], i, j
+include "arrays.pxi"
+
+
+cdef void state_core(const double* P, const double* V, const index_t* a, const index_t* b,
+                     const double* L0, const double* k, const double* c, Py_ssize_t S,
+                     double* length, double* tangent, unsigned char* taut, double* tension,
+                     double* rel_vel) noexcept nogil:
+    cdef Py_ssize_t s, i, j
     cdef double d0, d1, d2, L, inv, t0, t1, t2, v0, v1, v2, rate
+    for s in range(S):
+        i, j = 3 * a[s], 3 * b[s]
+        d0 = P[j] - P[i]
+        d1 = P[j + 1] - P[i + 1]
+        d2 = P[j + 2] - P[i + 2]
+        L = sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        inv = 1.0 / (L if L > 1e-12 else 1e-12)
+        t0, t1, t2 = d0 * inv, d1 * inv, d2 * inv
+        v0 = V[j] - V[i]
+        v1 = V[j + 1] - V[i + 1]
+        v2 = V[j + 2] - V[i + 2]
+        length[s] = L
+        tangent[3 * s], tangent[3 * s + 1], tangent[3 * s + 2] = t0, t1, t2
+        rel_vel[3 * s], rel_vel[3 * s + 1], rel_vel[3 * s + 2] = v0, v1, v2
+        if L > L0[s]:
+            rate = t0 * v0 + t1 * v1 + t2 * v2
+            taut[s] = 1
+            tension[s] = k[s] * (L - L0[s]) + c[s] * rate
+        else:
+            taut[s] = 0
+            tension[s] = 0.0
+
+
+cdef void end_forces_core(const double* tension, const double* tangent, const index_t* a,
+                          const index_t* b, Py_ssize_t S, double* point_force) noexcept nogil:
+    cdef Py_ssize_t s, i, j, m
+    cdef double f
+    for s in range(S):
+        i, j = 3 * a[s], 3 * b[s]
+        for m in range(3):
+            f = tension[s] * tangent[3 * s + m]
+            point_force[i + m] += f
+            point_force[j + m] -= f
+
+
+def segment_state(P, V, a, b, L0, k, c, length, tangent, taut, tension, rel_vel) -> None:
+    """Per segment s (ends a[s], b[s] in the point arrays P, V (P,3) [m], [m/s]): length [m],
+    unit tangent a -> b, taut flag (uint8 or bool), tension [N] and velocity of b relative to a
+    [m/s], into the output arrays (as ``model.components.springs.axial_springs``). Arrays
+    float64 (int64 indices), C-contiguous; the indices are not range-checked."""
+    cdef Py_ssize_t S = nrows(a), n = nrows(P)
+    cdef const double* p = rd(P, n, 3, "P")
+    cdef const double* v = rd(V, n, 3, "V")
+    cdef const index_t* ia = ri(a, S, "a")
+    cdef const index_t* ib = ri(b, S, "b")
+    cdef const double* l0 = rd(L0, S, 0, "L0")
+    cdef const double* kk = rd(k, S, 0, "k")
+    cdef const double* cc = rd(c, S, 0, "c")
+    cdef double* ln = wr(length, S, 0, "length")
+    cdef double* tg = wr(tangent, S, 3, "tangent")
+    cdef unsigned char* tt = wu8(taut, S, "taut")
+    cdef double* tn = wr(tension, S, 0, "tension")
+    cdef double* rv = wr(rel_vel, S, 3, "rel_vel")
     with nogil:
-        for s in range(S):
-            i, j = a[s], b[s]
-            d0 = P[j, 0] - P[i, 0]
-            d1 = P[j, 1] - P[i, 1]
-            d2 = P[j, 2] - P[i, 2]
-            L = sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-            inv = 1.0 / (L if L > 1e-12 else 1e-12)
-            t0, t1, t2 = d0 * inv, d1 * inv, d2 * inv
-            v0 = V[j, 0] - V[i, 0]
-            v1 = V[j, 1] - V[i, 1]
-            v2 = V[j, 2] - V[i, 2]
-            length[s] = L
-            tangent[s, 0], tangent[s, 1], tangent[s, 2] = t0, t1, t2
-            rel_vel[s, 0], rel_vel[s, 1], rel_vel[s, 2] = v0, v1, v2
-            if L > L0[s]:
-                rate = t0 * v0 + t1 * v1 + t2 * v2
-                taut[s] = 1
-                tension[s] = k[s] * (L - L0[s]) + c[s] * rate
-            else:
-                taut[s] = 0
-                tension[s] = 0.0
+        state_core(p, v, ia, ib, l0, kk, cc, S, ln, tg, tt, tn, rv)
 
 
-def end_forces(const double[::1] tension, const double[:, ::1] tangent, const long[::1] a,
-               const long[::1] b, double[:, ::1] point_force) -> None:
+def end_forces(tension, tangent, a, b, point_force) -> None:
     """Add each segment's end forces to ``point_force`` (P,3) [N]: ``T t`` on end a, ``-T t`` on
     end b."""
-    cdef Py_ssize_t s, S = a.shape[0], i, j, m
-    cdef double f
+    cdef Py_ssize_t S = nrows(a)
+    cdef const double* tn = rd(tension, S, 0, "tension")
+    cdef const double* tg = rd(tangent, S, 3, "tangent")
+    cdef const index_t* ia = ri(a, S, "a")
+    cdef const index_t* ib = ri(b, S, "b")
+    cdef double* pf = wr(point_force, -1, 3, "point_force")
     with nogil:
-        for s in range(S):
-            i, j = a[s], b[s]
-            for m in range(3):
-                f = tension[s] * tangent[s, m]
-                point_force[i, m] += f
-                point_force[j, m] -= f
+        end_forces_core(tn, tg, ia, ib, S, pf)
+
+
+def segment_forces(P, V, a, b, L0, k, c, length, tangent, taut, tension, rel_vel,
+                   point_force) -> None:
+    """``segment_state`` and the end forces in one call (segments without a tension cap):
+    ``point_force`` (P,3) [N] is set to the sum of ``T t`` on each end a, ``-T t`` on each end b
+    (the first force of an evaluation: no zeroed array needed)."""
+    cdef Py_ssize_t S = nrows(a), n = nrows(P), m
+    cdef const double* p = rd(P, n, 3, "P")
+    cdef const double* v = rd(V, n, 3, "V")
+    cdef const index_t* ia = ri(a, S, "a")
+    cdef const index_t* ib = ri(b, S, "b")
+    cdef const double* l0 = rd(L0, S, 0, "L0")
+    cdef const double* kk = rd(k, S, 0, "k")
+    cdef const double* cc = rd(c, S, 0, "c")
+    cdef double* ln = wr(length, S, 0, "length")
+    cdef double* tg = wr(tangent, S, 3, "tangent")
+    cdef unsigned char* tt = wu8(taut, S, "taut")
+    cdef double* tn = wr(tension, S, 0, "tension")
+    cdef double* rv = wr(rel_vel, S, 3, "rel_vel")
+    cdef double* pf = wr(point_force, n, 3, "point_force")
+    with nogil:
+        state_core(p, v, ia, ib, l0, kk, cc, S, ln, tg, tt, tn, rv)
+        for m in range(3 * n):
+            pf[m] = 0.0
+        end_forces_core(tn, tg, ia, ib, S, pf)
 
 
 def spring_blocks(const double[::1] length, const double[:, ::1] tangent,

@@ -13,6 +13,8 @@ as in the numpy reference, so the solver sees a non-finite state.
 """
 from libc.math cimport cos, sin, exp, expm1, nearbyint, pow, M_PI
 
+include "arrays.pxi"
+
 
 cdef inline double ramp_value(double t, double T, double *dr) noexcept nogil:
     """r = ½(1 − cos(π t/T)) on 0 < t < T, 0 before, 1 after (1 for T = 0); dr/dt [1/s] into dr."""
@@ -264,12 +266,29 @@ cdef extern from *:
     void wv_exp_array(const double *x, double *e, long n) nogil
 
 
-def regular(const double[:, ::1] P, double t, const double[::1] wave, bint wheeler, bint add,
-            double cx, double cy, double[:, ::1] vel, double[:, ::1] acc, double[::1] eta) -> None:
+cdef int regular_parameters(const double* wave, double t, double cx, double cy, double* prm) except -1:
+    """The 19 parameters of ``wv_regular`` from the 14 of ``wave`` (see :func:`regular`) at t."""
+    cdef double kh = wave[0] * wave[5], dr
+    cdef int m
+    for m in range(6):
+        prm[m] = wave[m]
+    prm[6] = ramp_value(t, wave[6], &dr)
+    prm[7] = dr
+    for m in range(6):
+        prm[8 + m] = wave[7 + m]
+    prm[14] = 1.0 / -expm1(-2.0 * kh)
+    prm[15] = wave[13] / -expm1(-4.0 * kh)
+    prm[16] = exp(-2.0 * kh)
+    prm[17], prm[18] = cx, cy
+    return 0
+
+
+def regular(P, double t, wave, bint wheeler, bint add, double cx, double cy, vel, acc, eta) -> None:
     """Velocity [m/s] and local acceleration [m/s²] of a regular wave at the points P (M,3) [m]
     and time t [s] into ``vel`` and ``acc`` (M,3), the ramped surface elevation [m] above each
     point into ``eta`` (M,). ``vel`` gets the current: ``add`` True adds the wave to what is
-    there (a depth-dependent current), False writes (cx, cy, 0) [m/s] plus the wave.
+    there (a depth-dependent current), False writes (cx, cy, 0) [m/s] plus the wave. Arrays
+    float64, C-contiguous.
 
     ``wave`` (14,): k [rad/m], ω [rad/s], direction dx, dy, phase φ0 [rad], depth h [m], ramp
     time [s], then e1, e1t, e2, e2t, a1, a2, f2 (``Wave.kernel_constants``). The unramped wave
@@ -280,28 +299,57 @@ def regular(const double[:, ::1] P, double t, const double[::1] wave, bint wheel
     exponential: e^{-kζ-kh} = e^{-2kh}/e^{kζ-kh}, the second harmonic's from their squares and
     cos 2θ, sin 2θ from cos θ, sin θ.
     """
-    cdef Py_ssize_t M = P.shape[0], m
-    cdef double kh, r, dr
+    cdef Py_ssize_t M = nrows(P)
     cdef double prm[19]
-    if wave.shape[0] != 14:
-        raise ValueError("wave: the 14 parameters k, omega, dx, dy, phase, depth, ramp_time, e1 .. f2")
-    if vel.shape[0] != M or acc.shape[0] != M or eta.shape[0] != M:
-        raise ValueError("vel, acc (M,3) and eta (M,) for M points")
+    cdef const double* w = rd(wave, 14, 0, "wave (the 14 parameters k, omega, dx, dy, phase, depth, "
+                                           "ramp_time, e1 .. f2)")
+    cdef const double* p = rd(P, M, 3, "P")
+    cdef double* v = wr(vel, M, 3, "vel")
+    cdef double* a = wr(acc, M, 3, "acc")
+    cdef double* e = wr(eta, M, 0, "eta")
     if M == 0:
         return
-    kh = wave[0] * wave[5]
-    r = ramp_value(t, wave[6], &dr)
-    for m in range(6):
-        prm[m] = wave[m]
-    prm[6], prm[7] = r, dr
-    for m in range(6):
-        prm[8 + m] = wave[7 + m]
-    prm[14] = 1.0 / -expm1(-2.0 * kh)
-    prm[15] = wave[13] / -expm1(-4.0 * kh)
-    prm[16] = exp(-2.0 * kh)
-    prm[17], prm[18] = cx, cy
+    regular_parameters(w, t, cx, cy, prm)
     with nogil:
-        wv_regular(&P[0, 0], M, t, prm, wheeler, add, &vel[0, 0], &acc[0, 0], &eta[0])
+        wv_regular(p, M, t, prm, wheeler, add, v, a, e)
+
+
+cdef class RegularWave:
+    """:func:`regular` for one wave (its 14 parameters copied once) and one stretching, with
+    its outputs made here: the fluid call of an evaluation in one step."""
+    cdef double wave[14]
+    cdef bint wheeler
+
+    def __init__(self, wave, bint wheeler) -> None:
+        cdef const double* w = rd(wave, 14, 0, "wave")
+        cdef int m
+        for m in range(14):
+            self.wave[m] = w[m]
+        self.wheeler = wheeler
+
+    def fluid(self, P, double t, current):
+        """(velocity (M,3) [m/s], local acceleration (M,3) [m/s²], ramped elevation (M,) [m]) at
+        the points P (M,3) [m] and time t [s], new arrays; ``current`` the (3,) velocity of a
+        uniform current or the (M,3) one at the points (then added to in place and returned as
+        the velocity)."""
+        cdef Py_ssize_t M = nrows(P)
+        cdef const double* p = rd(P, M, 3, "P")
+        cdef const double* c
+        cdef double prm[19]
+        cdef cnp.ndarray vel, acc = empty_rows(M, 3), eta = empty_rows(M, 0)
+        cdef bint add = nrows(current) == M and cnp.PyArray_NDIM(<cnp.ndarray>current) == 2
+        if add:             # a depth-dependent current: the wave is added to it
+            vel = checked(current, cnp.NPY_DOUBLE, M, 3, True, "current")
+            regular_parameters(self.wave, t, 0.0, 0.0, prm)
+        else:
+            c = rd(current, 3, 0, "current (3,) or (M, 3)")
+            vel = empty_rows(M, 3)
+            regular_parameters(self.wave, t, c[0], c[1], prm)
+        if M:
+            with nogil:
+                wv_regular(p, M, t, prm, self.wheeler, add, <double*>cnp.PyArray_DATA(vel),
+                           <double*>cnp.PyArray_DATA(acc), <double*>cnp.PyArray_DATA(eta))
+        return vel, acc, eta
 
 
 def regular_surface(const double[:] x, const double[:] y, const double[:] t, double k,

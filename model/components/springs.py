@@ -118,23 +118,33 @@ class AxialSprings(ElementGroup):
     def add_forces(self, ev: Evaluation) -> None:
         sg, P, V = self.seg, ev.P, ev.V
         if self.compiled:
-            S = len(sg.L0)
-            springs = SpringState(np.empty(S), np.empty((S, 3)), np.empty(S, bool), np.empty(S),
-                                  np.empty((S, 3)))
-            kernels.segment_state(P, V, sg.a, sg.b, sg.L0, sg.k, sg.c, springs.length, springs.tangent,
-                                  springs.taut.view(np.uint8), springs.tension, springs.rel_vel)
-        else:
-            springs = axial_springs(P[sg.a], P[sg.b], V[sg.a], V[sg.b], sg.L0, sg.k, sg.c)
+            self._compiled_forces(ev)
+            return
+        springs = axial_springs(P[sg.a], P[sg.b], V[sg.a], V[sg.b], sg.L0, sg.k, sg.c)
         for law in self.caps:
             law.cap(springs)
         ev.springs = springs
-        if self.compiled:
-            ev.point_force = np.zeros((self.n_points, 3))
-            kernels.end_forces(springs.tension, springs.tangent, sg.a, sg.b, ev.point_force)
-            return
         f_a = springs.tension[:, None] * springs.tangent
         ev.point_force = np.bincount(self._scatter, np.concatenate([f_a.ravel(), -f_a.ravel()]),
                                      3 * self.n_points).reshape(-1, 3)
+
+    def _compiled_forces(self, ev: Evaluation) -> None:
+        """As the numpy path (state and end forces in one kernel call when no law caps a
+        tension; the segments' arrays are read at each call: the static solver's stiffness
+        continuation replaces ``seg.k``)."""
+        sg, S, empty = self.seg, len(self.seg.L0), np.empty
+        ev.springs = s = SpringState(empty(S), empty((S, 3)), empty(S, bool), empty(S), empty((S, 3)))
+        ev.point_force = pf = empty((self.n_points, 3))
+        if not self.caps:
+            kernels.segment_forces(ev.P, ev.V, sg.a, sg.b, sg.L0, sg.k, sg.c, s.length, s.tangent, s.taut,
+                                   s.tension, s.rel_vel, pf)
+            return
+        kernels.segment_state(ev.P, ev.V, sg.a, sg.b, sg.L0, sg.k, sg.c, s.length, s.tangent, s.taut,
+                              s.tension, s.rel_vel)
+        for law in self.caps:
+            law.cap(s)
+        pf[:] = 0.0
+        kernels.end_forces(s.tension, s.tangent, sg.a, sg.b, pf)
 
     def add_jacobian(self, ev: Evaluation, jc: "JacobianContext") -> None:
         """dF_a/dp_a = -K, dF_a/dp_b = K, dF_b/dp_a = K, dF_b/dp_b = -K, through each end's

@@ -145,6 +145,9 @@ class Wave(ABC):
             self._kernel_wave = None if not self._constants else np.array(
                 [self.k, self.omega, *self.direction, self.phase, self.depth, self.ramp_time,
                  *self._constants], float)
+            # the fluid call of an evaluation (``fluid_kinematics``) in one kernel call
+            self._fluid_kernel = None if self._kernel_wave is None else \
+                kernels.waves.RegularWave(self._kernel_wave, self.stretching == "wheeler")
 
     def kernel_constants(self) -> tuple[float, ...]:
         """(e1, e1t, e2, e2t, a1, a2, f2) of ``model.compiled.waves.regular``: the unramped
@@ -238,9 +241,11 @@ class Wave(ABC):
         the (3,) velocity of a uniform current or the (M,3) one at the points (added to in place
         and returned). Third: the ramped surface elevation η [m] above each point (M,) when
         ``want_elevation`` (free in the compiled kernel), else None."""
-        t = float(t)
         if self.compiled:
-            return self._compiled_kinematics(points, t, self.stretching, current)
+            if self._fluid_kernel is not None:      # a regular wave: outputs made by the kernel
+                return self._fluid_kernel.fluid(points, t, current)
+            return self._compiled_kinematics(points, float(t), self.stretching, current)
+        t = float(t)
         vel, acc = self._kinematics(points, t, self.stretching)
         if current.ndim == 1:
             vel += current
