@@ -116,7 +116,12 @@ class System(FluidEnvironment, OdeProblem):
         self._fluid_inertia_rows = np.repeat(self.node_fluid_inertia[:, None], 3, axis=1)
         self._mass_rows = np.repeat(self.node_mass_eff[:, None], 3, axis=1)
         self._node_work = np.empty((N, 3))      # a temporary of evaluate, never stored
-        self._fluid_pts = np.empty((N + B, 3))
+        # the nodes' phases in one kernel call each (compiled backend; the free surface and a
+        # split line added mass keep the numpy code)
+        self.node_kernels = compiled.nodes.NodeKernels(
+            lay.n, lay.s_pos.start, lay.s_vel.start, N, self.n_points, self._weight_rows,
+            self._fluid_inertia_rows, self._mass_rows) \
+            if self.backend == "compiled" and st.surface is None and st.line_added is None else None
         self.jac_sparsity = self._sparsity()
         self.jacobian = Jacobian(self)
         self._colored: ColoredJacobian | None = None
@@ -154,9 +159,13 @@ class System(FluidEnvironment, OdeProblem):
         ev = Evaluation(t, x)
         ev.pos = pos = x[lay.s_pos].reshape(N, 3)
         ev.vel = vel = x[lay.s_vel].reshape(N, 3)
-        ev.P = P = np.empty((self.n_points, 3))     # every point is placed below
-        ev.V = V = np.zeros((self.n_points, 3))
-        P[:N], V[:N] = pos, vel
+        nk = self.node_kernels
+        if nk is not None:
+            ev.P, ev.V = nk.points(x)
+        else:
+            ev.P = P = np.empty((self.n_points, 3))     # every point is placed below
+            ev.V = V = np.zeros((self.n_points, 3))
+            P[:N], V[:N] = pos, vel
         for g in self.place_groups:
             g.place_points(ev)
         # ---- fluid at nodes and body centres (one call), or at every point (panel model)
@@ -164,15 +173,34 @@ class System(FluidEnvironment, OdeProblem):
         # the compiled kernel has it from the phases it forms anyway)
         with_eta = self.surface is not None and not self._fluid_at_points
         if self._fluid_at_points:
-            ev.uf, ev.af = self._fluid(P, t)
-        elif self.rigid is not None:
-            fp = self._fluid_pts        # read by the fluid call only: reused across evaluations
-            fp[:N], fp[N:] = pos, self.rigid.centres(x)
-            ev.uf, ev.af, eta = self.fluid_and_elevation(fp, t, with_eta)
-        else:
-            ev.uf, ev.af, eta = self.fluid_and_elevation(pos, t, with_eta)
+            ev.uf, ev.af = self._fluid(ev.P, t)
+            eta = None
+        else:       # nodes, then body centres: the state's first rows (``model.layout``)
+            ev.uf, ev.af, eta = self.fluid_and_elevation(x[:lay.s_rb.stop].reshape(-1, 3), t, with_eta)
         # ---- segment forces on every point (eq 7-10), then the node loads
         self.springs.add_forces(ev)
+        if nk is not None:
+            ev.node_force = Fn = nk.loads(ev.point_force, ev.af)
+            ev.mass = self.node_mass_eff
+        else:
+            Fn = self._numpy_node_loads(ev, eta, with_eta)
+        if self._records_hydro:
+            ev.hydro = np.zeros((N, 3))
+        for g in self.force_groups:
+            g.add_forces(ev)
+        if nk is not None:
+            ev.dx = nk.rates(x, Fn)
+        else:
+            self._numpy_node_rates(ev, Fn)
+        for g in self.rate_groups:
+            g.add_rates(ev)
+        self._last = (ev, x.copy(), self.current, self._has_waves)
+        return ev
+
+    def _numpy_node_loads(self, ev: Evaluation, eta: np.ndarray | None, with_eta: bool) -> np.ndarray:
+        """The segments' forces on the nodes plus weight and fluid inertia, or with a free
+        surface the loads on their submerged part, into ``ev.node_force`` (N,3) [N]."""
+        N = self.layout.n_nodes
         Fn = ev.point_force[:N].copy()
         if self.surface is None:
             Fn += self._weight_rows
@@ -180,15 +208,17 @@ class System(FluidEnvironment, OdeProblem):
                 Fn += np.multiply(self._fluid_inertia_rows, ev.af[:N], out=self._node_work)
             ev.mass = self.node_mass_eff
         else:           # only the submerged part of each node floats and carries water
-            ev.eta = eta if with_eta else self.surface_elevation(
-                pos if self.rigid is None else self._fluid_pts, t)
+            ev.eta = eta if with_eta else self.surface_elevation(ev.x[:self.layout.s_rb.stop].reshape(-1, 3),
+                                                                 ev.t)
             self.surface.wet_nodes(ev)
             self.surface.add_node_loads(ev, Fn)
         ev.node_force = Fn
-        if self._records_hydro:
-            ev.hydro = np.zeros((N, 3))
-        for g in self.force_groups:
-            g.add_forces(ev)
+        return Fn
+
+    def _numpy_node_rates(self, ev: Evaluation, Fn: np.ndarray) -> None:
+        """dx with the node rows: velocities and accelerations F/m (per node a 3x3 mass matrix
+        with a split line added mass)."""
+        lay, x, N = self.layout, ev.x, self.layout.n_nodes
         ev.dx = dx = np.empty_like(x)
         dx[lay.s_pos] = x[lay.s_vel]
         if self.line_added is None:     # straight into dx (a contiguous slice): no temporary
@@ -203,10 +233,6 @@ class System(FluidEnvironment, OdeProblem):
             A[:, [0, 1, 2], [0, 1, 2]] += ev.mass[:, None]
             ev.node_mass_inv = np.linalg.inv(A)
             dx[lay.s_vel] = (ev.node_mass_inv @ Fn[:, :, None]).ravel()
-        for g in self.rate_groups:
-            g.add_rates(ev)
-        self._last = (ev, x.copy(), self.current, self._has_waves)
-        return ev
 
     def evaluation_at(self, t: float, x: np.ndarray) -> Evaluation:
         """``evaluate(t, x)``, reusing the latest evaluation when it was made at this t [s] and

@@ -53,6 +53,11 @@ def _rel(a: np.ndarray, b: np.ndarray) -> float:
 def test_f_and_jacobian_equal_the_numpy_reference(name, waves):
     ref, fast = _systems(name, waves)
     assert fast.system.backend == "compiled" and ref.system.backend == "numpy"
+    # the node phases run in their kernel wherever the scene has no free surface and no split
+    # line added mass (those keep the numpy code)
+    sysm = fast.system
+    assert (sysm.node_kernels is not None) == (sysm.surface is None and sysm.line_added is None)
+    assert ref.system.node_kernels is None
     lay = ref.system.layout
     x0 = ref.solver.x.copy()
     rng = np.random.default_rng(7)

@@ -11,7 +11,9 @@
   and a strided state gives the same rows;
 - Cascapedia with part of its blocks slipped: compiled and numpy f equal to 1e-10 relative;
 - the kernel objects of ``model.compiled.bodies`` (constants taken once) give the results of the
-  kernel functions bit for bit, on random inputs and empty sets.
+  kernel functions bit for bit, on random inputs and empty sets; the rigid bodies' one reads and
+  writes its own rows of the whole state, point and fluid arrays only;
+- the node kernel (``model.compiled.nodes``) gives the numpy node phases bit for bit.
 """
 from __future__ import annotations
 
@@ -26,6 +28,7 @@ from model.components.block_paper import PaperBlocks
 from model.components.blocks import BlockSet
 from model.components.rigid_bodies import RigidBodies
 from model.components.supports import Supports
+from model.layout import Layout
 from model.scene import load_scene, scene_from_dict
 from model.simulator import Simulator
 
@@ -223,32 +226,51 @@ def test_kernel_objects_equal_the_kernel_functions(B: int) -> None:
     fi, att, inertia, inv_m = pos(B, 3), r(B, 3), pos(B, 3), pos(B, 3)
     quat, rb, vb, om = r(B, 4), r(B, 3), r(B, 3), r(B, 3)
     R = _rotations(quat) if B else np.empty((0, 3, 3))
-    obj = k.RigidKernels(ct, cn, cs, sph, w, fi, att, rv, m, 9.81, inertia)
+    # the bodies' rows in a state of N0 nodes and a point / fluid-point array with rows before
+    # and after theirs (the kernel object reads and writes those rows only)
+    N0, P0, F0 = 3, 4, 3
+    lay = Layout(N0, B, 2)
+    x = r(lay.n)
+    x[lay.s_rb], x[lay.s_quat], x[lay.s_vb], x[lay.s_omega] = rb.ravel(), quat.ravel(), vb.ravel(), om.ravel()
+    rows = (lay.n, lay.s_rb.start, lay.s_quat.start, lay.s_vb.start, lay.s_omega.start, P0, F0)
+    obj = k.RigidKernels(ct, cn, cs, sph, w, fi, att, rv, m, 9.81, inertia, rows)
+    pts, frows = slice(P0, P0 + B), slice(F0, F0 + B)
 
     def run(fn, shapes):
         outs = [np.full(s, np.nan) for s in shapes]
         fn(*outs)
         return outs
 
-    shapes = [(B, 3, 3), (B, 3), (B, 3)]
-    a = run(lambda R_, P, V: obj.place(quat, rb, vb, om, R_, P, V), shapes)
-    b = run(lambda R_, P, V: k.rigid_place(quat, rb, vb, om, att, R_, P, V), shapes)
-    for x, y in zip(a, b):
-        np.testing.assert_array_equal(x, y)
-    Fl, uf = 1e3 * r(B, 3), r(B, 3)
-    for af, phi in [(r(B, 3), np.empty(0)), (np.empty((0, 3)), rng.random(B))]:
-        a = run(lambda F, T: obj.forces(R, Fl, vb, uf, af, phi, F, T), [(B, 3), (B, 3)])
-        b = run(lambda F, T: k.rigid_forces(R, Fl, vb, uf, af, ct, cn, cs, sph, w, fi, att, phi, rv, m,
-                                            9.81, F, T), [(B, 3), (B, 3)])
-        for x, y in zip(a, b):
-            np.testing.assert_array_equal(x, y)
-            assert np.isfinite(x).all()
+    P, V = r(P0 + B + 2, 3), r(P0 + B + 2, 3)
+    P1, V1 = P.copy(), V.copy()
+    R1 = obj.place(x, P1, V1)
+    b = run(lambda R_, P_, V_: k.rigid_place(quat, rb, vb, om, att, R_, P_, V_), [(B, 3, 3), (B, 3), (B, 3)])
+    np.testing.assert_array_equal(R1, b[0])
+    np.testing.assert_array_equal(P1[pts], b[1])
+    np.testing.assert_array_equal(V1[pts], b[2])
+    outside = np.ones(len(P), bool)
+    outside[pts] = False
+    np.testing.assert_array_equal(P1[outside], P[outside])
+    np.testing.assert_array_equal(V1[outside], V[outside])
+    Fl, uf = 1e3 * r(P0 + B + 1, 3), r(F0 + B + 1, 3)
+    for af, phi in [(r(F0 + B + 1, 3), np.empty(0)), (np.empty((0, 3)), rng.random(B))]:
+        a = obj.forces(R, x, Fl, uf, af, phi)
+        af_b = af[frows] if len(af) else af
+        b = run(lambda F, T: k.rigid_forces(R, Fl[pts].copy(), vb, uf[frows].copy(), af_b.copy(), ct, cn, cs,
+                                            sph, w, fi, att, phi, rv, m, 9.81, F, T), [(B, 3), (B, 3)])
+        for x_, y in zip(a, b):
+            np.testing.assert_array_equal(x_, y)
+            assert np.isfinite(x_).all()
     F, T = 1e3 * r(B, 3), r(B, 3)
-    a = run(lambda dv, dw, dq: obj.rates(R, F, T, inv_m, quat, om, dv, dw, dq), [(B, 3), (B, 3), (B, 4)])
+    dx = np.full(lay.n, np.nan)
+    obj.rates(R, F, T, inv_m, x, dx)
     b = run(lambda dv, dw, dq: k.rigid_rates(R, F, T, inv_m, inertia, quat, om, dv, dw, dq),
             [(B, 3), (B, 3), (B, 4)])
-    for x, y in zip(a, b):
-        np.testing.assert_array_equal(x, y)
+    np.testing.assert_array_equal(dx[lay.s_vb], b[0].ravel())
+    np.testing.assert_array_equal(dx[lay.s_omega], b[1].ravel())
+    np.testing.assert_array_equal(dx[lay.s_quat], b[2].ravel())
+    np.testing.assert_array_equal(dx[lay.s_rb], x[lay.s_vb])
+    assert np.isnan(dx[lay.s_pos]).all() and np.isnan(dx[lay.s_vel]).all() and np.isnan(dx[lay.s_z]).all()
     # sock touchdown: every other centre pushed below the seabed at depth 10 m
     bottom, sock = r(B, 3), np.ones(B, np.uint8)
     rb_td = rb.copy()
@@ -284,3 +306,49 @@ def test_kernel_objects_equal_the_kernel_functions(B: int) -> None:
     k.paper_place(idx, pts, bnode, home, slipped, P_, V_, *b)
     for x, y in zip(a, b):
         np.testing.assert_array_equal(x, y)
+
+
+@pytest.mark.parametrize("N, extra, waves", [(0, 2, True), (1, 0, False), (9, 5, True), (9, 5, False)])
+def test_node_kernels_equal_the_numpy_node_phases(N: int, extra: int, waves: bool) -> None:
+    """``model.compiled.nodes.NodeKernels`` against the numpy code of ``System.evaluate`` written
+    out here (points: P[:N] = pos, V[:N] = vel, V[N:] = 0; loads: F = F_segments + weight +
+    (rho V + A) a_fluid; rates: dpos = vel, dvel = F / m), bit for bit, in a state with bodies
+    and first-order states around the node rows."""
+    from model.compiled.nodes import NodeKernels
+    rng = np.random.default_rng(N + extra)
+    lay = Layout(N, 2, 3)
+    n_points = N + extra
+    weight = np.zeros((N, 3))
+    weight[:, 2] = rng.standard_normal(N)
+    inertia = np.repeat(rng.uniform(0.5, 2.0, N)[:, None], 3, axis=1)
+    mass = np.repeat(rng.uniform(0.5, 2.0, N)[:, None], 3, axis=1)
+    nk = NodeKernels(lay.n, lay.s_pos.start, lay.s_vel.start, N, n_points, weight, inertia, mass)
+    x = rng.standard_normal(lay.n)
+    pos, vel = x[lay.s_pos].reshape(N, 3), x[lay.s_vel].reshape(N, 3)
+    P, V = nk.points(x)
+    assert P.shape == V.shape == (n_points, 3)
+    np.testing.assert_array_equal(P[:N], pos)
+    np.testing.assert_array_equal(V[:N], vel)
+    np.testing.assert_array_equal(V[N:], 0.0)
+    pf = 1e3 * rng.standard_normal((n_points, 3))
+    af = rng.standard_normal((N + 2, 3)) if waves else None      # nodes, then two body centres
+    F = nk.loads(pf, af)
+    ref = pf[:N].copy()
+    ref += weight
+    if waves:
+        ref += inertia * af[:N]
+    np.testing.assert_array_equal(F, ref)
+    dx = nk.rates(x, F)
+    assert dx.shape == x.shape
+    np.testing.assert_array_equal(dx[lay.s_pos], x[lay.s_vel])
+    np.testing.assert_array_equal(dx[lay.s_vel], (F / mass).ravel())
+    # wrong shapes are refused, not read past their end
+    with pytest.raises(ValueError):
+        nk.points(x[:-1])
+    with pytest.raises(ValueError):
+        nk.loads(pf[:-1] if n_points else np.empty((1, 3)), af)
+    if N:
+        with pytest.raises(ValueError):
+            nk.loads(pf, np.empty((N - 1, 3)))
+    with pytest.raises(ValueError):
+        NodeKernels(lay.n, lay.s_pos.start, lay.n - 3 * N + 1, N, n_points, weight, inertia, mass)

@@ -465,8 +465,12 @@ def rigid_accelerations(const long[::1] ci, const long[::1] bdiag, long n_nodes,
 
 cdef class RigidKernels:
     """``rigid_place``, ``rigid_forces`` and ``rigid_rates`` with the bodies' constant arrays
-    taken once here (held, not copied): a call passes only what changes per evaluation. Same
-    arrays and meaning as those functions' arguments."""
+    taken once here (held, not copied) and the bodies' place in the state x, the points and the
+    fluid points: a call passes the evaluation's whole arrays, reads and writes its bodies' rows
+    there and makes its outputs. Same arrays and meaning as those functions' arguments; ``rows``
+    = (n, rb0, quat0, vb0, omega0, first_point, first_fluid): the length of x, the first index
+    in x of the centres, quaternions, velocities and angular velocities, the first attachment
+    point and the first body centre among the fluid points."""
     cdef object keep
     cdef const double* ct
     cdef const double* cn
@@ -479,10 +483,10 @@ cdef class RigidKernels:
     cdef const double* attach
     cdef const double* inertia
     cdef double g
-    cdef Py_ssize_t B
+    cdef Py_ssize_t B, n, rb0, quat0, vb0, omega0, point0, fluid0
 
     def __init__(self, ct, cn, c_sphere, sphere, weight, fluid_inertia, attach, rho_volume, mass,
-                 double g, inertia) -> None:
+                 double g, inertia, tuple rows) -> None:
         cdef Py_ssize_t B = nrows(ct)
         self.keep = (ct, cn, c_sphere, sphere, weight, fluid_inertia, attach, rho_volume, mass, inertia)
         self.ct, self.cn, self.c_sphere = rd(ct, B, 0, "ct"), rd(cn, B, 0, "cn"), rd(c_sphere, B, 0, "c_sphere")
@@ -490,51 +494,74 @@ cdef class RigidKernels:
         self.fluid_inertia, self.attach = rd(fluid_inertia, B, 3, "fluid_inertia"), rd(attach, B, 3, "attach")
         self.rho_volume, self.mass = rd(rho_volume, B, 0, "rho_volume"), rd(mass, B, 0, "mass")
         self.g, self.inertia, self.B = g, rd(inertia, B, 3, "inertia"), B
+        self.n, self.rb0, self.quat0, self.vb0, self.omega0, self.point0, self.fluid0 = rows
+        if min(rows) < 0 or max(self.rb0 + 3 * B, self.quat0 + 4 * B, self.vb0 + 3 * B,
+                                self.omega0 + 3 * B) > self.n:
+            raise ValueError("rows: the bodies' state outside x")
 
-    def place(self, quat, rb, vb, omega, R, P, V) -> None:
-        """``rigid_place`` with this set's attachment points."""
+    cdef const double* state(self, x) except? NULL:
+        return rd(x, self.n, 0, "x")
+
+    cdef Py_ssize_t at_least(self, a, Py_ssize_t rows, str name) except -1:
+        if nrows(a) < rows:
+            raise ValueError(f"{name}: at least {rows} rows")
+        return 0
+
+    def place(self, x, P, V):
+        """``rigid_place`` from the state x into the attachment points' rows of P, V (points,
+        3); returns the new rotations R (B,3,3)."""
         cdef Py_ssize_t B = self.B
-        cdef const double* q = rd(quat, B, 4, "quat")
-        cdef const double* r = rd(rb, B, 3, "rb")
-        cdef const double* v = rd(vb, B, 3, "vb")
-        cdef const double* w = rd(omega, B, 3, "omega")
-        cdef double* Ro = wr3(R, B, "R")
-        cdef double* Po = wr(P, B, 3, "P")
-        cdef double* Vo = wr(V, B, 3, "V")
+        cdef const double* xs = self.state(x)
+        cdef double* Po = wr(P, -1, 3, "P")
+        cdef double* Vo = wr(V, nrows(P), 3, "V")
+        cdef cnp.npy_intp dims[3]
+        dims[0], dims[1], dims[2] = B, 3, 3
+        cdef cnp.ndarray R = cnp.PyArray_EMPTY(3, dims, cnp.NPY_DOUBLE, 0)
+        self.at_least(P, self.point0 + B, "P")
         with nogil:
-            rigid_place_core(q, r, v, w, self.attach, B, Ro, Po, Vo)
+            rigid_place_core(xs + self.quat0, xs + self.rb0, xs + self.vb0, xs + self.omega0, self.attach, B,
+                             <double*>cnp.PyArray_DATA(R), Po + 3 * self.point0, Vo + 3 * self.point0)
+        return R
 
-    def forces(self, R, F_line, vb, uf, af, phi, F, torque) -> None:
-        """``rigid_forces`` with this set's constants."""
+    def forces(self, R, x, point_force, uf, af, phi):
+        """``rigid_forces`` on the line forces at the attachment points (rows of
+        ``point_force``), the body velocities of x, the fluid at the centres (rows of ``uf``,
+        ``af``; ``af`` empty: no waves); returns new (F, torque) (B,3)."""
         cdef Py_ssize_t B = self.B
-        cdef bint waves = none_or(af, B, "af") > 0, surface = none_or(phi, B, "phi") > 0
+        cdef bint waves = nrows(af) > 0, surface = none_or(phi, B, "phi") > 0
         cdef const double* Rp = rd3(R, B, "R")
-        cdef const double* Fl = rd(F_line, B, 3, "F_line")
-        cdef const double* v = rd(vb, B, 3, "vb")
-        cdef const double* u = rd(uf, B, 3, "uf")
+        cdef const double* xs = self.state(x)
+        cdef const double* Fl = rd(point_force, -1, 3, "point_force")
+        cdef const double* u = rd(uf, -1, 3, "uf")
         cdef const double* a = rd(af, -1, 3, "af")
         cdef const double* ph = rd(phi, -1, 0, "phi")
-        cdef double* Fo = wr(F, B, 3, "F")
-        cdef double* To = wr(torque, B, 3, "torque")
+        cdef cnp.ndarray F = empty_rows(B, 3), torque = empty_rows(B, 3)
+        self.at_least(point_force, self.point0 + B, "point_force")
+        self.at_least(uf, self.fluid0 + B, "uf")
+        if waves:
+            self.at_least(af, self.fluid0 + B, "af")
         with nogil:
-            rigid_forces_core(Rp, Fl, v, u, a, self.ct, self.cn, self.c_sphere, self.sphere, self.weight,
+            rigid_forces_core(Rp, Fl + 3 * self.point0, xs + self.vb0, u + 3 * self.fluid0,
+                              a + 3 * self.fluid0, self.ct, self.cn, self.c_sphere, self.sphere, self.weight,
                               self.fluid_inertia, self.attach, ph, self.rho_volume, self.mass, self.g, B,
-                              waves, surface, Fo, To)
+                              waves, surface, <double*>cnp.PyArray_DATA(F), <double*>cnp.PyArray_DATA(torque))
+        return F, torque
 
-    def rates(self, R, F, torque, inv_m, quat, omega, dv, domega, dquat) -> None:
-        """``rigid_rates`` with this set's rotational inertia."""
-        cdef Py_ssize_t B = self.B
+    def rates(self, R, F, torque, inv_m, x, dx) -> None:
+        """``rigid_rates`` from the quaternions and angular velocities of x into the bodies'
+        rows of dx (n,), with their centres' rates (the velocities of x)."""
+        cdef Py_ssize_t B = self.B, m
         cdef const double* Rp = rd3(R, B, "R")
         cdef const double* f = rd(F, B, 3, "F")
         cdef const double* t = rd(torque, B, 3, "torque")
         cdef const double* im = rd(inv_m, B, 3, "inv_m")
-        cdef const double* q = rd(quat, B, 4, "quat")
-        cdef const double* w = rd(omega, B, 3, "omega")
-        cdef double* a = wr(dv, B, 3, "dv")
-        cdef double* dw = wr(domega, B, 3, "domega")
-        cdef double* dq = wr(dquat, B, 4, "dquat")
+        cdef const double* xs = self.state(x)
+        cdef double* d = wr(dx, self.n, 0, "dx")
         with nogil:
-            rigid_rates_core(Rp, f, t, im, self.inertia, q, w, B, a, dw, dq)
+            rigid_rates_core(Rp, f, t, im, self.inertia, xs + self.quat0, xs + self.omega0, B, d + self.vb0,
+                             d + self.omega0, d + self.quat0)
+            for m in range(3 * B):
+                d[self.rb0 + m] = xs[self.vb0 + m]
 
 
 # ---------------------------------------------------------------------------- sock touchdown

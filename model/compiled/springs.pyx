@@ -50,11 +50,32 @@ cdef void end_forces_core(const double* tension, const double* tangent, const in
             point_force[j + m] -= f
 
 
-def segment_state(P, V, a, b, L0, k, c, length, tangent, taut, tension, rel_vel) -> None:
-    """Per segment s (ends a[s], b[s] in the point arrays P, V (P,3) [m], [m/s]): length [m],
-    unit tangent a -> b, taut flag (uint8 or bool), tension [N] and velocity of b relative to a
-    [m/s], into the output arrays (as ``model.components.springs.axial_springs``). Arrays
-    float64 (int64 indices), C-contiguous; the indices are not range-checked."""
+cdef class _State:
+    """New arrays of one segment state (S segments) and their data pointers."""
+    cdef cnp.ndarray length, tangent, taut, tension, rel_vel
+    cdef double* ln
+    cdef double* tg
+    cdef unsigned char* tt
+    cdef double* tn
+    cdef double* rv
+
+    def __cinit__(self, Py_ssize_t S):
+        cdef cnp.npy_intp n = S
+        self.length, self.tangent, self.tension = empty_rows(S, 0), empty_rows(S, 3), empty_rows(S, 0)
+        self.taut, self.rel_vel = cnp.PyArray_EMPTY(1, &n, cnp.NPY_BOOL, 0), empty_rows(S, 3)
+        self.ln, self.tg = <double*>cnp.PyArray_DATA(self.length), <double*>cnp.PyArray_DATA(self.tangent)
+        self.tt = <unsigned char*>cnp.PyArray_DATA(self.taut)
+        self.tn, self.rv = <double*>cnp.PyArray_DATA(self.tension), <double*>cnp.PyArray_DATA(self.rel_vel)
+
+    cdef tuple arrays(self):
+        return self.length, self.tangent, self.taut, self.tension, self.rel_vel
+
+
+def segment_state(P, V, a, b, L0, k, c) -> tuple:
+    """Per segment s (ends a[s], b[s] in the point arrays P, V (P,3) [m], [m/s]): new arrays
+    (length [m], unit tangent a -> b, taut flag (bool), tension [N], velocity of b relative to
+    a [m/s]) (as ``model.components.springs.axial_springs``). Arrays float64 (int64 indices),
+    C-contiguous; the indices are not range-checked."""
     cdef Py_ssize_t S = nrows(a), n = nrows(P)
     cdef const double* p = rd(P, n, 3, "P")
     cdef const double* v = rd(V, n, 3, "V")
@@ -63,13 +84,10 @@ def segment_state(P, V, a, b, L0, k, c, length, tangent, taut, tension, rel_vel)
     cdef const double* l0 = rd(L0, S, 0, "L0")
     cdef const double* kk = rd(k, S, 0, "k")
     cdef const double* cc = rd(c, S, 0, "c")
-    cdef double* ln = wr(length, S, 0, "length")
-    cdef double* tg = wr(tangent, S, 3, "tangent")
-    cdef unsigned char* tt = wu8(taut, S, "taut")
-    cdef double* tn = wr(tension, S, 0, "tension")
-    cdef double* rv = wr(rel_vel, S, 3, "rel_vel")
+    cdef _State st = _State(S)
     with nogil:
-        state_core(p, v, ia, ib, l0, kk, cc, S, ln, tg, tt, tn, rv)
+        state_core(p, v, ia, ib, l0, kk, cc, S, st.ln, st.tg, st.tt, st.tn, st.rv)
+    return st.arrays()
 
 
 def end_forces(tension, tangent, a, b, point_force) -> None:
@@ -85,11 +103,10 @@ def end_forces(tension, tangent, a, b, point_force) -> None:
         end_forces_core(tn, tg, ia, ib, S, pf)
 
 
-def segment_forces(P, V, a, b, L0, k, c, length, tangent, taut, tension, rel_vel,
-                   point_force) -> None:
-    """``segment_state`` and the end forces in one call (segments without a tension cap):
-    ``point_force`` (P,3) [N] is set to the sum of ``T t`` on each end a, ``-T t`` on each end b
-    (the first force of an evaluation: no zeroed array needed)."""
+def segment_forces(P, V, a, b, L0, k, c) -> tuple:
+    """``segment_state`` and the end forces in one call (segments without a tension cap): its
+    five arrays and a new ``point_force`` (P,3) [N], the sum of ``T t`` on each end a and
+    ``-T t`` on each end b."""
     cdef Py_ssize_t S = nrows(a), n = nrows(P), m
     cdef const double* p = rd(P, n, 3, "P")
     cdef const double* v = rd(V, n, 3, "V")
@@ -98,17 +115,15 @@ def segment_forces(P, V, a, b, L0, k, c, length, tangent, taut, tension, rel_vel
     cdef const double* l0 = rd(L0, S, 0, "L0")
     cdef const double* kk = rd(k, S, 0, "k")
     cdef const double* cc = rd(c, S, 0, "c")
-    cdef double* ln = wr(length, S, 0, "length")
-    cdef double* tg = wr(tangent, S, 3, "tangent")
-    cdef unsigned char* tt = wu8(taut, S, "taut")
-    cdef double* tn = wr(tension, S, 0, "tension")
-    cdef double* rv = wr(rel_vel, S, 3, "rel_vel")
-    cdef double* pf = wr(point_force, n, 3, "point_force")
+    cdef _State st = _State(S)
+    cdef cnp.ndarray pf = empty_rows(n, 3)
+    cdef double* f = <double*>cnp.PyArray_DATA(pf)
     with nogil:
-        state_core(p, v, ia, ib, l0, kk, cc, S, ln, tg, tt, tn, rv)
+        state_core(p, v, ia, ib, l0, kk, cc, S, st.ln, st.tg, st.tt, st.tn, st.rv)
         for m in range(3 * n):
-            pf[m] = 0.0
-        end_forces_core(tn, tg, ia, ib, S, pf)
+            f[m] = 0.0
+        end_forces_core(st.tn, st.tg, ia, ib, S, f)
+    return st.arrays() + (pf,)
 
 
 def spring_blocks(const double[::1] length, const double[:, ::1] tangent,

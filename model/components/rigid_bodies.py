@@ -95,9 +95,11 @@ class RigidBodies(ElementGroup):
         self.rho_g_volume = rho * g * b.volume
         self.skew_attach = skew(b.attach)       # (B,3,3) constant arm of the point maps
         # the compiled place / forces / rates holding the constants above (views of them)
+        rows = (layout.n, layout.s_rb.start, layout.s_quat.start, layout.s_vb.start, layout.s_omega.start,
+                first_point, first_fluid)
         self.kernels = kernels.RigidKernels(self.ct, self.cn, self.c_sphere, self.sphere_u8, self.weight,
                                             self.fluid_inertia, b.attach, self.rho_volume, b.mass, g,
-                                            b.inertia) if kernels is not None else None
+                                            b.inertia, rows) if kernels is not None else None
         self.no_rows = np.empty((0, 3))         # "no waves" / "no free surface" kernel inputs
         self.no_values = np.empty(0)
         # the state's rows (centre, quaternion, velocity, angular velocity) of the latest x
@@ -131,12 +133,11 @@ class RigidBodies(ElementGroup):
         return out
 
     def place_points(self, ev: Evaluation) -> None:
-        lay, B, b = self.layout, self.B, self.data
-        rb, quat, vb, omega = self.state_rows(ev.x)
-        if self.compiled:
-            ev.R = np.empty((B, 3, 3))
-            self.kernels.place(quat, rb, vb, omega, ev.R, ev.P[self.pts], ev.V[self.pts])
+        if self.compiled:       # ev.x: the System's contiguous state
+            ev.R = self.kernels.place(ev.x, ev.P, ev.V)
             return
+        b = self.data
+        rb, quat, vb, omega = self.state_rows(ev.x)
         ev.R = R = rotation_matrices(quat)
         ev.P[self.pts] = rb + matvec(R, b.attach)
         ev.V[self.pts] = vb + matvec(R, cross(omega, b.attach))
@@ -154,17 +155,15 @@ class RigidBodies(ElementGroup):
         return phi, -dphi
 
     def add_forces(self, ev: Evaluation) -> None:
-        lay, B, b, R = self.layout, self.B, self.data, ev.R
-        F_line = ev.point_force[self.pts]
-        vb = self.state_rows(ev.x)[2]
+        b, R = self.data, ev.R
         if self.compiled:
             phi = self.wet(ev)[0] if self.surface else self.no_values
             ev.body_mass = b.mass[:, None] + phi[:, None] * b.added if self.surface else None
-            ev.body_force, ev.body_torque = np.empty((B, 3)), np.empty((B, 3))
-            af = ev.af[self.fluid_rows] if ev.af is not None else self.no_rows
-            self.kernels.forces(R, F_line, vb, ev.uf[self.fluid_rows], af, phi, ev.body_force,
-                                ev.body_torque)
+            ev.body_force, ev.body_torque = self.kernels.forces(
+                R, ev.x, ev.point_force, ev.uf, self.no_rows if ev.af is None else ev.af, phi)
             return
+        F_line = ev.point_force[self.pts]
+        vb = self.state_rows(ev.x)[2]
         F = F_line.copy()
         # drag at the centre on the velocity relative to the fluid there (eq 22-23)
         u = ev.uf[self.fluid_rows] - vb
@@ -196,17 +195,14 @@ class RigidBodies(ElementGroup):
         return F
 
     def add_rates(self, ev: Evaluation) -> None:
-        lay, B, R, x, dx = self.layout, self.B, ev.R, ev.x, ev.dx
-        _, quat, _, omega = self.state_rows(x)
+        lay, R, x, dx = self.layout, ev.R, ev.x, ev.dx
         F = ev.body_force
         # translation: M = m I + R A R^T  ->  M^-1 = R diag(1/(m + A_i)) R^T
         inv_m = self.inv_m if ev.body_mass is None else 1.0 / ev.body_mass
         if self.compiled:
-            self.kernels.rates(R, F, ev.body_torque, inv_m, quat, omega,
-                               dx[lay.s_vb].reshape(B, 3), dx[lay.s_omega].reshape(B, 3),
-                               dx[lay.s_quat].reshape(B, 4))
-            dx[lay.s_rb] = x[lay.s_vb]
+            self.kernels.rates(R, F, ev.body_torque, inv_m, x, dx)
             return
+        _, quat, _, omega = self.state_rows(x)
         dv = matvec(R, matTvec(R, F) * inv_m)
         J = self.data.inertia
         domega = (ev.body_torque - cross(omega, J * omega)) / J

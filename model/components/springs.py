@@ -132,19 +132,16 @@ class AxialSprings(ElementGroup):
         """As the numpy path (state and end forces in one kernel call when no law caps a
         tension; the segments' arrays are read at each call: the static solver's stiffness
         continuation replaces ``seg.k``)."""
-        sg, S, empty = self.seg, len(self.seg.L0), np.empty
-        ev.springs = s = SpringState(empty(S), empty((S, 3)), empty(S, bool), empty(S), empty((S, 3)))
-        ev.point_force = pf = empty((self.n_points, 3))
+        sg = self.seg
         if not self.caps:
-            kernels.segment_forces(ev.P, ev.V, sg.a, sg.b, sg.L0, sg.k, sg.c, s.length, s.tangent, s.taut,
-                                   s.tension, s.rel_vel, pf)
+            *state, ev.point_force = kernels.segment_forces(ev.P, ev.V, sg.a, sg.b, sg.L0, sg.k, sg.c)
+            ev.springs = SpringState(*state)
             return
-        kernels.segment_state(ev.P, ev.V, sg.a, sg.b, sg.L0, sg.k, sg.c, s.length, s.tangent, s.taut,
-                              s.tension, s.rel_vel)
+        ev.springs = s = SpringState(*kernels.segment_state(ev.P, ev.V, sg.a, sg.b, sg.L0, sg.k, sg.c))
         for law in self.caps:
             law.cap(s)
-        pf[:] = 0.0
-        kernels.end_forces(s.tension, s.tangent, sg.a, sg.b, pf)
+        ev.point_force = np.zeros((self.n_points, 3))
+        kernels.end_forces(s.tension, s.tangent, sg.a, sg.b, ev.point_force)
 
     def add_jacobian(self, ev: Evaluation, jc: "JacobianContext") -> None:
         """dF_a/dp_a = -K, dF_a/dp_b = K, dF_b/dp_a = K, dF_b/dp_b = -K, through each end's
