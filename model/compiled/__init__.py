@@ -13,7 +13,7 @@ from types import ModuleType
 
 from model.errors import SceneError
 
-KERNELS = ("springs", "drag", "bodies", "blocktree", "assembly", "waves", "net")
+KERNELS = ("springs", "drag", "bodies", "blocktree", "assembly", "waves", "net", "esdirk")
 MISSING: dict[str, str] = {}
 
 
@@ -32,6 +32,7 @@ blocktree = _load("blocktree")
 assembly = _load("assembly")
 waves = _load("waves")
 net = _load("net")
+esdirk = _load("esdirk")
 AVAILABLE = not MISSING
 
 

@@ -73,6 +73,7 @@ import numpy as np
 import scipy.sparse as sps
 from scipy.sparse.linalg import splu
 
+from model import compiled as kernels
 from model.errors import SceneError
 from model.solvers.base import EPS, Solver, as_csr, first_nonfinite, rms_norm
 from model.solvers.blocktree import BlockTreeLU, NotStructured
@@ -110,14 +111,17 @@ class SDIRK(Solver):
     ``predictor`` (Newton's start for each stage: "stage" the last stage value, x for the first,
     then at least two iterations per stage;
     "slope" the extrapolation base + h gamma K[i-1]; "auto", the default: "stage" when the
-    problem has a ``linear_layout``, else "slope").
+    problem has a ``linear_layout``, else "slope"), ``stage_loop`` (the Newton stage loop:
+    "python" the reference :meth:`python_stages`, "compiled" ``model.compiled.esdirk`` (same
+    decisions and iterates), "auto", the default: "compiled" when the problem's backend is
+    compiled).
     """
 
     name = "sdirk"
     tableau = ESDIRK32
     error_order = 2
     options = ("fixed_step", "newton_tol", "max_newton", "jac_rate", "jac_h_ratio", "linear_solver",
-               "newton_refresh", "newton_growth", "predictor")
+               "newton_refresh", "newton_growth", "predictor", "stage_loop")
     SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 5.0
     KEEP_H = (1.0, 1.2)     # growth inside this band is skipped: the LU stays valid
     NONFINITE_FACTOR = 0.25
@@ -125,7 +129,8 @@ class SDIRK(Solver):
     def __init__(self, problem, t0: float, x0: np.ndarray, *, fixed_step: float | None = None,
                  newton_tol: float | None = None, max_newton: int = 7, jac_rate: float = 0.5,
                  jac_h_ratio: float = 10.0, linear_solver: str = "auto", newton_refresh: int = 3,
-                 newton_growth: float = 1.1, predictor: str = "auto", **kw: Any) -> None:
+                 newton_growth: float = 1.1, predictor: str = "auto", stage_loop: str = "auto",
+                 **kw: Any) -> None:
         if fixed_step is not None and not (np.isfinite(fixed_step) and fixed_step > 0):
             raise SceneError("solver.fixed_step", fixed_step, "None or a finite float > 0 [s]")
         if fixed_step is not None:
@@ -154,12 +159,19 @@ class SDIRK(Solver):
         if predictor == "auto":     # a chain with leaves: a longline, whose short lines snatch
             predictor = "stage" if problem.linear_layout() is not None else "slope"
         self.predictor = predictor
+        if stage_loop not in ("auto", "compiled", "python"):
+            raise SceneError("solver.stage_loop", stage_loop, "one of 'auto', 'compiled', 'python'")
+        if stage_loop == "auto":
+            stage_loop = "compiled" if problem.backend == "compiled" and kernels.esdirk else "python"
+        if stage_loop == "compiled" and kernels.esdirk is None:
+            kernels.require()
+        self.stage_loop = stage_loop
         self.nrefresh = 0           # Jacobians re-evaluated inside Newton (diagnostic)
         self.gamma = float(self.tableau.A[-1, -1])
         self.err_norm = 0.0         # last filtered error norm (diagnostic in fixed-step mode)
         self.nnewton_fail = 0
         self._eta = 1.0             # Newton contraction memory theta/(1-theta), Hairer's faccon
-        self._lu: Any = None
+        self.lu: Any = None
         self._h_lu = np.nan         # h [s] the LU was factored for (nan: none)
         self._J: sps.csr_matrix | None = None
         self._jac_current = False   # J was evaluated at the current (t, x)
@@ -180,6 +192,9 @@ class SDIRK(Solver):
         self._setup_jacobian(problem)
         if not self._need_jac:
             self._h_jac = self.h_abs
+        self._loop = None if stage_loop == "python" else kernels.esdirk.StageLoop(
+            self.n, self.tableau.A, self.tableau.c, self.atol, self.rtol, self.newton_tol,
+            self.max_newton, self.predictor == "slope")
 
     # ---- Jacobian and LU ------------------------------------------------------------------
     def _setup_jacobian(self, problem) -> None:
@@ -204,9 +219,9 @@ class SDIRK(Solver):
         self._J = self._jac_source(self.t, self.x, None)
         self.njev += 1
         self._jac_current, self._need_jac = True, False
-        self._lu, self._h_lu = None, np.nan
+        self.lu, self._h_lu = None, np.nan
 
-    def _refresh_jacobian(self, t: float, Y: np.ndarray, h: float) -> bool:
+    def refresh_jacobian(self, t: float, Y: np.ndarray, h: float) -> bool:
         """J at an inner iterate (t [s], Y) and M factored again for the same h [s]; False if
         J is not finite there or M is singular (the caller then rejects the attempt)."""
         J = self._jac_source(t, Y, None)
@@ -220,7 +235,7 @@ class SDIRK(Solver):
         try:
             self._factor(h)
         except (RuntimeError, np.linalg.LinAlgError):
-            self._lu, self._h_lu = None, np.nan
+            self.lu, self._h_lu = None, np.nan
             return False
         return True
 
@@ -232,14 +247,14 @@ class SDIRK(Solver):
                 if self._tree_J is not self._J:
                     self._tree.set_jacobian(self._J)
                     self._tree_J = self._J
-                self._lu = self._tree.factor(h * self.gamma)
+                self.lu = self._tree.factor(h * self.gamma)
                 return
             except NotStructured:       # the structure does not fit: SuperLU from now on
                 self._tree, self.linear_solver = None, "superlu"
             except (np.linalg.LinAlgError, RuntimeError):
                 pass                    # singular leaf or band at this matrix: SuperLU this once
         M = sps.identity(self.n, format="csc") - (h * self.gamma) * self._J.tocsc()
-        self._lu = splu(sps.csc_matrix(M))
+        self.lu = splu(sps.csc_matrix(M))
 
     # ---- one step -------------------------------------------------------------------------
     def _equal_h(self, h: float, t_limit: float) -> float:
@@ -265,11 +280,11 @@ class SDIRK(Solver):
                 self._update_jacobian()
                 self._h_jac = h
             # (relative test: equal fixed steps from remaining / n differ in the last bits)
-            if self._lu is None or not abs(self._h_lu - h) <= 1e-12 * h:
+            if self.lu is None or not abs(self._h_lu - h) <= 1e-12 * h:
                 try:
                     self._factor(h)
                 except (RuntimeError, np.linalg.LinAlgError):      # I - h gamma J singular
-                    self._lu, self._h_lu = None, np.nan
+                    self.lu, self._h_lu = None, np.nan
                     self.nrejected += 1
                     self._worst, self._why = 0, "singular iteration matrix"
                     h_abs, rejected = 0.5 * h, True
@@ -293,7 +308,7 @@ class SDIRK(Solver):
                         self._h_newton = h_abs
                 continue
             x_new = self._x_stage
-            err = self._lu.solve(h * (self.tableau.e @ K))    # stiff-aware filter M^{-1}
+            err = self.lu.solve(h * (self.tableau.e @ K))    # stiff-aware filter M^{-1}
             ratio = err / self.scale(x, x_new)
             err_norm = rms_norm(ratio)
             if not np.isfinite(err_norm):
@@ -340,6 +355,19 @@ class SDIRK(Solver):
 
     def _stages(self, t: float, x: np.ndarray, h: float) -> tuple[bool, np.ndarray, float]:
         """Solve the implicit stages; (converged, stage derivatives K, max Newton rate)."""
+        loop = self._loop
+        if loop is None:
+            return self.python_stages(t, x, h)
+        ok, rate_max = loop.run(self, t, x, h, self.f, self._eta, self.newton_refresh)
+        if ok:
+            self._eta, self._x_stage = loop.eta, loop.x_stage
+        else:
+            self._worst, self._why = loop.worst, loop.why
+        return ok, loop.K, rate_max
+
+    def python_stages(self, t: float, x: np.ndarray, h: float) -> tuple[bool, np.ndarray, float]:
+        """The reference stage loop (``stage_loop`` "python"; ``model.compiled.esdirk`` does
+        the same in C)."""
         tab, hg, tol = self.tableau, h * self.gamma, self.newton_tol
         scale = self.atol + self.rtol * np.abs(x)
         K = np.empty((tab.stages, self.n))
@@ -356,7 +384,7 @@ class SDIRK(Solver):
             dn_old, converged, k = np.inf, False, 0
             while k < self.max_newton:
                 F = self.fun(t + tab.c[i] * h, Y)
-                dY = self._lu.solve(base + hg * F - Y)
+                dY = self.lu.solve(base + hg * F - Y)
                 bad = first_nonfinite(dY)
                 if bad >= 0:
                     self._worst, self._why = bad, "non-finite Newton iterate"
@@ -379,7 +407,7 @@ class SDIRK(Solver):
                         # the Jacobian went stale inside the step (stiff segments rotate):
                         # take it at the last iterate and restart this stage's Newton there
                         refreshes -= 1
-                        if not self._refresh_jacobian(t + tab.c[i] * h, Y, h):
+                        if not self.refresh_jacobian(t + tab.c[i] * h, Y, h):
                             self._worst, self._why = 0, "Jacobian singular or not finite at an iterate"
                             return False, K, rate_max
                         # the rate that decides J's reuse is the new J's
@@ -413,7 +441,7 @@ class SDIRK(Solver):
 
     def _get_extra(self) -> dict[str, Any]:
         J = self._J if self._J is not None else sps.csr_matrix((self.n, self.n))
-        return {"eta": self._eta, "h_lu": self._h_lu if self._lu is not None else np.nan,
+        return {"eta": self._eta, "h_lu": self._h_lu if self.lu is not None else np.nan,
                 "h_jac": self._h_jac, "jac_current": float(self._jac_current),
                 "need_jac": float(self._need_jac), "has_jac": float(self._J is not None),
                 "jac_data": J.data.copy(), "jac_indices": J.indices.copy(),
@@ -430,7 +458,7 @@ class SDIRK(Solver):
         self._J = sps.csr_matrix((np.array(s["jac_data"], dtype=float),
                                  np.array(s["jac_indices"]), np.array(s["jac_indptr"])),
                                 shape=(self.n, self.n)) if s["has_jac"] else None
-        self._lu, self._h_lu = None, np.nan
+        self.lu, self._h_lu = None, np.nan
         if np.isfinite(s["h_lu"]) and self._J is not None:
             # SuperLU is deterministic: refactoring the same matrix gives the same LU
             self._factor(float(s["h_lu"]))
