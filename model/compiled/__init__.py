@@ -13,7 +13,8 @@ from types import ModuleType
 
 from model.errors import SceneError
 
-KERNELS = ("springs", "drag", "bodies", "blocktree", "assembly", "waves", "net", "nodes")
+KERNELS = ("springs", "drag", "bodies", "blocktree", "assembly", "waves", "net", "nodes",
+           "esdirk")
 MISSING: dict[str, str] = {}
 
 
@@ -33,6 +34,7 @@ assembly = _load("assembly")
 waves = _load("waves")
 net = _load("net")
 nodes = _load("nodes")
+esdirk = _load("esdirk")
 AVAILABLE = not MISSING
 
 
