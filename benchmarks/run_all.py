@@ -92,7 +92,7 @@ def run(raw: dict, T: float, comm: float, solver: dict, budget: float = 600.0) -
     s = sim.solver
     return {"comm": comm, "cpu": cpu, "cpu_init": c_init, "rtf": T / max(cpu, 1e-12), "key": key,
             "tension": np.array(tension), "pos": np.array(pos) if pos else None,
-            "counters": {c: int(getattr(s, c)) for c in s._COUNTERS},
+            "counters": {c: int(getattr(s, c)) for c in s.COUNTERS},
             "linear_solver": getattr(s, "linear_solver", "-"), "n": int(sim.system.n)}
 
 

@@ -69,6 +69,14 @@ def run(T: float, loop: str, acc: dict | None = None) -> dict:
             setattr(VelocityTreeLU, name, timed(saved[name], acc, name))
     try:
         s = make_solver("sdirk", system, 0.0, x0, stage_loop=loop, **OPTS)
+        if acc is not None:     # where inside the step each refreshed Jacobian is taken (c of the stage)
+            refresh = s.refresh_jacobian
+
+            def at_stage(t, Y, h):
+                c = f"{(t - s.t) / h:.3f}"
+                acc["c " + c] = acc.get("c " + c, 0) + 1
+                return refresh(t, Y, h)
+            s.refresh_jacobian = at_stage
         c0, w0 = time.process_time(), time.thread_time()
         for k in range(1, int(round(T / COMM)) + 1):
             s.advance(k * COMM)
@@ -77,7 +85,7 @@ def run(T: float, loop: str, acc: dict | None = None) -> dict:
         for name, fn in saved.items():
             setattr(VelocityTreeLU, name, fn)
     c = {k: int(getattr(s, k)) for k in ("nfev", "njev", "nlu", "naccepted", "nrejected",
-                                         "nnewton_fail")}
+                                         "nnewton_fail", "nrefresh")}
     return {"cpu": cpu, "thread": thread, "counters": c, "x": s.x.copy()}
 
 
@@ -129,6 +137,11 @@ def main() -> None:
         per = {k: 1e6 * acc[k] / acc["n_" + k] for k in ("f", "J", "factor", "solve")}
         lines.append(f"| {lp} | {p['iters']} | {per['f']:.1f} | {per['J']:.0f} | {per['factor']:.0f} | "
                      f"{per['solve']:.1f} | {1e6 * p['glue'] / p['iters']:.1f} |")
+    acc, c = prof["compiled"]["acc"], best["compiled"]["counters"]
+    stages = ", ".join(f"{acc[k]} at c = {k[2:]}" for k in sorted(k for k in acc if k.startswith("c ")))
+    lines += ["", f"Jacobians: {c['njev']} = 1 initial + {c['njev'] - 1 - c['nrefresh']} at a step start "
+              f"+ {c['nrefresh']} refreshed at a Newton iterate inside a stage ({stages}; the stages' "
+              f"c are 0.872, 0.6, 1), for {c['naccepted']} steps."]
     d_cpu = best["python"]["cpu"] - best["compiled"]["cpu"]
     lines += ["", f"CPU saved per Newton iteration (best of {a.repeats}): "
               f"{1e6 * d_cpu / prof['compiled']['iters']:.1f} us."]

@@ -82,14 +82,17 @@ def case_cascapedia(rows: list, quick: bool) -> None:
         ref = run(base, T, 0.1, {"method": "sdirk", "rtol": 1e-5, "atol": 1e-7}, budget=20000)
         rows.append(row(name, "sdirk rtol 1e-5, compiled (reference)", ref, None))
         print(rows[-1], flush=True)
-        grid = [("compiled", 1e-2, 0.1), ("compiled", 1e-2, 1.0), ("compiled", 1e-3, 0.1),
-                ("compiled", 1e-3, 1.0)]
+        # (backend, rtol, communication step [s], max_step [s]): rtol 0.1 with steps capped at
+        # 0.1 s (85 per wave period) lets Newton, not the loose error estimate, set the steps
+        grid = [("compiled", 1e-2, 0.1, 1.0), ("compiled", 1e-2, 1.0, 1.0), ("compiled", 1e-3, 0.1, 1.0),
+                ("compiled", 1e-3, 1.0, 1.0), ("compiled", 1e-1, 0.1, 0.1), ("compiled", 1e-1, 1.0, 0.1)]
         if model is None:
-            grid += [("numpy", 1e-2, 0.1), ("numpy", 1e-2, 1.0)]
-        for backend, rtol, comm in grid:
+            grid += [("numpy", 1e-2, 0.1, 1.0), ("numpy", 1e-2, 1.0, 1.0)]
+        for backend, rtol, comm, max_step in grid:
             r = run(base, T, comm, {"method": "sdirk", "rtol": rtol, "atol": rtol * 0.1 if rtol >= 1e-2 else 1e-5,
-                                    "backend": backend}, budget=5000)
-            rows.append(row(name, f"sdirk rtol {rtol:g}, {backend}", r, ref))
+                                    "max_step": max_step, "backend": backend}, budget=5000)
+            cap = f", max_step {max_step:g}" if max_step != 1.0 else ""
+            rows.append(row(name, f"sdirk rtol {rtol:g}{cap}, {backend}", r, ref))
             print(rows[-1], flush=True)
 
 
@@ -101,11 +104,11 @@ def case_net(rows: list, quick: bool) -> None:
     name = f"net 20x20 in waves H 2 m T 6 s + current, {T:g} s"
     ref = run(base, T, 0.1, {**sol0, "rtol": 1e-6, "atol": 1e-8, "max_step": 0.05}, budget=5000)
     rows.append(row(name, "sdirk rtol 1e-6, compiled (reference)", ref, None))
-    for backend in ("compiled", "numpy"):
+    for backend, rtol in (("compiled", 1e-2), ("compiled", 1e-1), ("numpy", 1e-2)):
         for comm in (0.1, 1.0):
-            r = run(base, T, comm, {**sol0, "rtol": 1e-2, "atol": 1e-4, "max_step": 1.0, "backend": backend},
-                    budget=3000)
-            rows.append(row(name, f"sdirk rtol 1e-2, max_step 1, {backend}", r, ref))
+            r = run(base, T, comm, {**sol0, "rtol": rtol, "atol": rtol * 1e-2, "max_step": 1.0,
+                                    "backend": backend}, budget=3000)
+            rows.append(row(name, f"sdirk rtol {rtol:g}, max_step 1, {backend}", r, ref))
             print(rows[-1], flush=True)
 
 

@@ -98,8 +98,8 @@ def end_to_end(T: float, runs: int) -> list[dict]:
                 tension.append(sim.outputs()["anchor[1].tension"])
             s = sim.solver
             out.append({"solver": s.linear_solver, "cpu": cpu, "tension": np.array(tension),
-                        **{c: int(getattr(s, c)) for c in s._COUNTERS}, "nrefresh": s.nrefresh})
-            print(out[-1]["solver"], f"{cpu:.2f} s", {c: out[-1][c] for c in s._COUNTERS}, flush=True)
+                        **{c: int(getattr(s, c)) for c in s.COUNTERS}, "nrefresh": s.nrefresh})
+            print(out[-1]["solver"], f"{cpu:.2f} s", {c: out[-1][c] for c in s.COUNTERS}, flush=True)
     return out
 
 

@@ -31,6 +31,18 @@ def test_every_kernel_is_built_and_compiled_is_the_default():
     assert all(g.compiled for g in sim.system.groups if g.has_compiled)
 
 
+def test_cascapedia_runs_the_whole_compiled_step_by_default():
+    # the defaults a user gets: compiled f (node kernel), the velocity-half tree, the C stage loop
+    sim = Simulator(load_scene("cascapedia"))
+    sim.initialize(0.0)
+    assert sim.system.backend == "compiled" and sim.system.node_kernels is not None
+    assert sim.solver.name == "sdirk"
+    assert sim.solver.stage_loop == "compiled"
+    assert sim.solver.linear_solver == "velocity-tree"
+    sim.advance(0.0, 0.1)
+    assert sim.solver.naccepted > 0
+
+
 def _systems(name: str, waves: bool):
     out = {}
     for backend in ("numpy", "compiled"):

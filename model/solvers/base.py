@@ -108,7 +108,7 @@ class Solver(ABC):
     error_order = 1                      # order of the error estimator (for the first step)
     # Minimum step [s] is H_MIN_REL * max(1, |t|): below it the step is declared failed.
     H_MIN_REL = 1e-10
-    _COUNTERS = ("nfev", "njev", "nlu", "naccepted", "nrejected")
+    COUNTERS = ("nfev", "njev", "nlu", "naccepted", "nrejected")
 
     def __init__(self, problem: OdeProblem, t0: float, x0: np.ndarray, *, rtol: float = 1e-4,
                  atol: float | np.ndarray = 1e-6, max_step: float = np.inf,
@@ -137,7 +137,7 @@ class Solver(ABC):
         if first_step is not None and not (np.isfinite(first_step) and first_step > 0):
             raise SceneError("solver.first_step", first_step, "None or a finite float > 0 [s]")
         self.t, self.x = float(t0), x
-        for c in self._COUNTERS:
+        for c in self.COUNTERS:
             setattr(self, c, 0)
         self._fun_raw = problem.fun
         self._t_limit = np.inf
@@ -227,7 +227,7 @@ class Solver(ABC):
         """Everything needed to resume bitwise identically: floats and numpy arrays only."""
         state: dict[str, Any] = {"t": self.t, "x": self.x.copy(), "f": self.f.copy(),
                                  "h_abs": self.h_abs}
-        for c in self._COUNTERS:
+        for c in self.COUNTERS:
             state[c] = float(getattr(self, c))
         state.update(self._get_extra())
         return state
@@ -239,7 +239,7 @@ class Solver(ABC):
             raise SceneError("solver.state.x", x.shape, f"a state vector of shape ({self.n},)")
         self.t, self.x, self.f = float(state["t"]), x, np.array(state["f"], dtype=float)
         self.h_abs = float(state["h_abs"])
-        for c in self._COUNTERS:
+        for c in self.COUNTERS:
             setattr(self, c, int(state[c]))
         self._set_extra(state)
 
