@@ -151,6 +151,9 @@ class AquamoorSlave(Fmi2Slave):
             if spec.causality == "output" and spec.name not in keep:
                 continue
             self._register(spec)
+        # value reference -> name of each Real output, for get_real's fast path
+        self._real_outputs = {vr: v.name for vr, v in self.vars.items()
+                              if isinstance(v, Real) and v.causality == Fmi2Causality.output}
         start, stop, step = self.sim.default_experiment
         self.default_experiment = DefaultExperiment(start_time=start, stop_time=stop, step_size=step)
 
@@ -260,6 +263,14 @@ class AquamoorSlave(Fmi2Slave):
         return self._guarded("fmi2SetReal", super().set_real, vrs, values)
 
     def get_real(self, vrs):
+        if self._initialized:
+            # outputs only (fmpy records every output every step: 1179 on Cascapedia): one dict
+            # read each instead of pythonfmu's getter chain (0.5 us a variable)
+            names, out = self._real_outputs, self.sim.output_view()
+            try:
+                return [float(out[names[vr]]) for vr in vrs]
+            except KeyError:        # a parameter or an input among them: the general path
+                pass
         return self._guarded("fmi2GetReal", super().get_real, vrs)
 
     def set_integer(self, vrs, values):

@@ -10,7 +10,8 @@ import json
 import math
 import tomllib
 from pathlib import Path
-from typing import Any
+from types import MappingProxyType
+from typing import Any, Mapping
 
 import numpy as np
 
@@ -316,6 +317,11 @@ class Simulator:
 
     def outputs(self) -> dict[str, Any]:
         return dict(self._outputs)
+
+    def output_view(self) -> Mapping[str, Any]:
+        """The outputs of the last ``initialize``/``advance``, read-only and not copied (an FMU
+        reads hundreds of them per step); a later ``advance`` makes a new mapping."""
+        return MappingProxyType(self._outputs)
 
     # ------------------------------------------------------------------ state
     def get_state(self) -> bytes:

@@ -55,6 +55,20 @@ def test_fmu_equals_simulator_run_directly(test_problem_fmu):
     assert tension > 0 and math.isclose(tension, math.sqrt(fx * fx + fy * fy + fz * fz), rel_tol=1e-9)
 
 
+def test_get_real_mixes_outputs_and_parameters(test_problem_fmu):
+    # the outputs-only fast path of the slave's get_real and pythonfmu's general path agree
+    inst = Instance(test_problem_fmu).init(**{"mainline.EA": 2.5e7})
+    inst.step()
+    outs = inst.outputs()
+    mixed = ["mainline.EA", outs[0], outs[-1], "mainline.EA"]
+    got = inst.reals(mixed)
+    alone = inst.reals(outs)
+    inst.free()
+    assert got == [2.5e7, alone[0], alone[-1], 2.5e7]
+    ref = direct_run("test_problem", 1, outs, **{"mainline.EA": 2.5e7})[-1]
+    assert alone == ref     # same code, same inputs: bitwise
+
+
 def test_parameters_reach_the_model(test_problem_fmu):
     ea = Instance(test_problem_fmu).var["mainline.EA"]
     new_ea = float(ea.start) * 0.5
