@@ -1,17 +1,24 @@
-"""FMU overhead: the same run through fmpy (FMU doStep, 0.1 s communication step) against the
-bare ``Simulator.advance`` loop in this process. Writes benchmarks/results/fmu_overhead.md.
+"""FMU overhead: the FMU driven through fmpy against the bare ``Simulator.advance`` loop, in
+this process. Writes benchmarks/results/fmu_overhead.md.
 
-    python benchmarks/fmu_overhead.py [--stop 30]
+    python benchmarks/fmu_overhead.py [--dt 0.1] [--repeats 3]
 
-Same scene and parameters (test problem in a 1 m, 5 s Airy wave with a 0.2 m/s current), same
-outputs recorded every step (fmpy reads all outputs, the bare loop computes them in advance()).
-Wall times, best of 3 interleaved repetitions.
+Per communication step (the issue's target): one bare ``Simulator`` and one instance of the FMU
+(fmpy's ``FMU2Slave``, the same scene and parameters) advance side by side, step by step, each
+step timed in process CPU (fmpy loads the FMU's binary into this process, so its Python runs
+here): ``advance`` for the bare model (it computes every output), ``fmi2DoStep`` plus
+``fmi2GetReal`` / ``fmi2GetBoolean`` of the recorded outputs for the FMU. Interleaving step by
+step keeps the machine's drifting speed (shared, 2 cores) out of the ratio; the ratio is the
+median of ``--repeats`` runs. Then the whole of ``fmpy.simulate_fmu`` (unpacking, loading,
+initialization and fmpy's own recorder included) against the whole bare run, best of
+``--repeats``, as the figure a one-off ``fmpy simulate`` sees.
 """
 from __future__ import annotations
 
 import argparse
 import os
 import platform
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -21,62 +28,133 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-PARAMS = {"wave.theory": "airy", "wave.height": 1.0, "wave.period": 5.0, "current.speed": 0.2,
-          "solver.rtol": 1e-4}
+STOKES = {"wave.theory": "stokes2", "wave.height": 3.0, "wave.period": 8.5, "wave.direction": 67.5,
+          "solver.rtol": 1e-2, "solver.atol": 1e-3}
+# (label, scene, parameters, simulated [s], recorded outputs: None = all of them, fmpy's default)
+CASES = [
+    ("test problem, all outputs", "test_problem", {"wave.theory": "airy", "wave.height": 1.0, "wave.period": 5.0,
+                                                   "current.speed": 0.2, "solver.rtol": 1e-4}, 30.0, None),
+    # issue 15's case: Stokes-2 H 3 m, T 8.5 s, 67.5 deg plus the scene's current, rtol 1e-2
+    ("Cascapedia, all outputs", "cascapedia", STOKES, 20.0, None),
+    ("Cascapedia, anchor and line tensions", "cascapedia", STOKES, 20.0,
+     ["anchor[1].tension", "anchor[2].tension", "mainline.tension_max"]),
+]
 
 
-def bare(stop: float, dt: float) -> float:
+def bare_simulator(scene: str, params: dict):
     from model.scene import load_scene
     from model.simulator import Simulator
-    t0 = time.perf_counter()
-    sim = Simulator(load_scene("test_problem"))
-    for k, v in PARAMS.items():
+    sim = Simulator(load_scene(scene))
+    for k, v in params.items():
         sim.set(k, v)
     sim.initialize()
-    t = 0.0
-    while t < stop - 1e-9:
+    return sim
+
+
+def fmu_instance(unzipped: str, params: dict):
+    from fmpy import read_model_description
+    from fmpy.fmi2 import FMU2Slave
+    from fmpy.simulation import apply_start_values
+    md = read_model_description(unzipped)
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier,
+                    instanceName="overhead")
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    apply_start_values(fmu, md, dict(params))
+    fmu.exitInitializationMode()
+    return fmu, md
+
+
+def per_step(scene: str, params: dict, unzipped: str, stop: float, dt: float, outputs: list | None):
+    """(CPU of the bare steps [s], CPU of the FMU's steps and reads [s], steps)."""
+    sim = bare_simulator(scene, params)
+    fmu, md = fmu_instance(unzipped, params)
+    rec = [v for v in md.modelVariables if v.causality == "output" and (outputs is None or v.name in outputs)]
+    reals = [v.valueReference for v in rec if v.type == "Real"]
+    bools = [v.valueReference for v in rec if v.type == "Boolean"]
+    tb = tf = 0.0
+    n = int(round(stop / dt))
+    for k in range(n):
+        t = k * dt
+        c0 = time.process_time()
         sim.advance(t, dt)
-        t += dt
-    return time.perf_counter() - t0
+        c1 = time.process_time()
+        fmu.doStep(t, dt)
+        fmu.getReal(reals)
+        if bools:
+            fmu.getBoolean(bools)
+        c2 = time.process_time()
+        tb, tf = tb + c1 - c0, tf + c2 - c1
+    fmu.terminate()
+    fmu.freeInstance()
+    return tb, tf, n
 
 
-def through_fmpy(fmu: Path, stop: float, dt: float) -> float:
+def whole_runs(scene: str, params: dict, fmu: Path, stop: float, dt: float, outputs: list | None):
     from fmpy import simulate_fmu
-    t0 = time.perf_counter()
-    simulate_fmu(str(fmu), stop_time=stop, step_size=dt, output_interval=dt, start_values=PARAMS)
-    return time.perf_counter() - t0
+    c0 = time.process_time()
+    sim = bare_simulator(scene, params)
+    for k in range(int(round(stop / dt))):
+        sim.advance(k * dt, dt)
+    c1 = time.process_time()
+    simulate_fmu(str(fmu), stop_time=stop, step_size=dt, output_interval=dt, start_values=params, output=outputs)
+    return c1 - c0, time.process_time() - c1
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--stop", type=float, default=30.0)
+    from fmpy import extract
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--dt", type=float, default=0.1)
+    ap.add_argument("--repeats", type=int, default=3)
     a = ap.parse_args()
+    load0 = os.getloadavg()[0]
+    rows, wrows = [], []
     with tempfile.TemporaryDirectory() as tmp:
-        fmu = Path(tmp) / "test_problem.fmu"
-        subprocess.run([sys.executable, "-m", "fmu_build", "model/scenes/test_problem.toml", "-o", str(fmu)],
-                       cwd=REPO, check=True, capture_output=True)
-        tb, tf = [], []
-        for _ in range(3):
-            tb.append(bare(a.stop, a.dt))
-            tf.append(through_fmpy(fmu, a.stop, a.dt))
-    ratio = min(tf) / min(tb)
-    load = os.getloadavg()[0]
-    text = f"""# FMU overhead (issue 4 target: fmpy at a 0.1 s communication step ≤ 1.2 × the bare model)
+        built: dict = {}
+        for label, scene, params, stop, outputs in CASES:
+            if scene not in built:
+                fmu = Path(tmp) / f"{scene}.fmu"
+                subprocess.run([sys.executable, "-m", "fmu_build", f"model/scenes/{scene}.toml", "-o", str(fmu)],
+                               cwd=REPO, check=True, capture_output=True)
+                built[scene] = (fmu, extract(str(fmu), str(Path(tmp) / scene)))
+            fmu, unzipped = built[scene]
+            runs = [per_step(scene, params, unzipped, stop, a.dt, outputs) for _ in range(a.repeats)]
+            ratios = [tf / tb for tb, tf, _ in runs]
+            tb, tf, n = min(runs, key=lambda r: r[0])
+            rows.append(f"| {label} | {stop:g} | {1e3 * tb / n:.3f} | {1e3 * (tf - tb) / n:.3f} | "
+                        f"**{statistics.median(ratios):.2f}** | {', '.join(f'{r:.2f}' for r in ratios)} |")
+            whole = [whole_runs(scene, params, fmu, stop, a.dt, outputs) for _ in range(a.repeats)]
+            b, f = min(w[0] for w in whole), min(w[1] for w in whole)
+            wrows.append(f"| {label} | {stop:g} | {b:.2f} | {f:.2f} | {f / b:.2f} |")
+            print(rows[-1], wrows[-1], flush=True)
+    text = f"""# FMU overhead (issue 15 target: through fmpy at a 0.1 s communication step ≤ 1.2 × the bare model)
 
-Generated by `benchmarks/fmu_overhead.py`; machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores,
-Python {platform.python_version()}; load average at the end {load:.1f} (machine shared with other developers' jobs: wall times carry their load).
+Generated by `benchmarks/fmu_overhead.py` ({time.strftime('%Y-%m-%d %H:%M')}); machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores,
+Python {platform.python_version()}; load average {load0:.1f} at the start, {os.getloadavg()[0]:.1f} at the end
+(machine shared with other developers' jobs).
 
-Test problem in a 1 m / 5 s Airy wave and 0.2 m/s current, {a.stop:g} s simulated, communication
-step {a.dt:g} s, sdirk rtol 1e-4, all outputs read every step; wall time, best of 3 (each
-includes initialization: the static solve).
+The test problem in a 1 m / 5 s Airy wave and 0.2 m/s current (64 states, sdirk rtol 1e-4) and
+Cascapedia in the issue's Stokes-2 sea (2647 states, rtol 1e-2), communication step {a.dt:g} s.
 
-| path | wall [s] (best of 3) | all runs [s] |
-|---|---|---|
-| bare `Simulator.advance` loop | {min(tb):.2f} | {', '.join(f'{x:.2f}' for x in tb)} |
-| fmpy `simulate_fmu` of the FMU | {min(tf):.2f} | {', '.join(f'{x:.2f}' for x in tf)} |
+**Per communication step**: a bare `Simulator` and the FMU (fmpy's `FMU2Slave`) advance side
+by side, step by step, each step timed in process CPU: `advance` (which computes every output)
+against `fmi2DoStep` + `fmi2GetReal`/`fmi2GetBoolean` of the recorded outputs. Ratio: median of
+{a.repeats} runs (all listed); per-step costs from the run with the cheapest bare steps.
 
-Ratio fmpy / bare: **{ratio:.2f}**.
+| case | simulated [s] | bare step [ms] | FMI per step [ms] | FMU / bare | all runs |
+|---|---|---|---|---|---|
+{chr(10).join(rows)}
+
+**Whole runs** (a one-off `fmpy simulate`): `fmpy.simulate_fmu` (unpacking the FMU, loading its
+binary and its Python, initialization and fmpy's own recorder included) against the bare
+run from `Simulator` construction on, process CPU, best of {a.repeats}. With every output
+recorded, fmpy's recorder (Python, per value) costs Cascapedia more per step than the FMU's
+own calls; a run that records the tensions only does not pay it.
+
+| case | simulated [s] | bare [s] | `simulate_fmu` [s] | ratio |
+|---|---|---|---|---|
+{chr(10).join(wrows)}
 """
     out = REPO / "benchmarks" / "results" / "fmu_overhead.md"
     out.write_text(text)

@@ -7,11 +7,12 @@
   peak anchor-tension error against a tight reference of the same model (sdirk rtol 1e-5), at
   0.1 s and 1 s communication steps, for the compiled and the numpy backend side by side;
   the same for the lift-off and the Coulomb block options (each against its own reference);
-* the 20 x 20 net in waves (H 2 m, T 6 s), 10 s (``--quick``: 5 s);
+* the 20 x 20 net in waves (H 2 m, T 6 s), 30 s (``--quick``: 10 s);
 * a freshly unpacked Cascapedia FMU: instantiate + initialize (static solve included), each in
   a new process (as fmpy and every Dask worker do), and the static equilibrium alone.
 
-Times are process CPU seconds of ``Simulator.advance`` (``benchmarks/run_all.py`` ``run``); the
+Times are process CPU seconds of ``Simulator.advance`` (``benchmarks/run_all.py`` ``run``), the
+best of ``--repeats`` runs (default 3; the reference rows run once); the
 FMU timings are wall and CPU of a fresh process. The scaling exponent, the FMU overhead and the
 MoorDyn comparison have their own scripts (``scaling.py``, ``fmu_overhead.py``,
 ``moordyn_compare.py``); this report quotes their latest results.
@@ -36,6 +37,7 @@ import common  # noqa: E402
 from run_all import errors, raw_scene, run  # noqa: E402
 
 OUT = ROOT / "benchmarks" / "results"
+REPEATS = 3     # each timed row: the best CPU of this many runs (counts and errors are deterministic)
 WAVE = {"theory": "stokes2", "height": 3.0, "period": 8.5, "direction": 67.5}
 
 FMU_PROBE = r"""
@@ -66,6 +68,11 @@ def cascapedia(block_model: str | None) -> dict:
     return d
 
 
+def best(raw: dict, T: float, comm: float, solver: dict, budget: float) -> dict:
+    """``run`` REPEATS times; the run with the least CPU (a shared machine's load only adds)."""
+    return min((run(raw, T, comm, solver, budget=budget) for _ in range(REPEATS)), key=lambda r: r["cpu"])
+
+
 def row(name: str, setting: str, r: dict, ref: dict | None) -> dict:
     e = errors(r, ref) if ref is not None else {"peak": 0.0, "rms": 0.0}
     c = r["counters"]
@@ -89,15 +96,15 @@ def case_cascapedia(rows: list, quick: bool) -> None:
         if model is None:
             grid += [("numpy", 1e-2, 0.1, 1.0), ("numpy", 1e-2, 1.0, 1.0)]
         for backend, rtol, comm, max_step in grid:
-            r = run(base, T, comm, {"method": "sdirk", "rtol": rtol, "atol": rtol * 0.1 if rtol >= 1e-2 else 1e-5,
-                                    "max_step": max_step, "backend": backend}, budget=5000)
+            r = best(base, T, comm, {"method": "sdirk", "rtol": rtol, "atol": rtol * 0.1 if rtol >= 1e-2 else 1e-5,
+                                     "max_step": max_step, "backend": backend}, budget=5000)
             cap = f", max_step {max_step:g}" if max_step != 1.0 else ""
             rows.append(row(name, f"sdirk rtol {rtol:g}{cap}, {backend}", r, ref))
             print(rows[-1], flush=True)
 
 
 def case_net(rows: list, quick: bool) -> None:
-    T = 5.0 if quick else 10.0
+    T = 10.0 if quick else 30.0     # 30 s: the compiled rows take ~0.1 s per 10 s, too short to time
     base = raw_scene("net_20x20")
     base["wave"] = {"theory": "airy", "height": 2.0, "period": 6.0}
     sol0 = dict(base.get("solver", {}))
@@ -106,8 +113,8 @@ def case_net(rows: list, quick: bool) -> None:
     rows.append(row(name, "sdirk rtol 1e-6, compiled (reference)", ref, None))
     for backend, rtol in (("compiled", 1e-2), ("compiled", 1e-1), ("numpy", 1e-2)):
         for comm in (0.1, 1.0):
-            r = run(base, T, comm, {**sol0, "rtol": rtol, "atol": rtol * 1e-2, "max_step": 1.0,
-                                    "backend": backend}, budget=3000)
+            r = best(base, T, comm, {**sol0, "rtol": rtol, "atol": rtol * 1e-2, "max_step": 1.0,
+                                     "backend": backend}, budget=3000)
             rows.append(row(name, f"sdirk rtol {rtol:g}, max_step 1, {backend}", r, ref))
             print(rows[-1], flush=True)
 
@@ -149,7 +156,8 @@ def write(rows: list, started: str, load0: tuple, out: Path) -> None:
              f"{load0[0]:.1f} / {os.getloadavg()[0]:.1f} at start / end (shared machine: times are process CPU "
              "seconds; read ratios between rows of one run).", "",
              "Peak error = relative error of the peak anchor tension (net: largest reaction) against the "
-             "reference row of the same problem; RTF = simulated s / CPU s of `Simulator.advance`.", "",
+             "reference row of the same problem; RTF = simulated s / CPU s of `Simulator.advance`, "
+             f"the best of {REPEATS} runs.", "",
              "| problem | setting | comm [s] | CPU [s] | RTF | peak err | RMS err | steps (rej) | f | J | LU |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
@@ -174,11 +182,14 @@ def write(rows: list, started: str, load0: tuple, out: Path) -> None:
 
 
 def main() -> None:
+    global REPEATS
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--repeats", type=int, default=REPEATS, help="runs per timed row (best CPU)")
     ap.add_argument("--only", nargs="*", choices=list(CASES))
     ap.add_argument("-o", "--output", default=str(OUT / "targets.md"))
     a = ap.parse_args()
+    REPEATS = max(1, a.repeats)
     out = Path(a.output)
     started = time.strftime("%Y-%m-%d %H:%M") + " git " + subprocess.run(
         ["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout.strip()
