@@ -55,6 +55,8 @@ bench: $(STAMP)
 	$(PY) benchmarks/scaling.py
 	$(PY) benchmarks/jacobian_cost.py
 	$(PY) benchmarks/fmu_overhead.py
+	$(PY) benchmarks/newton_settings.py
+	$(PY) benchmarks/stage_loop.py
 	$(PY) benchmarks/moordyn_compare.py
 
 clean:
