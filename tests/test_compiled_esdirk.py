@@ -193,6 +193,31 @@ def test_cascapedia_in_waves_both_loops_alike():
     assert_same(runs)
 
 
+def test_cascapedia_state_round_trip_is_bitwise_on_the_compiled_step():
+    """Simulator.get_state mid-run in waves (the compiled loop, the velocity tree, a Jacobian
+    and a factorization kept across steps), then a new Simulator resumed from it: the same
+    states and outputs as the run that went on, bit for bit."""
+    from model.simulator import Simulator
+    d = tomllib.loads(load_scene("cascapedia").source)
+    d["wave"] = dict(WAVES)
+    d.setdefault("solver", {}).update(rtol=1e-2, atol=1e-3)
+    a = Simulator(scene_from_dict(d))
+    a.initialize(0.0)
+    for k in range(30):
+        a.advance(0.1 * k, 0.1)
+    assert a.solver.stage_loop == "compiled" and a.solver.linear_solver == "velocity-tree"
+    state = a.get_state()
+    for k in range(30, 50):
+        a.advance(0.1 * k, 0.1)
+    b = Simulator(scene_from_dict(d))
+    b.set_state(state)
+    for k in range(30, 50):
+        b.advance(0.1 * k, 0.1)
+    assert a.solver.nrefresh > 0
+    assert np.array_equal(a.x, b.x)
+    assert a.outputs() == b.outputs()
+
+
 class CompiledBackend(Decay):
     backend = "compiled"
 
