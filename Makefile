@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
-KERNELS := $(wildcard model/compiled/*.pyx)
+KERNELS := $(wildcard model/compiled/*.pyx model/compiled/*.pxi)
 
 .PHONY: demo test test-fast figures bench fmus clean kernels
 

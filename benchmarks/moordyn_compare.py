@@ -49,6 +49,7 @@ sys.path.insert(0, str(REPO))
 
 from model.scene import load_scene  # noqa: E402
 from model.simulator import Simulator  # noqa: E402
+from model.solvers import RK45  # noqa: E402
 from tests.references import catenary  # noqa: E402
 
 OUT_DIR = REPO / "benchmarks" / "moordyn"
@@ -202,13 +203,18 @@ def heave_scene(sc, tmp: Path):
     return variant_scene(sc, tmp, "single_line_heave")
 
 
-def run_aquamoor(sc, method: str, rtol: float, stop: float):
+def run_aquamoor(sc, method: str, rtol: float, stop: float, loop: str = "auto"):
+    """``loop`` "python": rk45's Python loop (the reference of the compiled one, which "auto"
+    runs on this node-only line)."""
     t0, c0 = time.perf_counter(), time.process_time()
     sim = Simulator(sc)
     sim.set("solver.method", method)
     sim.set("solver.rtol", rtol)
     sim.set("solver.atol", min(1e-7, rtol * 1e-2))
     sim.initialize()
+    if loop != "auto":
+        s = sim.solver
+        sim.solver = RK45(sim.system, s.t, s.x, rtol=s.rtol, atol=s.atol, max_step=s.max_step, loop=loop)
     t_init = time.perf_counter() - t0
     ten = lambda: (float(sim.get("anchor[1].tension")), float(sim.get("anchor[2].tension")))
     static = ten()
@@ -221,7 +227,22 @@ def run_aquamoor(sc, method: str, rtol: float, stop: float):
         t += DT_OUT
         Ta[i + 1], Tb[i + 1] = ten()
     return dict(static=static, Ta=Ta, Tb=Tb, Tb_nodrag=Tb, wall=time.perf_counter() - t0,
-                cpu=time.process_time() - c0, t_init=t_init)
+                cpu=time.process_time() - c0, t_init=t_init, loop=sim.solver.loop)
+
+
+def best_of(repeats: int, run, *args, **kw) -> dict:
+    """The run of least CPU time among ``repeats`` (the results are deterministic; the machine
+    is shared, so the timing is the best of several), with every CPU time in ``cpus``."""
+    runs = [run(*args, **kw) for _ in range(repeats)]
+    best = min(runs, key=lambda r: r["cpu"])
+    best["cpus"] = [r["cpu"] for r in runs]
+    return best
+
+
+def setting(case: tuple, r: dict | None = None) -> str:
+    """A row's aquamoor setting: method, rtol and, for rk45, the loop that ran."""
+    loop = (r or {}).get("loop", case[2] if len(case) > 2 else "")
+    return f"{case[0]} rtol {case[1]:g}" + (f", {loop} loop" if case[0] == "rk45" and loop else "")
 
 
 def err(r, ref, key="Tb"):
@@ -285,6 +306,7 @@ def main() -> None:
     ap.add_argument("--stop", type=float, default=60.0)
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--no-ladder", action="store_true", help="skip the model-difference ladder")
+    ap.add_argument("--repeats", type=int, default=3, help="timed runs per non-reference row (best CPU kept)")
     a = ap.parse_args()
     load0 = os.getloadavg()
     sc = load_scene("single_line")
@@ -309,12 +331,13 @@ def main() -> None:
         md = {}
         for dt in md_dts + [md_ref_dt]:
             try:
-                md[dt] = run_moordyn(sc, dt, stop, tmp)
+                md[dt] = best_of(1 if dt == md_ref_dt else a.repeats, run_moordyn, sc, dt, stop, tmp)
                 print(f"moordyn dtM={dt:g}: wall {md[dt]['wall']:.2f} s peak {md[dt]['Tb'].max():.2f}", flush=True)
             except Exception as e:  # instability -> NaN error from MoorDyn
                 md[dt] = None
                 print(f"moordyn dtM={dt:g}: failed {e!r}", flush=True)
-        aq_cases = [("sdirk", 1e-3), ("sdirk", 1e-4), ("rk45", 1e-3), ("rk45", 1e-4)]
+        aq_cases = [("sdirk", 1e-3), ("sdirk", 1e-4), ("rk45", 1e-3), ("rk45", 1e-4),
+                    ("rk45", 1e-3, "python")]
         if a.quick:
             aq_cases = [("sdirk", 1e-3), ("rk45", 1e-3)]
         aq_ref_case = ("rk45", 1e-7) if not a.quick else ("rk45", 1e-6)
@@ -322,7 +345,8 @@ def main() -> None:
         sch = heave_scene(sc, tmp)
         for c in aq_cases + [aq_ref_case]:
             try:
-                aq[c] = run_aquamoor(sch, *c, stop)
+                aq[c] = best_of(1 if c == aq_ref_case else a.repeats, run_aquamoor, sch, c[0], c[1], stop,
+                                *c[2:])
                 print(f"aquamoor {c}: wall {aq[c]['wall']:.2f} s peak {aq[c]['Tb'].max():.2f}", flush=True)
             except Exception as e:
                 aq[c] = None
@@ -481,8 +505,11 @@ def main() -> None:
       "peak| / reference peak; 'series err' = max over samples |T − T_ref| / reference peak; for the anchor "
       "(the issue's quantity) and the fairlead. The run maximum is the start-up snatch of cycle 1. Wall time "
       "includes set-up (MoorDyn Create + Init IC relaxation; aquamoor initialize with static solve), listed "
-      "separately; CPU = process time of the same interval (less sensitive to the machine load). MoorDyn "
-      "fairlead = coupled-point force.\n")
+      "separately; CPU = process time of the same interval (less sensitive to the machine load); "
+      f"each row but the references is the run of least CPU time of {a.repeats}, run one after the other "
+      "in this process. MoorDyn fairlead = coupled-point force. aquamoor's rk45 runs its compiled loop "
+      "(`model.compiled.explicit`: f and the Dormand-Prince steps in C, one call per output step) on this "
+      "node-only line; the 'python loop' row is the same steps, bit for bit, in Python (the reference).\n")
     P("| code | setting | wall [s] | CPU [s] | of which set-up [s] | peak anchor T [N] | anchor peak err | anchor series err | peak fairlead T [N] | fairlead peak err | fairlead series err |")
     P("|---|---|---|---|---|---|---|---|---|---|---|")
     rows = []
@@ -500,13 +527,13 @@ def main() -> None:
             P(f"| MoorDyn | RK2 dtM {dt:g} | – | – | – | unstable/failed | | | | | |")
             continue
         tsa = row("MoorDyn", f"RK2 dtM {dt:g}{' (ref)' if dt == md_ref_dt else ''}", r, mref)
-        rows.append(("MoorDyn", dt, r["wall"], tsa))
+        rows.append(("MoorDyn", dt, r["cpu"], tsa))
     for c in aq_cases + [aq_ref_case]:
         r = aq[c]
         if r is None:
             P(f"| aquamoor | {c[0]} rtol {c[1]:g} | – | – | – | failed | | | | | |")
             continue
-        row("aquamoor", f"{c[0]} rtol {c[1]:g}{' (ref)' if c == aq_ref_case else ''}", r, aref)
+        row("aquamoor", f"{setting(c, r)}{' (ref)' if c == aq_ref_case else ''}", r, aref)
     P("")
     if mref is not None and aref is not None:
         fm, fa = cycle_peaks(mref["Tb_nodrag"]), cycle_peaks(aref["Tb"])
@@ -518,7 +545,7 @@ def main() -> None:
           f"{aref['Ta'].max():.1f} N. This offset is the damping convention explained above.\n")
 
     P("## Wall-time ratio at matched error on anchor tension\n")
-    P("For each aquamoor setting (not the reference), the cheapest MoorDyn run whose anchor-tension series "
+    P("For each aquamoor setting (not the reference), the cheapest (CPU) MoorDyn run whose anchor-tension series "
       "error (against its own reference) is ≤ aquamoor's; ratio = aquamoor time / MoorDyn time (> 1: MoorDyn "
       f"faster). Machine: nproc = {os.cpu_count()}, load average {load0[0]:.2f} at the start and {load[0]:.2f} "
       "at the end (other jobs running), so wall times carry load noise; the CPU ratio is the steadier "
@@ -535,15 +562,17 @@ def main() -> None:
         if ok:
             best = min(ok, key=lambda x: x[2])
             mb = md[best[1]]
-            P(f"| {c[0]} rtol {c[1]:g} | {ts:.2e} | dtM {best[1]:g} | {best[3]:.2e} | {r['wall']/best[2]:.1f} | "
-              f"{r['cpu']/mb['cpu']:.1f} | {(r['wall']-r['t_init'])/(mb['wall']-mb['t_init']):.1f} |")
+            P(f"| {setting(c, r)} | {ts:.2e} | dtM {best[1]:g} | {best[3]:.2e} | {r['wall']/mb['wall']:.2f} | "
+              f"{r['cpu']/mb['cpu']:.2f} | {(r['wall']-r['t_init'])/(mb['wall']-mb['t_init']):.2f} |")
         else:
-            P(f"| {c[0]} rtol {c[1]:g} | {ts:.2e} | none as accurate among tested dtM | | | | |")
+            P(f"| {setting(c, r)} | {ts:.2e} | none as accurate among tested dtM | | | | |")
     P("")
     P("Caveat: 'matched error' is each code's discretisation/tolerance error against itself; the "
       "model difference between the two codes (above) is a separate, fixed offset. MoorDyn is "
-      "compiled C++ with a fixed explicit step; aquamoor is Python/numpy with adaptive implicit/explicit "
-      "integrators, so the ratio mostly measures the language gap plus the stiffness limit of dtM.\n")
+      "compiled C++ with a fixed explicit step (RK2, 2 f per step); aquamoor's rk45 is adaptive "
+      "Dormand-Prince (6 f per step), limited by stability here as MoorDyn's dtM is, so both codes' "
+      "cost is f evaluations times the cost of one; sdirk is implicit with Python around its compiled "
+      "parts, which is what its rows measure.\n")
     P(NOTES)
     RESULT.write_text("\n".join(lines))
     print("\n".join(lines))

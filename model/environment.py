@@ -42,6 +42,8 @@ class FluidEnvironment:
     def elevation(self, t: float, x: float = 0.0, y: float = 0.0) -> float:
         """Free-surface elevation [m] of the wave at (x, y) [m] and time t [s] (the waves even
         inside ``steady()``: the sea state, not what the static solve sees)."""
+        if self.scene.wave.theory == "none":     # an output of every step: no wave machinery
+            return 0.0
         return float(self.wave.elevation(x, y, t))
 
     def fluid(self, points: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:

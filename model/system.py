@@ -12,7 +12,9 @@ each node floats and carries water; with a split line added mass
 (``model.components.line_added_mass``, Cat != Can) each node's mass is a 3x3 matrix, solved per
 node (otherwise the diagonal fast path). It is the problem every
 solver integrates (``model.solvers.base.OdeProblem``: size, f, Jacobian and its layouts,
-projection, discrete-state hooks).
+projection, discrete-state hooks, the compiled f of a node-only line). The module is
+longer than 400 lines because it is the one place where those hooks meet the groups; each hook
+is short.
 
 State vector x = [q | u | z]:
     q = node positions (3 N) | rigid-body centres (3 B) | body quaternions (4 B)
@@ -43,6 +45,7 @@ from model.components.supports import Supports
 from model.environment import FluidEnvironment
 from model.jacobian import Jacobian
 from model.layout import Layout
+from model.line_kernel import line_rhs
 from model.solvers.base import OdeProblem
 from model.solvers.jacobian import ColoredJacobian
 
@@ -128,6 +131,7 @@ class System(FluidEnvironment, OdeProblem):
         self._analytic = all(g.analytic_jacobian for g in self.groups)
         # the latest evaluation and what it was made of (``evaluation_at``)
         self._last: tuple | None = None
+        self._line_rhs: tuple | None = None     # (inputs, kernel) of ``compiled_rhs``
 
     # ------------------------------------------------------------------ state
     def initial_state(self) -> np.ndarray:
@@ -354,6 +358,24 @@ class System(FluidEnvironment, OdeProblem):
             return None
         return {"q": np.arange(lay.s_pos.start, lay.s_pos.stop),
                 "v": np.arange(lay.s_vel.start, lay.s_vel.stop)}
+
+    def compiled_rhs(self) -> Any:
+        """f as one compiled kernel (``model.line_kernel``) for a scene of line nodes only, in
+        still water or a uniform current, on the compiled backend; None otherwise (the solver
+        keeps its Python loop). Kept while its inputs are the same objects: the driven supports'
+        hold, the current and the segments' stiffness (the static solver's continuation
+        replaces it)."""
+        if compiled.explicit is None or self.node_kernels is None or self._has_waves \
+                or self._fluid_at_points or self._records_hydro or self._uniform_current is None \
+                or self.rate_groups:
+            return None
+        key = (self.supports.driven_ref, self._uniform_current, self.springs.seg.k)
+        kept = self._line_rhs
+        if kept is None or any(a is not b for a, b in zip(kept[0], key)):
+            kept = self._line_rhs = (key, line_rhs(
+                self.layout, self.springs, self.supports, self._others, self.force_groups,
+                self._weight_rows, self._mass_rows, self._uniform_current))
+        return kept[1]
 
     # ------------------------------------------------------------------ discrete state
     def after_step(self, t: float, x: np.ndarray) -> bool:

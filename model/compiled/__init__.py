@@ -14,7 +14,7 @@ from types import ModuleType
 from model.errors import SceneError
 
 KERNELS = ("springs", "drag", "bodies", "blocktree", "assembly", "waves", "net", "nodes",
-           "esdirk")
+           "esdirk", "explicit")
 MISSING: dict[str, str] = {}
 
 
@@ -35,6 +35,7 @@ waves = _load("waves")
 net = _load("net")
 nodes = _load("nodes")
 esdirk = _load("esdirk")
+explicit = _load("explicit")
 AVAILABLE = not MISSING
 
 

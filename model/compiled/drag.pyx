@@ -9,44 +9,9 @@ Conventions: ``u`` the fluid velocity relative to the element [m/s], ``t`` its u
 constants (``model.components.morison``); an empty ``wet`` means fully submerged (no free
 surface), an empty ``hydro`` no drag output.
 """
-from libc.math cimport fabs, sqrt
 
 include "arrays.pxi"
-
-
-cdef inline void cylinder_local(const double* u, const double* t, double ct, double cn,
-                                double* F, double* dFdu, double* dFdt) noexcept nogil:
-    """Force F (3) [N] and, if dFdu is not NULL, the row-major blocks dF/du, dF/dt (3x3) of one
-    element (``model.components.morison.cylinder_drag_jacobian``)."""
-    cdef double s = u[0] * t[0] + u[1] * t[1] + u[2] * t[2]
-    cdef double un[3]
-    cdef double Dn[9]
-    cdef double Dt_[3]
-    cdef double mag, inv, cta
-    cdef int r, q
-    un[0] = u[0] - s * t[0]
-    un[1] = u[1] - s * t[1]
-    un[2] = u[2] - s * t[2]
-    mag = sqrt(un[0] * un[0] + un[1] * un[1] + un[2] * un[2])
-    cta = ct * fabs(s)
-    for r in range(3):
-        F[r] = cta * s * t[r] + cn * mag * un[r]
-    if dFdu == NULL:
-        return
-    inv = 1.0 / (mag if mag > 1e-12 else 1e-12)
-    # Dn = d(|u_n| u_n)/du_n = |u_n| I + u_n u_n^T/|u_n|, and Dn t
-    for r in range(3):
-        for q in range(3):
-            Dn[3 * r + q] = (mag if r == q else 0.0) + un[r] * un[q] * inv
-    for r in range(3):
-        Dt_[r] = Dn[3 * r] * t[0] + Dn[3 * r + 1] * t[1] + Dn[3 * r + 2] * t[2]
-    # dF/du = 2 ct |s| t t^T + cn Dn (I - t t^T);
-    # dF/dt = ct |s| (s I + 2 t u^T) - cn Dn (s I + t u^T)
-    for r in range(3):
-        for q in range(3):
-            dFdu[3 * r + q] = 2.0 * cta * t[r] * t[q] + cn * (Dn[3 * r + q] - Dt_[r] * t[q])
-            dFdt[3 * r + q] = cta * ((s if r == q else 0.0) + 2.0 * t[r] * u[q]) \
-                - cn * (s * Dn[3 * r + q] + Dt_[r] * u[q])
+include "drag_core.pxi"
 
 
 def segment_drag_forces(uf, vel, node, sel, length, tangent, ct, cn, wet, node_force, hydro) -> None:
@@ -55,7 +20,7 @@ def segment_drag_forces(uf, vel, node, sel, length, tangent, ct, cn, wet, node_f
     segment's stretched length here), the relative flow uf - vel at the node; scaled by the
     node's ``wet`` fraction and added to ``node_force`` (N,3) [N] (and ``hydro``). ``uf`` has
     at least N rows (the fluid points: nodes first)."""
-    cdef Py_ssize_t E = nrows(node), N = nrows(vel), S = nrows(length), e, n, s
+    cdef Py_ssize_t E = nrows(node), N = nrows(vel), S = nrows(length)
     cdef bint surface = none_or(wet, N, "wet") > 0, record = none_or(hydro, N, "hydro") > 0
     cdef const double* U = rd(uf, -1, 3, "uf")
     cdef const double* v = rd(vel, N, 3, "vel")
@@ -68,26 +33,11 @@ def segment_drag_forces(uf, vel, node, sel, length, tangent, ct, cn, wet, node_f
     cdef const double* w = rd(wet, -1, 0, "wet")
     cdef double* f_out = wr(node_force, N, 3, "node_force")
     cdef double* h_out = wr(hydro, -1, 3, "hydro")
-    cdef double uu[3]
-    cdef double f[3]
-    cdef double phi, L
-    cdef int r
     if nrows(uf) < N:
         raise ValueError("uf: at least a row per node")
     with nogil:
-        for e in range(E):
-            n, s = nd[e], sl[e]
-            for r in range(3):
-                uu[r] = U[3 * n + r] - v[3 * n + r]
-            L = ln[s]
-            cylinder_local(uu, tg + 3 * s, t[e] * L, c[e] * L, f, NULL, NULL)
-            phi = w[n] if surface else 1.0
-            for r in range(3):
-                if surface:
-                    f[r] = f[r] * phi
-                f_out[3 * n + r] += f[r]
-                if record:
-                    h_out[3 * n + r] += f[r]
+        segment_drag_core(U, v, nd, sl, ln, tg, t, c, E, w if surface else NULL, f_out,
+                          h_out if record else NULL)
 
 
 def segment_drag_blocks(const double[:, ::1] uf, const double[:, ::1] vel, const long[::1] node,
@@ -205,20 +155,15 @@ def knot_drag_blocks(const double[:, ::1] uf, const double[:, ::1] vel, const do
 def seabed_forces(pos, vel, nodes, k, c, double depth, node_force) -> None:
     """Penalty seabed at z = -depth [m] (``model.components.seabed.SeabedContact.add_forces``):
     k pen - c z' [N] on the z of each node below it, k [N/m], c [N s/m]."""
-    cdef Py_ssize_t M = nrows(nodes), N = nrows(pos), i, n
+    cdef Py_ssize_t M = nrows(nodes), N = nrows(pos)
     cdef const double* p = rd(pos, N, 3, "pos")
     cdef const double* v = rd(vel, N, 3, "vel")
     cdef const index_t* nd = ri(nodes, M, "nodes")
     cdef const double* kk = rd(k, M, 0, "k")
     cdef const double* cc = rd(c, M, 0, "c")
     cdef double* f = wr(node_force, N, 3, "node_force")
-    cdef double pen
     with nogil:
-        for i in range(M):
-            n = nd[i]
-            pen = -depth - p[3 * n + 2]
-            if pen > 0:
-                f[3 * n + 2] += kk[i] * pen - cc[i] * v[3 * n + 2]
+        seabed_core(p, v, nd, kk, cc, M, depth, f)
 
 
 def seabed_blocks(const double[:, ::1] pos, const long[::1] nodes, const double[::1] k,

@@ -4,6 +4,7 @@ of gravity, buoyancy and fluid inertia, and Newton's law at the nodes (the numpy
 """
 
 include "arrays.pxi"
+include "nodes_core.pxi"
 
 
 cdef class NodeKernels:
@@ -51,17 +52,13 @@ cdef class NodeKernels:
         cdef const double* a = NULL
         cdef cnp.ndarray F = empty_rows(self.N, 3)
         cdef double* f = <double*>cnp.PyArray_DATA(F)
-        cdef Py_ssize_t m, M = 3 * self.N
+        cdef Py_ssize_t M = 3 * self.N
         if af is not None:
             a = rd(af, -1, 3, "af")
             if nrows(af) < self.N:
                 raise ValueError("af: at least a row per node")
         with nogil:
-            for m in range(M):
-                f[m] = pf[m] + self.weight[m]
-            if a != NULL:
-                for m in range(M):
-                    f[m] = f[m] + self.inertia[m] * a[m]
+            node_loads_core(pf, self.weight, self.inertia, a, M, f)
         return F
 
     def rates(self, x, node_force):
@@ -71,9 +68,7 @@ cdef class NodeKernels:
         cdef const double* f = rd(node_force, self.N, 3, "node_force")
         cdef cnp.ndarray dx = empty_rows(self.n, 0)
         cdef double* d = <double*>cnp.PyArray_DATA(dx)
-        cdef Py_ssize_t m, M = 3 * self.N
+        cdef Py_ssize_t M = 3 * self.N
         with nogil:
-            for m in range(M):
-                d[self.pos0 + m] = xs[self.vel0 + m]
-                d[self.vel0 + m] = f[m] / self.mass[m]
+            node_rates_core(xs, f, self.mass, self.pos0, self.vel0, M, d)
         return dx

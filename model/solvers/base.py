@@ -29,7 +29,10 @@ class OdeProblem:
     True if it changed (the solver then drops FSAL values, Newton history and its Jacobian);
     ``component_name(i)``: names state index ``i`` in error messages; ``linear_layout()`` and
     ``second_order_layout()``: structures the implicit solver's linear algebra can use
-    (``model.solvers.blocktree``, ``model.solvers.second_order``), or None.
+    (``model.solvers.blocktree``, ``model.solvers.second_order``), or None;
+    ``compiled_rhs()``: f as a compiled kernel the explicit solver's compiled loop calls without
+    Python (``model.compiled.explicit.LineRhs``), up to date with the problem's inputs at each
+    call, or None (``project`` and ``after_step`` must then do nothing).
     """
 
     n: int = 0
@@ -56,6 +59,9 @@ class OdeProblem:
         return None
 
     def second_order_layout(self) -> dict | None:
+        return None
+
+    def compiled_rhs(self) -> Any:
         return None
 
 

@@ -5,6 +5,11 @@ J. Comput. Appl. Math. 6 (1980) 19-26; controller as in Hairer, Norsett & Wanner
 sec. II.4 and ``scipy.integrate.RK45`` (safety 0.9, factors in [0.2, 10], no growth right after a
 rejection). Explicit: use it for non-stiff scenes; a taut line (omega ~ 1e3 rad/s) limits the
 step to ~3.3/omega ~ 3 ms whatever the tolerance.
+
+Option ``loop``: "python" (``_step_impl``, the reference), "compiled" (``model.compiled.explicit``:
+the same steps in C with the problem's ``compiled_rhs``, one call per ``advance``) or "auto"
+(compiled when the problem has a compiled f, else python). An ``advance`` for which the problem
+has no compiled f at that moment runs the Python loop.
 """
 from __future__ import annotations
 
@@ -13,7 +18,9 @@ from fractions import Fraction as Fr
 
 import numpy as np
 
-from model.solvers.base import Solver, first_nonfinite, rms_norm
+from model import compiled
+from model.errors import SceneError
+from model.solvers.base import OdeProblem, Solver, first_nonfinite, rms_norm
 
 
 @dataclass(frozen=True)
@@ -76,6 +83,43 @@ class RK45(Solver):
     error_order = 4
     SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0      # scipy's RK45 choices
     NONFINITE_FACTOR = 0.25     # NaN/inf in a trial state: shrink fast, the limit is h_min
+    options = ("loop",)
+
+    def __init__(self, problem: OdeProblem, t0: float, x0: np.ndarray, *, loop: str = "auto",
+                 **kw) -> None:
+        if loop not in ("auto", "compiled", "python"):
+            raise SceneError("solver.loop", loop, "one of 'auto', 'compiled', 'python'")
+        super().__init__(problem, t0, x0, **kw)
+        has_rhs = compiled.explicit is not None and problem.compiled_rhs() is not None
+        if loop == "compiled" and not has_rhs:
+            raise SceneError("solver.loop", loop, "'auto' or 'python': this problem has no compiled f "
+                             "(model.system.System.compiled_rhs says which scenes have one)")
+        self.loop = "compiled" if loop == "compiled" or (loop == "auto" and has_rhs) else "python"
+        tab = self.tableau
+        self._loop = None if self.loop == "python" else compiled.explicit.ExplicitLoop(
+            self.n, tab.A, tab.c, tab.e, self.atol, self.rtol, self.SAFETY, self.MIN_FACTOR,
+            self.MAX_FACTOR, self.NONFINITE_FACTOR, -1.0 / (tab.embedded_order + 1), self.H_MIN_REL)
+
+    def advance(self, t_end: float) -> None:
+        """As ``Solver.advance``; with the compiled loop, every step in one call."""
+        rhs = None if self._loop is None else self.problem.compiled_rhs()
+        if rhs is None:
+            super().advance(t_end)
+            return
+        t_end = float(t_end)
+        if not t_end >= self.t:
+            raise SceneError("solver.t_end", t_end, f"a time >= the current time {self.t!r} s")
+        lp = self._loop
+        before = lp.nfev, lp.naccepted, lp.nrejected
+        failed, t, x, f, h_abs, h = lp.advance(rhs, self.t, self.x, self.f, self.h_abs, t_end,
+                                               self.max_step)
+        self.nfev += lp.nfev - before[0]
+        self.naccepted += lp.naccepted - before[1]
+        self.nrejected += lp.nrejected - before[2]
+        if lp.naccepted > before[1]:
+            self.t, self.x, self.f, self.h_abs = t, x, f, h_abs
+        if failed:
+            raise self.fail(h, lp.worst, lp.why)
 
     def _step_impl(self, t_limit: float) -> None:
         tab, t, x = self.tableau, self.t, self.x

@@ -1,0 +1,343 @@
+"""The Dormand-Prince loop of ``model.solvers.rk45.RK45`` with a node-only line's whole f in C:
+Python calls it once per ``advance`` (a communication step), not once per stage.
+
+``LineRhs`` is f of a scene made of line nodes, tension-only springs, half-segment drag, a
+penalty seabed and supports that are fixed, harmonic or driven, in still water or a uniform
+current (``model.system.System.compiled_rhs`` says which scenes qualify; the others keep the
+Python loop). It calls the same kernels as the System's compiled f (``springs_core.pxi``,
+``drag_core.pxi``, ``nodes_core.pxi``: one source) in the same order, and the support motion
+as ``model.components.supports.Supports.update`` computes it.
+
+``ExplicitLoop.advance`` takes the steps of ``RK45._step_impl`` (the reference) up to a target
+time: the same tableau (passed in as data), step clipping, error norm and step control, with
+``A[s, :s] @ K[:s]`` and ``e @ K`` by BLAS ``dgemv`` and the norm by ``ddot``, as numpy does
+them (its matmul of a vector and a C-ordered matrix is that ``dgemv``; summed in a loop instead,
+the stages from the fifth on differ in the last bit), so the two loops agree bit for bit where
+both BLAS sum alike
+(tests/test_compiled_explicit.py).
+"""
+from libc.math cimport sin, cos, pow, fabs, isfinite, isnan, INFINITY
+from libc.string cimport memcpy
+from scipy.linalg.cython_blas cimport ddot, dgemv
+
+import numpy as np
+
+include "arrays.pxi"
+include "springs_core.pxi"
+include "drag_core.pxi"
+include "nodes_core.pxi"
+
+# support motions (``model.components.supports.MOTIONS`` without "table") and force groups
+MOTION_CODES = {"fixed": 0, "harmonic": 1, "driven": 2}
+GROUP_CODES = {"segment_drag": 1, "seabed": 2}
+DEF MAX_GROUPS = 4
+
+
+cdef class LineRhs:
+    """f of a node-only line scene: N nodes (positions from x[pos0], velocities from x[vel0],
+    n = 6 N states), the support points in rows N.. of the points (``home`` (m,3) [m],
+    ``set_of_point`` (m,)), per support set its motion code, harmonic amplitude [m], angular
+    frequency [rad/s] and phase [rad] (each (sets,3)) and its driven hold d0 [m], v0 [m/s] from
+    t0 [s]; the segments (ends a, b, L0 [m], k [N/m], c [N s/m]); the drag ends (node, segment,
+    ct, cn: ``model.components.segment_drag``); the seabed nodes (k [N/m], c [N s/m], depth
+    [m]); the node rows (N,3) of net weight [N] and mass [kg]; the fluid velocity (3,) [m/s];
+    the force groups in evaluation order (``GROUP_CODES``). Arrays are held, not copied."""
+    cdef object keep
+    cdef readonly Py_ssize_t n
+    cdef Py_ssize_t N, pos0, vel0, n_points, m_sup, n_sets, S, E, M, n_groups
+    cdef const double* home
+    cdef const index_t* set_of
+    cdef const index_t* motion
+    cdef const double* amp
+    cdef const double* omega
+    cdef const double* phase
+    cdef const double* d0
+    cdef const double* v0
+    cdef double t0, depth
+    cdef const index_t* a
+    cdef const index_t* b
+    cdef const double* L0
+    cdef const double* k
+    cdef const double* c
+    cdef const index_t* nd
+    cdef const index_t* sl
+    cdef const double* ct
+    cdef const double* cn
+    cdef const index_t* sb
+    cdef const double* sbk
+    cdef const double* sbc
+    cdef const double* weight
+    cdef const double* mass
+    cdef int groups[MAX_GROUPS]
+    cdef double[::1] P, V, pf, Fn, U, length, tangent, tension, rel_vel, disp, dvel
+    cdef unsigned char[::1] taut
+
+    def __init__(self, Py_ssize_t N, Py_ssize_t pos0, Py_ssize_t vel0, home, set_of_point, motion,
+                 amplitude, omega, phase, d0, v0, double t0, a, b, L0, k, c, drag_node, drag_seg,
+                 ct, cn, seabed_nodes, seabed_k, seabed_c, double depth, weight_rows, mass_rows,
+                 fluid_velocity, groups) -> None:
+        self.N, self.pos0, self.vel0, self.n = N, pos0, vel0, 6 * N
+        if not (pos0 >= 0 and vel0 >= 0 and pos0 + 3 * N <= self.n and vel0 + 3 * N <= self.n):
+            raise ValueError("node rows outside the state")
+        self.m_sup, self.n_sets, self.S, self.E, self.M = (nrows(set_of_point), nrows(motion), nrows(a),
+                                                           nrows(drag_node), nrows(seabed_nodes))
+        self.n_points = N + self.m_sup
+        if len(groups) > MAX_GROUPS:
+            raise ValueError(f"groups: at most {MAX_GROUPS}")
+        self.n_groups = len(groups)
+        for i, g in enumerate(groups):
+            if g not in (1, 2):
+                raise ValueError(f"groups: codes of GROUP_CODES, got {g}")
+            self.groups[i] = g
+        U = np.empty((N, 3))
+        U[:] = np.asarray(fluid_velocity, dtype=float)
+        self.keep = (home, set_of_point, motion, amplitude, omega, phase, d0, v0, a, b, L0, k, c,
+                     drag_node, drag_seg, ct, cn, seabed_nodes, seabed_k, seabed_c, weight_rows,
+                     mass_rows, U)
+        self.home = rd(home, self.m_sup, 3, "home")
+        self.set_of = ri(set_of_point, self.m_sup, "set_of_point")
+        self.motion = ri(motion, self.n_sets, "motion")
+        self.amp = rd(amplitude, self.n_sets, 3, "amplitude")
+        self.omega = rd(omega, self.n_sets, 3, "omega")
+        self.phase = rd(phase, self.n_sets, 3, "phase")
+        self.d0 = rd(d0, self.n_sets, 3, "d0")
+        self.v0 = rd(v0, self.n_sets, 3, "v0")
+        self.t0, self.depth = t0, depth
+        self.a, self.b = ri(a, self.S, "a"), ri(b, self.S, "b")
+        self.L0, self.k, self.c = rd(L0, self.S, 0, "L0"), rd(k, self.S, 0, "k"), rd(c, self.S, 0, "c")
+        self.nd, self.sl = ri(drag_node, self.E, "drag_node"), ri(drag_seg, self.E, "drag_seg")
+        self.ct, self.cn = rd(ct, self.E, 0, "ct"), rd(cn, self.E, 0, "cn")
+        self.sb = ri(seabed_nodes, self.M, "seabed_nodes")
+        self.sbk, self.sbc = rd(seabed_k, self.M, 0, "seabed_k"), rd(seabed_c, self.M, 0, "seabed_c")
+        self.weight, self.mass = rd(weight_rows, N, 3, "weight_rows"), rd(mass_rows, N, 3, "mass_rows")
+        cdef Py_ssize_t s, i_, m_
+        for s in range(self.S):
+            if not (0 <= self.a[s] < self.n_points and 0 <= self.b[s] < self.n_points):
+                raise ValueError(f"segment {s}: an end outside the points")
+        for s in range(self.E):
+            if not (0 <= self.nd[s] < N and 0 <= self.sl[s] < self.S):
+                raise ValueError(f"drag end {s}: node or segment out of range")
+        for s in range(self.M):
+            if not 0 <= self.sb[s] < N:
+                raise ValueError(f"seabed node {s} out of range")
+        for s in range(self.m_sup):
+            if not 0 <= self.set_of[s] < self.n_sets:
+                raise ValueError(f"support point {s}: set out of range")
+        for s in range(self.n_sets):
+            if not 0 <= self.motion[s] <= 2:
+                raise ValueError(f"support set {s}: motion codes of MOTION_CODES")
+        self.P, self.V, self.pf = np.empty(3 * self.n_points), np.empty(3 * self.n_points), np.empty(3 * self.n_points)
+        self.Fn, self.U = np.empty(3 * N), U.reshape(-1)
+        self.length, self.tension = np.empty(self.S), np.empty(self.S)
+        self.tangent, self.rel_vel = np.empty(3 * self.S), np.empty(3 * self.S)
+        self.taut = np.empty(self.S, dtype=np.uint8)
+        self.disp, self.dvel = np.zeros(3 * self.n_sets), np.zeros(3 * self.n_sets)
+
+    cdef void eval(self, double t, const double* x, double* dx) noexcept nogil:
+        """dx = f(t, x) (n entries each)."""
+        cdef Py_ssize_t i, r, j, m, N3 = 3 * self.N
+        cdef double ph, aw
+        cdef double* P = &self.P[0]
+        cdef double* V = &self.V[0]
+        cdef double* pf = &self.pf[0]
+        cdef double* Fn = &self.Fn[0]
+        cdef const double* pos = x + self.pos0
+        cdef const double* vel = x + self.vel0
+        # the support sets' d(t), d'(t) (Supports.update), then their points (home + d)
+        for i in range(self.n_sets):
+            for r in range(3):
+                j = 3 * i + r
+                if self.motion[i] == 1:
+                    ph = self.omega[j] * t + self.phase[j]
+                    self.disp[j] = self.amp[j] * sin(ph)
+                    aw = self.amp[j] * self.omega[j]
+                    self.dvel[j] = aw * cos(ph)
+                elif self.motion[i] == 2:
+                    self.disp[j] = self.d0[j] + self.v0[j] * (t - self.t0)
+                    self.dvel[j] = self.v0[j]
+        for m in range(N3):
+            P[m] = pos[m]
+            V[m] = vel[m]
+        for i in range(self.m_sup):
+            j = 3 * self.set_of[i]
+            for r in range(3):
+                P[N3 + 3 * i + r] = self.home[3 * i + r] + self.disp[j + r]
+                V[N3 + 3 * i + r] = self.dvel[j + r]
+        # segments (eq 7-10) and their end forces, the node loads, the force groups, Newton
+        state_core(P, V, self.a, self.b, self.L0, self.k, self.c, self.S, &self.length[0],
+                   &self.tangent[0], &self.taut[0], &self.tension[0], &self.rel_vel[0])
+        for m in range(3 * self.n_points):
+            pf[m] = 0.0
+        end_forces_core(&self.tension[0], &self.tangent[0], self.a, self.b, self.S, pf)
+        node_loads_core(pf, self.weight, NULL, NULL, N3, Fn)
+        for i in range(self.n_groups):
+            if self.groups[i] == 1:
+                segment_drag_core(&self.U[0], vel, self.nd, self.sl, &self.length[0], &self.tangent[0],
+                                  self.ct, self.cn, self.E, NULL, Fn, NULL)
+            else:
+                seabed_core(pos, vel, self.sb, self.sbk, self.sbc, self.M, self.depth, Fn)
+        node_rates_core(x, Fn, self.mass, self.pos0, self.vel0, N3, dx)
+
+    def fun(self, double t, x):
+        """f(t, x) (n,), new (the compiled loop's f, for tests)."""
+        cdef const double* xs = rd(x, self.n, 0, "x")
+        cdef cnp.ndarray dx = empty_rows(self.n, 0)
+        with nogil:
+            self.eval(t, xs, <double*>cnp.PyArray_DATA(dx))
+        return dx
+
+
+cdef inline double rms(double* w, int n) noexcept nogil:
+    """rms_norm of model.solvers.base: sqrt(w . w) / sqrt(n) (w . w by BLAS, as numpy's)."""
+    cdef int inc = 1
+    return sqrt(ddot(&n, w, &inc, w, &inc)) / sqrt(<double>n)
+
+
+cdef inline Py_ssize_t first_nonfinite(const double* v, Py_ssize_t n) noexcept nogil:
+    cdef Py_ssize_t j
+    for j in range(n):
+        if not isfinite(v[j]):
+            return j
+    return -1
+
+
+cdef inline Py_ssize_t argmax_abs(const double* v, Py_ssize_t n) noexcept nogil:
+    """np.argmax(np.abs(v)): the first largest entry, or the first NaN."""
+    cdef Py_ssize_t j, best = 0
+    cdef double r, m = fabs(v[0])
+    if isnan(m):
+        return 0
+    for j in range(1, n):
+        r = fabs(v[j])
+        if isnan(r):
+            return j
+        if r > m:
+            m, best = r, j
+    return best
+
+
+cdef class ExplicitLoop:
+    """The accepted steps of ``RK45`` for a problem of ``n`` states (tableau ``A`` (s,s), ``c``,
+    error weights ``e``; tolerances; the controller's constants) up to a target time.
+
+    ``advance`` returns (failed, t [s], x, f, h_abs [s] proposed after the last accepted step,
+    h [s] of the failed try) with new arrays x, f and adds to ``nfev``, ``naccepted``, ``nrejected``; a failure (the step fell
+    below ``h_min_rel`` max(1, |t|)) leaves the last accepted step's t, x, f and the worst
+    component and the reason in ``worst``, ``why``."""
+    cdef double[:, ::1] A, K
+    cdef double[::1] c, e, atol, x, xs, ratio, y
+    cdef int stages, n
+    cdef double rtol, safety, min_factor, max_factor, nonfinite_factor, exponent, h_min_rel
+    cdef public long nfev, naccepted, nrejected
+    cdef readonly Py_ssize_t worst
+    cdef readonly str why
+
+    def __init__(self, int n, A, c, e, atol, double rtol, double safety, double min_factor,
+                 double max_factor, double nonfinite_factor, double exponent, double h_min_rel) -> None:
+        self.n, self.stages = n, len(c)
+        self.A = np.ascontiguousarray(A, dtype=float)
+        self.c = np.ascontiguousarray(c, dtype=float)
+        self.e = np.ascontiguousarray(e, dtype=float)
+        if self.A.shape[0] != self.stages or self.A.shape[1] != self.stages or self.e.shape[0] != self.stages:
+            raise ValueError("A (s,s), c (s,) and e (s,) of one tableau")
+        self.atol = np.broadcast_to(np.asarray(atol, dtype=float), (n,)).copy()
+        self.rtol, self.safety, self.min_factor, self.max_factor = rtol, safety, min_factor, max_factor
+        self.nonfinite_factor, self.exponent, self.h_min_rel = nonfinite_factor, exponent, h_min_rel
+        self.K = np.empty((self.stages, n))
+        self.x, self.xs, self.ratio, self.y = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+        self.nfev = self.naccepted = self.nrejected = 0
+        self.worst, self.why = 0, "no step taken"
+
+    def advance(self, LineRhs rhs, double t, x_in, f_in, double h_abs, double t_limit, double max_step):
+        cdef const double* x0 = rd(x_in, self.n, 0, "x")
+        cdef const double* f0 = rd(f_in, self.n, 0, "f")
+        cdef int n = self.n, st = self.stages, s, why = 0
+        cdef Py_ssize_t j, bad
+        cdef double* X = &self.x[0]
+        cdef double* XS = &self.xs[0]
+        cdef double* R = &self.ratio[0]
+        cdef double* Y = &self.y[0]
+        cdef int inc = 1
+        cdef double one = 1.0, zero = 0.0
+        cdef char trans = b'N'
+        cdef double* K = &self.K[0, 0]
+        cdef double h = 0.0, t_new, h_proposed, err_norm = 0.0, rejected_norm = 0.0, factor, remaining
+        cdef double h_next = 0.0, h_kept = h_abs
+        cdef const double* Ap = &self.A[0, 0]
+        cdef const double* ep = &self.e[0]
+        cdef const double* cp = &self.c[0]
+        cdef const double* atol = &self.atol[0]
+        cdef double hmin_limit = self.h_min_rel * (1.0 if 1.0 > fabs(t_limit) else fabs(t_limit))
+        cdef bint clipped, rejected, failed = False
+        cdef long nfev = 0, nacc = 0, nrej = 0
+        if rhs.n != n:
+            raise ValueError(f"rhs of {rhs.n} states for a loop of {n}")
+        with nogil:
+            memcpy(X, x0, n * sizeof(double))
+            memcpy(K, f0, n * sizeof(double))
+            while t < t_limit:
+                h_abs = h_abs if h_abs < max_step else max_step
+                h_proposed, rejected = h_abs, False
+                while True:
+                    # Solver.clip: land exactly on t_limit, no sliver step after it
+                    remaining = t_limit - t
+                    if h_abs >= remaining or remaining - h_abs < hmin_limit:
+                        h, t_new, clipped = remaining, t_limit, True
+                    else:
+                        h, t_new, clipped = h_abs, t + h_abs, False
+                    if h < self.h_min_rel * (1.0 if 1.0 > fabs(t) else fabs(t)):
+                        failed = True
+                        break
+                    for s in range(1, st):
+                        # Y = A[s, :s] @ K[:s] (K C-ordered (st, n): column-major (n, st))
+                        dgemv(&trans, &n, &s, &one, K, &n, Ap + s * st, &inc, &zero, Y, &inc)
+                        for j in range(n):
+                            XS[j] = X[j] + h * Y[j]
+                        rhs.eval(t + cp[s] * h, XS, K + s * n)
+                    nfev += st - 1
+                    bad = first_nonfinite(K + (st - 1) * n, n)
+                    if bad < 0:
+                        bad = first_nonfinite(XS, n)
+                    if bad >= 0:
+                        err_norm, self.worst, why = INFINITY, bad, 1
+                    else:
+                        dgemv(&trans, &n, &st, &one, K, &n, ep, &inc, &zero, Y, &inc)    # e @ K
+                        for j in range(n):
+                            R[j] = (h * Y[j]) / (atol[j] + self.rtol * (
+                                fabs(X[j]) if fabs(X[j]) > fabs(XS[j]) else fabs(XS[j])))
+                        err_norm = rms(R, n)
+                    if err_norm < 1.0:
+                        if err_norm == 0:
+                            factor = self.max_factor
+                        else:
+                            factor = self.safety * pow(err_norm, self.exponent)
+                            if factor > self.max_factor:
+                                factor = self.max_factor
+                        if rejected and factor > 1.0:
+                            factor = 1.0
+                        h_next = h * factor
+                        if clipped and h_next < h_proposed:
+                            h_next = h_proposed
+                        break
+                    nrej += 1
+                    rejected = True
+                    if isfinite(err_norm):
+                        self.worst, why, rejected_norm = argmax_abs(R, n), 2, err_norm
+                        factor = self.safety * pow(err_norm, self.exponent)
+                        h_abs = h * (self.min_factor if self.min_factor > factor else factor)
+                    else:
+                        h_abs = h * self.nonfinite_factor
+                if failed:
+                    break
+                t, h_abs, h_kept = t_new, h_next, h_next
+                memcpy(X, XS, n * sizeof(double))
+                memcpy(K, K + (st - 1) * n, n * sizeof(double))
+                nacc += 1
+        self.nfev += nfev
+        self.naccepted += nacc
+        self.nrejected += nrej
+        if why == 1:
+            self.why = "non-finite state or derivative"
+        elif why == 2:
+            self.why = f"error estimate {rejected_norm:.3g} x tolerance"
+        return failed, t, np.array(self.x), np.array(self.K[0]), h_kept, h

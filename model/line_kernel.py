@@ -1,0 +1,61 @@
+"""The compiled f of a node-only line scene (``model.compiled.explicit.LineRhs``): which scenes
+have one, and its arguments taken from the System's groups.
+
+A scene qualifies when its state is line nodes only (no rigid, point-mass or lumped bodies, no
+Coulomb block states) and its groups are the springs without a tension cap, the half-segment
+drag, the seabed and supports that are fixed, harmonic or driven (a time table's spline stays
+in Python). The System adds the fluid conditions (still water or a uniform current, no free
+surface, no split line added mass; ``System.compiled_rhs``). Mooring and single lines are such
+scenes; explicit rk45 then runs each ``advance`` in one C call (``model.solvers.rk45``).
+"""
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from model import compiled
+from model.components.base import ElementGroup
+from model.components.seabed import SeabedContact
+from model.components.segment_drag import SegmentDrag
+from model.components.springs import AxialSprings
+from model.components.supports import Supports
+from model.layout import Layout
+
+
+def line_rhs(layout: Layout, springs: AxialSprings, supports: Supports, groups: list[ElementGroup],
+             force_groups: list[ElementGroup], weight_rows: np.ndarray, mass_rows: np.ndarray,
+             fluid_velocity: np.ndarray) -> Any:
+    """The kernel of f for these groups (``groups``: all but the springs; ``force_groups``: those
+    that add forces, in evaluation order), node rows of net weight [N] and mass [kg] (N,3) and
+    the uniform fluid velocity (3,) [m/s]; None if the scene does not qualify."""
+    k = compiled.explicit
+    N = layout.n_nodes
+    others = [g for g in groups if not isinstance(g, Supports)]
+    if k is None or layout.n_bodies or layout.n_z or layout.n != 6 * N or springs.caps \
+            or any(type(g) not in (SegmentDrag, SeabedContact) for g in others) \
+            or any(isinstance(g, SegmentDrag) and g.record for g in others) \
+            or any(s.motion not in k.MOTION_CODES for s in supports.sets) \
+            or springs.n_points != N + len(supports.points) \
+            or not np.array_equal(supports.points, np.arange(N, springs.n_points)):
+        return None
+    n_sets = len(supports.sets)
+    amp, omega, phase = (np.zeros((n_sets, 3)) for _ in range(3))
+    for i, (a, w, ph) in supports.harmonics.items():
+        amp[i], omega[i], phase[i] = a, w, ph
+    d0, v0, t0 = supports.driven_ref
+    motion = np.array([k.MOTION_CODES[s.motion] for s in supports.sets], dtype=np.int64)
+    drag = next((g for g in others if isinstance(g, SegmentDrag)), None)
+    bed = next((g for g in others if isinstance(g, SeabedContact)), None)
+    no_i, no_d = np.zeros(0, np.int64), np.zeros(0)
+    seg = springs.seg
+    return k.LineRhs(
+        N, layout.s_pos.start, layout.s_vel.start, np.ascontiguousarray(supports.home, float),
+        np.ascontiguousarray(supports.set_of_point, np.int64), motion, amp, omega, phase,
+        np.ascontiguousarray(d0, float), np.ascontiguousarray(v0, float), float(t0),
+        seg.a, seg.b, seg.L0, seg.k, seg.c,
+        drag.node if drag else no_i, drag.sel if drag else no_i,
+        drag.ct if drag else no_d, drag.cn if drag else no_d,
+        bed.nodes if bed else no_i, bed.k if bed else no_d, bed.c if bed else no_d,
+        float(bed.depth) if bed else 0.0, weight_rows, mass_rows,
+        np.asarray(fluid_velocity, float), [k.GROUP_CODES[g.name] for g in force_groups])

@@ -1,0 +1,168 @@
+"""The compiled explicit loop (``model.compiled.explicit``) against its references.
+
+``LineRhs.fun`` against the System's f (the compiled backend's kernels called from Python, and
+the numpy backend), and ``RK45`` with ``loop="compiled"`` against ``loop="python"`` (its
+``_step_impl``, the reference): the same counters and the same states bit for bit, in fixed,
+harmonic and driven support motion, in still water and a current; its failure report; and that
+node-only line scenes run it by default while every other scene keeps the Python loop.
+"""
+from __future__ import annotations
+
+import tomllib
+
+import numpy as np
+import pytest
+
+from model import compiled
+from model.errors import SceneError, StepFailure
+from model.scene import load_scene, scene_from_dict
+from model.simulator import Simulator
+from model.solvers import RK45, make_solver
+
+pytestmark = pytest.mark.skipif(compiled.explicit is None, reason="compiled kernels not built "
+                                "(test_compiled.py fails the build)")
+
+HEAVE = {"amplitude": [0.5, 0.0, 2.0], "period": [7.0, 0.0, 10.0], "phase": [30.0, 0.0, 0.0]}
+
+
+def _sim(name: str = "single_line", heave: bool = False, current: float = 0.0,
+         backend: str = "compiled", method: str = "rk45") -> Simulator:
+    raw = tomllib.loads(load_scene(name).source)
+    if heave:
+        raw["anchor"][1]["motion"] = dict(HEAVE)
+    if current:
+        raw["current"] = {"speed": current, "direction": 20.0}
+    raw.setdefault("solver", {}).update(backend=backend, method=method, rtol=1e-3, atol=1e-5)
+    sim = Simulator(scene_from_dict(raw))
+    sim.initialize(0.0)
+    return sim
+
+
+def _states(sim: Simulator, k: int = 4, seed: int = 3) -> list[np.ndarray]:
+    """Random states near the static one (positions and velocities perturbed: at the static
+    state f is round-off)."""
+    rng = np.random.default_rng(seed)
+    x = sim.solver.x
+    return [x + rng.normal(0.0, 0.05, x.shape) for _ in range(k)]
+
+
+@pytest.mark.parametrize("case", [dict(), dict(heave=True), dict(current=0.4),
+                                  dict(heave=True, current=0.4)])
+def test_line_rhs_is_the_systems_f(case):
+    sim = _sim(**case)
+    ref = _sim(backend="numpy", **case)
+    rhs = sim.system.compiled_rhs()
+    assert rhs is not None and ref.system.compiled_rhs() is None      # numpy: the reference only
+    for j, x in enumerate(_states(sim)):
+        t = 0.37 + 2.9 * j
+        f = rhs.fun(t, x)
+        # the same kernels in the same order: equal to the compiled backend's f bit for bit ...
+        assert np.array_equal(f, sim.system.fun(t, x))
+        # ... and to the numpy reference to round-off
+        f_ref = ref.system.fun(t, x)
+        assert np.abs(f - f_ref).max() <= 1e-10 * np.abs(f_ref).max()
+
+
+def test_line_rhs_follows_the_driven_inputs():
+    sim = _sim("vessel_line")
+    sy = sim.system
+    first = sy.compiled_rhs()
+    assert sy.compiled_rhs() is first           # same inputs: the same kernel
+    sy.set_driven(0 if sy.supports.sets[0].driven else 1, [111.5, 0.8, -1.6], [0.4, -0.2, 0.3], 2.0)
+    rhs = sy.compiled_rhs()
+    assert rhs is not first
+    for j, x in enumerate(_states(sim)):
+        t = 2.0 + 0.3 * j
+        assert np.array_equal(rhs.fun(t, x), sy.fun(t, x))
+
+
+def _run_both(sim: Simulator, times, inputs=None):
+    out = []
+    start = sim.system.discrete_state()        # the driven supports' hold: both runs from it
+    for loop in ("python", "compiled"):
+        sim.system.set_discrete_state(start)
+        s = make_solver("rk45", sim.system, 0.0, sim.solver.x, rtol=1e-3, atol=1e-5, loop=loop)
+        assert s.loop == loop
+        trace = []
+        for i, t in enumerate(times):
+            if inputs is not None:
+                inputs(i, t)
+            s.advance(t)
+            trace.append((s.t, s.x.copy(), s.f.copy(), s.h_abs,
+                          tuple(getattr(s, c) for c in s.COUNTERS)))
+        out.append(trace)
+    return out
+
+
+@pytest.mark.parametrize("case", [dict(), dict(heave=True), dict(heave=True, current=0.4)])
+def test_compiled_loop_takes_the_python_loops_steps_bit_for_bit(case):
+    sim = _sim(**case)
+    py, cc = _run_both(sim, np.arange(1, 61) * 0.05)
+    for (t1, x1, f1, h1, c1), (t2, x2, f2, h2, c2) in zip(py, cc):
+        assert t1 == t2 and h1 == h2 and c1 == c2
+        assert np.array_equal(x1, x2) and np.array_equal(f1, f2)
+    assert py[-1][4][3] > 100 and py[-1][4][4] > 0      # steps taken, and some rejected
+
+
+def test_compiled_loop_with_driven_inputs_changing_every_step():
+    sim = _sim("vessel_line")
+    sy = sim.system
+    i_drv = next(i for i, s in enumerate(sy.supports.sets) if s.driven)
+    home = sy.supports.sets[i_drv].home[0]
+
+    def inputs(i, t):       # a fairlead surging 1 m at 0.1 Hz, held first-order over each step
+        w = 2 * np.pi * 0.1
+        sy.set_driven(i_drv, home + [np.sin(w * (t - 0.1)), 0.0, 0.0], [w * np.cos(w * (t - 0.1)), 0, 0],
+                      t - 0.1)
+
+    py, cc = _run_both(sim, np.arange(1, 31) * 0.1, inputs)
+    for a, b in zip(py, cc):
+        assert a[0] == b[0] and a[3] == b[3] and a[4] == b[4] and np.array_equal(a[1], b[1])
+
+
+def test_state_round_trip_is_bitwise():
+    sim = _sim(heave=True)
+    x0 = sim.solver.x
+    a = make_solver("rk45", sim.system, 0.0, x0, rtol=1e-3, atol=1e-5, loop="compiled")
+    a.advance(1.0)
+    saved = a.get_state()
+    a.advance(2.0)
+    b = make_solver("rk45", sim.system, 0.0, x0, rtol=1e-3, atol=1e-5, loop="compiled")
+    b.set_state(saved)
+    b.advance(2.0)
+    assert np.array_equal(a.x, b.x) and a.h_abs == b.h_abs and a.nfev == b.nfev
+
+
+class _Tight(RK45):
+    H_MIN_REL = 2e-3        # a minimum step the heave's snatch goes below: a failure to report
+
+
+def test_failure_is_reported_as_by_the_python_loop():
+    sim = _sim(heave=True)
+    got = []
+    for loop in ("python", "compiled"):
+        s = _Tight(sim.system, 0.0, sim.solver.x, rtol=1e-6, atol=1e-8, loop=loop)
+        with pytest.raises(StepFailure) as exc:
+            s.advance(5.0)
+        got.append((str(exc.value), s.t, s.x.copy(), s.naccepted, s.nrejected, s.nfev))
+    (m1, t1, x1, *c1), (m2, t2, x2, *c2) = got
+    assert "below the minimum" in m1 and m1 == m2
+    assert t1 == t2 and c1 == c2 and np.array_equal(x1, x2)
+
+
+def test_which_scenes_run_the_compiled_loop():
+    # node-only lines: by default, the whole advance in one call
+    for name in ("single_line", "vessel_line"):
+        sim = _sim(name)
+        assert sim.solver.name == "rk45" and sim.solver.loop == "compiled", name
+        sim.advance(0.0, 0.2)
+        assert sim.solver.naccepted > 0
+    # bodies, blocks, a free surface, waves (the net): the Python loop, and "compiled" refused
+    for name in ("cascapedia", "surface_longline", "net_20x20", "test_problem"):
+        sim = _sim(name, method="sdirk")
+        assert sim.system.compiled_rhs() is None, name
+        assert make_solver("rk45", sim.system, 0.0, sim.solver.x).loop == "python"
+        with pytest.raises(SceneError, match="solver.loop"):
+            make_solver("rk45", sim.system, 0.0, sim.solver.x, loop="compiled")
+    with pytest.raises(SceneError, match="solver.loop"):
+        make_solver("rk45", _sim().system, 0.0, _sim().solver.x, loop="fortran")
