@@ -227,7 +227,7 @@ def run_aquamoor(sc, method: str, rtol: float, stop: float, loop: str = "auto"):
         t += DT_OUT
         Ta[i + 1], Tb[i + 1] = ten()
     return dict(static=static, Ta=Ta, Tb=Tb, Tb_nodrag=Tb, wall=time.perf_counter() - t0,
-                cpu=time.process_time() - c0, t_init=t_init, loop=sim.solver.loop)
+                cpu=time.process_time() - c0, t_init=t_init, loop=sim.solver.loop if method == "rk45" else "")
 
 
 def best_of(repeats: int, run, *args, **kw) -> dict:

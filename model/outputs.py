@@ -116,11 +116,14 @@ def compute_outputs(system: System, x: np.ndarray, t: float) -> dict[str, float 
             out[f"anchor[{i_anchor}].tension"] = math.sqrt(F.dot(F))   # = np.linalg.norm, bitwise
     out["mainline.tension_max"] = float(ev.springs.tension[:line.n_mainline_segments].max())
     names, gather = _output_layout(system, x, ev)
-    kinds, ks, cs, axs, cl = body_arrays(system, x, ev)
-    tilt = np.degrees(np.arccos(np.clip(-axs[:, 2], -1.0, 1.0)))
     pos = ev.pos[:line.n_main]
-    rows = np.column_stack([cs, axs, cl, tilt])          # (B, 8) per body
-    values = np.concatenate([pos.ravel(), rows.ravel()[gather]])
+    if len(gather):
+        kinds, ks, cs, axs, cl = body_arrays(system, x, ev)
+        tilt = np.degrees(np.arccos(np.clip(-axs[:, 2], -1.0, 1.0)))
+        rows = np.column_stack([cs, axs, cl, tilt])          # (B, 8) per body
+        values = np.concatenate([pos.ravel(), rows.ravel()[gather]])
+    else:       # a line without bodies: the node positions only
+        values = pos.ravel()
     out.update(zip(names, values.tolist()))
     blk = line.blocks
     if len(blk.node):

@@ -323,7 +323,10 @@ class StaticSolver:
             if not np.isfinite(r2_new):
                 radius *= 0.25; mu *= 8.0
                 continue
-            if r2_new < r2:
+            # a slack line falls freely: its residual (each node's net weight) stays the same
+            # until the line tautens, so a step that does not raise it is progress; damping it
+            # further would stall the fall (a straight, slack start such as single_line's)
+            if r2_new <= r2:
                 mu = max(mu_min, 0.3 * mu)
                 radius = min(2.0 * radius, 10.0 * self.step_limit)
             else:
