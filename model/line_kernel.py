@@ -6,7 +6,8 @@ Coulomb block states) and its groups are the springs without a tension cap, the 
 drag, the seabed and supports that are fixed, harmonic or driven (a time table's spline stays
 in Python). The System adds the fluid conditions (still water or a uniform current, no free
 surface, no split line added mass; ``System.compiled_rhs``). Mooring and single lines are such
-scenes; explicit rk45 then runs each ``advance`` in one C call (``model.solvers.rk45``).
+scenes; explicit rk45 then runs each ``advance`` in one C call (``model.solvers.rk45``), and
+the outputs after it read the kernel's last evaluation (``kernel_evaluation``) instead of a new f.
 """
 from __future__ import annotations
 
@@ -15,10 +16,10 @@ from typing import Any
 import numpy as np
 
 from model import compiled
-from model.components.base import ElementGroup
+from model.components.base import ElementGroup, Evaluation
 from model.components.seabed import SeabedContact
 from model.components.segment_drag import SegmentDrag
-from model.components.springs import AxialSprings
+from model.components.springs import AxialSprings, SpringState
 from model.components.supports import Supports
 from model.layout import Layout
 
@@ -59,3 +60,21 @@ def line_rhs(layout: Layout, springs: AxialSprings, supports: Supports, groups: 
         bed.nodes if bed else no_i, bed.k if bed else no_d, bed.c if bed else no_d,
         float(bed.depth) if bed else 0.0, weight_rows, mass_rows,
         np.asarray(fluid_velocity, float), [k.GROUP_CODES[g.name] for g in force_groups])
+
+
+def kernel_evaluation(rhs: Any, t: float, x: np.ndarray, layout: Layout,
+                      node_mass: np.ndarray) -> Evaluation | None:
+    """The kernel's latest evaluation as the System's ``Evaluation`` if it was made at exactly
+    (t [s], x), else None (the same values as ``System.evaluate(t, x)``: the same kernels).
+    ``node_mass`` (N,) [kg]: the effective node masses."""
+    got = rhs.last_evaluation(t, x)
+    if got is None:
+        return None
+    x_, dx, P, V, length, tangent, taut, tension, rel_vel, pf, Fn, U = got
+    N = layout.n_nodes
+    ev = Evaluation(t, x_)
+    ev.pos, ev.vel = x_[layout.s_pos].reshape(N, 3), x_[layout.s_vel].reshape(N, 3)
+    ev.P, ev.V, ev.uf, ev.af = P, V, U, None
+    ev.springs = SpringState(length, tangent, taut, tension, rel_vel)
+    ev.point_force, ev.node_force, ev.mass, ev.dx = pf, Fn, node_mass, dx
+    return ev

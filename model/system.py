@@ -45,7 +45,7 @@ from model.components.supports import Supports
 from model.environment import FluidEnvironment
 from model.jacobian import Jacobian
 from model.layout import Layout
-from model.line_kernel import line_rhs
+from model.line_kernel import kernel_evaluation, line_rhs
 from model.solvers.base import OdeProblem
 from model.solvers.jacobian import ColoredJacobian
 
@@ -249,12 +249,20 @@ class System(FluidEnvironment, OdeProblem):
             if ev.t == t and current is self.current and waves == self._has_waves \
                     and np.array_equal(x_then, x):
                 return ev
+        kept = self._line_rhs     # the compiled loop's kernel, if it evaluated there last
+        if kept is not None and kept[1] is not None and self.compiled_rhs() is kept[1]:
+            ev = kernel_evaluation(kept[1], t, x, self.layout, self.node_mass_eff)
+            if ev is not None:
+                self._last = (ev, ev.x, self.current, self._has_waves)
+                return ev
         return self.evaluate(t, x)
 
     def forget_evaluation(self) -> None:
         """Drop the latest evaluation (an input or the discrete state changed, or a caller
         wants a fresh one)."""
         self._last = None
+        if self._line_rhs is not None and self._line_rhs[1] is not None:
+            self._line_rhs[1].forget()
 
     def surface_elevation(self, points: np.ndarray, t: float) -> np.ndarray:
         """Free-surface elevation eta [m] above the still-water level over points (M,3) at t [s]

@@ -166,3 +166,26 @@ def test_which_scenes_run_the_compiled_loop():
             make_solver("rk45", sim.system, 0.0, sim.solver.x, loop="compiled")
     with pytest.raises(SceneError, match="solver.loop"):
         make_solver("rk45", _sim().system, 0.0, _sim().solver.x, loop="fortran")
+
+
+def test_outputs_read_the_loops_last_evaluation():
+    sim = _sim(heave=True)
+    sy = sim.system
+    calls = []
+    evaluate = sy.evaluate
+    sy.evaluate = lambda t, x: calls.append(t) or evaluate(t, x)      # counts the Python f
+    sim.advance(0.0, 0.5)
+    assert calls == []          # the outputs came from the kernel's FSAL evaluation
+    t, x = sim.t, sim.solver.x
+    ev = sy.evaluation_at(t, x)
+    assert calls == []
+    fresh = evaluate(t, x)
+    for name in ("dx", "pos", "vel", "P", "V", "uf", "point_force", "node_force", "mass"):
+        assert np.array_equal(getattr(ev, name), getattr(fresh, name)), name
+    for name in ("length", "tangent", "taut", "tension", "rel_vel"):
+        assert np.array_equal(getattr(ev.springs, name), getattr(fresh.springs, name)), name
+    assert ev.af is None and fresh.af is None
+    out = sim.outputs()
+    sy.forget_evaluation()          # forgotten: a new f, and the same outputs
+    assert sim.kind.compute_outputs(sy, x, t) == out and calls == [t]
+    assert sy.evaluation_at(t, x + 1e-9) is not None and len(calls) == 2    # another state: f

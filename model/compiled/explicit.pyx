@@ -69,8 +69,10 @@ cdef class LineRhs:
     cdef const double* weight
     cdef const double* mass
     cdef int groups[MAX_GROUPS]
-    cdef double[::1] P, V, pf, Fn, U, length, tangent, tension, rel_vel, disp, dvel
+    cdef double[::1] P, V, pf, Fn, U, length, tangent, tension, rel_vel, disp, dvel, x_last, dx_last
     cdef unsigned char[::1] taut
+    cdef double t_last
+    cdef bint evaluated
 
     def __init__(self, Py_ssize_t N, Py_ssize_t pos0, Py_ssize_t vel0, home, set_of_point, motion,
                  amplitude, omega, phase, d0, v0, double t0, a, b, L0, k, c, drag_node, drag_seg,
@@ -132,6 +134,8 @@ cdef class LineRhs:
         self.tangent, self.rel_vel = np.empty(3 * self.S), np.empty(3 * self.S)
         self.taut = np.empty(self.S, dtype=np.uint8)
         self.disp, self.dvel = np.zeros(3 * self.n_sets), np.zeros(3 * self.n_sets)
+        self.x_last, self.dx_last = np.empty(self.n), np.empty(self.n)
+        self.t_last, self.evaluated = 0.0, False
 
     cdef void eval(self, double t, const double* x, double* dx) noexcept nogil:
         """dx = f(t, x) (n entries each)."""
@@ -177,6 +181,34 @@ cdef class LineRhs:
             else:
                 seabed_core(pos, vel, self.sb, self.sbk, self.sbc, self.M, self.depth, Fn)
         node_rates_core(x, Fn, self.mass, self.pos0, self.vel0, N3, dx)
+        # what this evaluation was made at and gave (``last_evaluation``)
+        self.t_last, self.evaluated = t, True
+        memcpy(&self.x_last[0], x, self.n * sizeof(double))
+        memcpy(&self.dx_last[0], dx, self.n * sizeof(double))
+
+    def last_evaluation(self, double t, x) -> tuple | None:
+        """The latest evaluation as new arrays if it was made at exactly (t [s], x) (and not
+        forgotten since), else None: (x, dx, P and V (points,3) [m], [m/s], the segments'
+        length [m], tangent (S,3), taut (bool), tension [N] and relative velocity (S,3) [m/s],
+        their forces on the points (points,3) [N], the node forces (N,3) [N], the fluid
+        velocity at the nodes (N,3) [m/s]). The explicit loop's last evaluation is the FSAL one
+        at its accepted state: the outputs there need no new f."""
+        cdef const double* xs = rd(x, self.n, 0, "x")
+        cdef Py_ssize_t j
+        if not self.evaluated or t != self.t_last:
+            return None
+        for j in range(self.n):
+            if xs[j] != self.x_last[j]:
+                return None
+        r = lambda a, w: np.array(a).reshape(-1, w)
+        return (np.array(self.x_last), np.array(self.dx_last), r(self.P, 3), r(self.V, 3),
+                np.array(self.length), r(self.tangent, 3), np.array(self.taut).astype(bool),
+                np.array(self.tension), r(self.rel_vel, 3), r(self.pf, 3), r(self.Fn, 3), r(self.U, 3))
+
+    def forget(self) -> None:
+        """Drop the record of the latest evaluation (``last_evaluation`` gives None until the
+        next)."""
+        self.evaluated = False
 
     def fun(self, double t, x):
         """f(t, x) (n,), new (the compiled loop's f, for tests)."""
