@@ -1,13 +1,15 @@
-"""The compiled f of a node-only line scene (``model.compiled.explicit.LineRhs``): which scenes
-have one, and its arguments taken from the System's groups.
+"""The compiled f of a node-only scene (``model.compiled.explicit.LineRhs``): which scenes have
+one, and its arguments taken from the System's groups.
 
-A scene qualifies when its state is line nodes only (no rigid, point-mass or lumped bodies, no
+A scene qualifies when its state is nodes only (no rigid, point-mass or lumped bodies, no
 Coulomb block states) and its groups are the springs without a tension cap, the half-segment
-drag, the seabed and supports that are fixed, harmonic or driven (a time table's spline stays
-in Python). The System adds the fluid conditions (still water or a uniform current, no free
-surface, no split line added mass; ``System.compiled_rhs``). Mooring and single lines are such
-scenes; explicit rk45 then runs each ``advance`` in one C call (``model.solvers.rk45``), and
-the outputs after it read the kernel's last evaluation (``kernel_evaluation``) instead of a new f.
+drag, the seabed, knot drag and supports that are fixed, harmonic or driven (a time table's
+spline stays in Python). The System adds the fluid conditions (still water or a uniform current,
+a regular wave or none, no free surface, no split line added mass; ``System.compiled_rhs``).
+Mooring and single lines and the net are such scenes: ``System.fun`` is then one kernel call,
+explicit rk45 runs each ``advance`` in one C call (``model.solvers.rk45``), and an evaluation the
+kernel made last (the outputs after an rk45 advance, a Jacobian at a Newton iterate) is read
+from it (``kernel_evaluation``) instead of a new f.
 """
 from __future__ import annotations
 
@@ -17,6 +19,7 @@ import numpy as np
 
 from model import compiled
 from model.components.base import ElementGroup, Evaluation
+from model.components.knot_drag import KnotDrag
 from model.components.seabed import SeabedContact
 from model.components.segment_drag import SegmentDrag
 from model.components.springs import AxialSprings, SpringState
@@ -26,16 +29,20 @@ from model.layout import Layout
 
 def line_rhs(layout: Layout, springs: AxialSprings, supports: Supports, groups: list[ElementGroup],
              force_groups: list[ElementGroup], weight_rows: np.ndarray, mass_rows: np.ndarray,
-             fluid_velocity: np.ndarray) -> Any:
+             inertia_rows: np.ndarray, current: np.ndarray, wave: tuple[np.ndarray, bool] | None,
+             record_hydro: bool) -> Any:
     """The kernel of f for these groups (``groups``: all but the springs; ``force_groups``: those
-    that add forces, in evaluation order), node rows of net weight [N] and mass [kg] (N,3) and
-    the uniform fluid velocity (3,) [m/s]; None if the scene does not qualify."""
+    that add forces, in evaluation order), node rows of net weight [N], mass [kg] and fluid
+    inertia [kg] (N,3), the uniform current (3,) [m/s], the regular wave's kernel parameters
+    (``Wave.kernel_parameters``; None: still water) and whether the drag is summed into
+    ``Evaluation.hydro``; None if the scene does not qualify."""
     k = compiled.explicit
     N = layout.n_nodes
     others = [g for g in groups if not isinstance(g, Supports)]
     if k is None or layout.n_bodies or layout.n_z or layout.n != 6 * N or springs.caps \
-            or any(type(g) not in (SegmentDrag, SeabedContact) for g in others) \
-            or any(isinstance(g, SegmentDrag) and g.record for g in others) \
+            or any(type(g) not in (SegmentDrag, SeabedContact, KnotDrag) for g in others) \
+            or any(isinstance(g, SegmentDrag) and g.record != record_hydro for g in others) \
+            or any(isinstance(g, KnotDrag) and (g.N != N or not record_hydro) for g in others) \
             or any(s.motion not in k.MOTION_CODES for s in supports.sets) \
             or springs.n_points != N + len(supports.points) \
             or not np.array_equal(supports.points, np.arange(N, springs.n_points)):
@@ -48,6 +55,7 @@ def line_rhs(layout: Layout, springs: AxialSprings, supports: Supports, groups: 
     motion = np.array([k.MOTION_CODES[s.motion] for s in supports.sets], dtype=np.int64)
     drag = next((g for g in others if isinstance(g, SegmentDrag)), None)
     bed = next((g for g in others if isinstance(g, SeabedContact)), None)
+    knots = next((g for g in others if isinstance(g, KnotDrag)), None)
     no_i, no_d = np.zeros(0, np.int64), np.zeros(0)
     seg = springs.seg
     return k.LineRhs(
@@ -58,8 +66,9 @@ def line_rhs(layout: Layout, springs: AxialSprings, supports: Supports, groups: 
         drag.node if drag else no_i, drag.sel if drag else no_i,
         drag.ct if drag else no_d, drag.cn if drag else no_d,
         bed.nodes if bed else no_i, bed.k if bed else no_d, bed.c if bed else no_d,
-        float(bed.depth) if bed else 0.0, weight_rows, mass_rows,
-        np.asarray(fluid_velocity, float), [k.GROUP_CODES[g.name] for g in force_groups])
+        float(bed.depth) if bed else 0.0, weight_rows, mass_rows, inertia_rows,
+        knots.c if knots else no_d, np.asarray(current, float), no_d if wave is None else wave[0],
+        wave is not None and wave[1], record_hydro, [k.GROUP_CODES[g.name] for g in force_groups])
 
 
 def kernel_evaluation(rhs: Any, t: float, x: np.ndarray, layout: Layout,
@@ -70,11 +79,11 @@ def kernel_evaluation(rhs: Any, t: float, x: np.ndarray, layout: Layout,
     got = rhs.last_evaluation(t, x)
     if got is None:
         return None
-    x_, dx, P, V, length, tangent, taut, tension, rel_vel, pf, Fn, U = got
+    x_, dx, P, V, length, tangent, taut, tension, rel_vel, pf, Fn, U, A, hydro = got
     N = layout.n_nodes
     ev = Evaluation(t, x_)
     ev.pos, ev.vel = x_[layout.s_pos].reshape(N, 3), x_[layout.s_vel].reshape(N, 3)
-    ev.P, ev.V, ev.uf, ev.af = P, V, U, None
+    ev.P, ev.V, ev.uf, ev.af, ev.hydro = P, V, U, A, hydro
     ev.springs = SpringState(length, tangent, taut, tension, rel_vel)
     ev.point_force, ev.node_force, ev.mass, ev.dx = pf, Fn, node_mass, dx
     return ev

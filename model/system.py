@@ -132,6 +132,9 @@ class System(FluidEnvironment, OdeProblem):
         # the latest evaluation and what it was made of (``evaluation_at``)
         self._last: tuple | None = None
         self._line_rhs: tuple | None = None     # (inputs, kernel) of ``compiled_rhs``
+        #: False: no compiled f of a node-only scene (``compiled_rhs`` None), the groups one by
+        #: one, the reference that kernel is tested and measured against
+        self.kernel_f = True
 
     # ------------------------------------------------------------------ state
     def initial_state(self) -> np.ndarray:
@@ -154,6 +157,11 @@ class System(FluidEnvironment, OdeProblem):
 
     # ------------------------------------------------------------------ right-hand side
     def fun(self, t: float, x: np.ndarray) -> np.ndarray:
+        """dx/dt: the compiled f of a node-only scene in one call where it has one (the same
+        values as ``evaluate``, which calls the groups one by one), else ``evaluate``."""
+        rhs = self.compiled_rhs()
+        if rhs is not None:
+            return rhs.fun(t, np.ascontiguousarray(x, dtype=float))
         return self.evaluate(t, x).dx
 
     def evaluate(self, t: float, x: np.ndarray) -> Evaluation:
@@ -368,21 +376,24 @@ class System(FluidEnvironment, OdeProblem):
                 "v": np.arange(lay.s_vel.start, lay.s_vel.stop)}
 
     def compiled_rhs(self) -> Any:
-        """f as one compiled kernel (``model.line_kernel``) for a scene of line nodes only, in
-        still water or a uniform current, on the compiled backend; None otherwise (the solver
-        keeps its Python loop). Kept while its inputs are the same objects: the driven supports'
-        hold, the current and the segments' stiffness (the static solver's continuation
-        replaces it)."""
-        if compiled.explicit is None or self.node_kernels is None or self._has_waves \
-                or self._fluid_at_points or self._records_hydro or self._uniform_current is None \
-                or self.rate_groups:
+        """f as one compiled kernel (``model.line_kernel``) for a scene of nodes only, in still
+        water or a uniform current, with a regular wave or none, on the compiled backend; None
+        otherwise (f calls the groups one by one, the solvers keep their Python loops). Kept
+        while its inputs are the same: the driven supports' hold, the current, the segments'
+        stiffness (the static solver's continuation replaces it) and the waves (off in
+        ``steady()``)."""
+        if not self.kernel_f or compiled.explicit is None or self.node_kernels is None \
+                or self._fluid_at_points or self._uniform_current is None or self.rate_groups:
             return None
-        key = (self.supports.driven_ref, self._uniform_current, self.springs.seg.k)
+        key = (self.supports.driven_ref, self._uniform_current, self.springs.seg.k, self._has_waves)
         kept = self._line_rhs
         if kept is None or any(a is not b for a, b in zip(kept[0], key)):
-            kept = self._line_rhs = (key, line_rhs(
+            wave = self.wave.kernel_parameters() if self._has_waves else None
+            rhs = None if self._has_waves and wave is None else line_rhs(
                 self.layout, self.springs, self.supports, self._others, self.force_groups,
-                self._weight_rows, self._mass_rows, self._uniform_current))
+                self._weight_rows, self._mass_rows, self._fluid_inertia_rows, self._uniform_current,
+                wave, self._records_hydro)
+            kept = self._line_rhs = (key, rhs)
         return kept[1]
 
     # ------------------------------------------------------------------ discrete state

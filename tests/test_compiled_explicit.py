@@ -1,10 +1,13 @@
-"""The compiled explicit loop (``model.compiled.explicit``) against its references.
+"""The compiled f of node-only scenes and the compiled explicit loop (``model.compiled.explicit``)
+against their references.
 
-``LineRhs.fun`` against the System's f (the compiled backend's kernels called from Python, and
-the numpy backend), and ``RK45`` with ``loop="compiled"`` against ``loop="python"`` (its
-``_step_impl``, the reference): the same counters and the same states bit for bit, in fixed,
-harmonic and driven support motion, in still water and a current; its failure report; and that
-node-only line scenes run it by default while every other scene keeps the Python loop.
+``LineRhs.fun`` against ``System.evaluate`` (the compiled backend's kernels called group by
+group from Python) and the numpy backend, in still water, a current and regular waves, for lines
+and the net; ``RK45`` with ``loop="compiled"`` against ``loop="python"`` (its ``_step_impl``,
+the reference): the same counters and the same states bit for bit, in fixed, harmonic and driven
+support motion; its failure report; evaluations read back from the kernel (outputs, Jacobians)
+equal to fresh ones; sdirk on the net with and without the kernel f, bit for bit; and which
+scenes have the kernel.
 """
 from __future__ import annotations
 
@@ -23,15 +26,18 @@ pytestmark = pytest.mark.skipif(compiled.explicit is None, reason="compiled kern
                                 "(test_compiled.py fails the build)")
 
 HEAVE = {"amplitude": [0.5, 0.0, 2.0], "period": [7.0, 0.0, 10.0], "phase": [30.0, 0.0, 0.0]}
+STOKES = {"theory": "stokes2", "height": 3.0, "period": 8.0, "direction": 30.0, "ramp_time": 4.0}
 
 
 def _sim(name: str = "single_line", heave: bool = False, current: float = 0.0,
-         backend: str = "compiled", method: str = "rk45") -> Simulator:
+         backend: str = "compiled", method: str = "rk45", wave: dict | None = None) -> Simulator:
     raw = tomllib.loads(load_scene(name).source)
     if heave:
         raw["anchor"][1]["motion"] = dict(HEAVE)
     if current:
         raw["current"] = {"speed": current, "direction": 20.0}
+    if wave:
+        raw["wave"] = dict(wave)
     raw.setdefault("solver", {}).update(backend=backend, method=method, rtol=1e-3, atol=1e-5)
     sim = Simulator(scene_from_dict(raw))
     sim.initialize(0.0)
@@ -46,8 +52,12 @@ def _states(sim: Simulator, k: int = 4, seed: int = 3) -> list[np.ndarray]:
     return [x + rng.normal(0.0, 0.05, x.shape) for _ in range(k)]
 
 
-@pytest.mark.parametrize("case", [dict(), dict(heave=True), dict(current=0.4),
-                                  dict(heave=True, current=0.4)])
+@pytest.mark.parametrize("case", [
+    dict(), dict(heave=True), dict(current=0.4), dict(heave=True, current=0.4),
+    dict(wave=STOKES, current=0.4), dict(wave={**STOKES, "stretching": "clip"}),
+    dict(name="vessel_line", wave={**STOKES, "theory": "airy"}),
+    dict(name="net_20x20", method="sdirk"),                     # its Airy wave and 2 m/s current
+    dict(name="net_20x20", method="sdirk", wave=STOKES)])
 def test_line_rhs_is_the_systems_f(case):
     sim = _sim(**case)
     ref = _sim(backend="numpy", **case)
@@ -56,7 +66,8 @@ def test_line_rhs_is_the_systems_f(case):
     for j, x in enumerate(_states(sim)):
         t = 0.37 + 2.9 * j
         f = rhs.fun(t, x)
-        # the same kernels in the same order: equal to the compiled backend's f bit for bit ...
+        # the same kernels in the same order: equal to the groups' f bit for bit ...
+        assert np.array_equal(f, sim.system.evaluate(t, x).dx)
         assert np.array_equal(f, sim.system.fun(t, x))
         # ... and to the numpy reference to round-off
         f_ref = ref.system.fun(t, x)
@@ -73,7 +84,7 @@ def test_line_rhs_follows_the_driven_inputs():
     assert rhs is not first
     for j, x in enumerate(_states(sim)):
         t = 2.0 + 0.3 * j
-        assert np.array_equal(rhs.fun(t, x), sy.fun(t, x))
+        assert np.array_equal(rhs.fun(t, x), sy.evaluate(t, x).dx)
 
 
 def _run_both(sim: Simulator, times, inputs=None):
@@ -157,9 +168,11 @@ def test_which_scenes_run_the_compiled_loop():
         assert sim.solver.name == "rk45" and sim.solver.loop == "compiled", name
         sim.advance(0.0, 0.2)
         assert sim.solver.naccepted > 0
-    # bodies, blocks, a free surface, waves (the net): the Python loop, and "compiled" refused
-    for name in ("cascapedia", "surface_longline", "net_20x20", "test_problem"):
-        sim = _sim(name, method="sdirk")
+    # bodies, blocks, a free surface, an irregular sea: the Python loop, and "compiled" refused
+    jonswap = {"theory": "jonswap", "Hs": 2.0, "Tp": 7.0, "seed": 1}
+    for name, wave in (("cascapedia", None), ("surface_longline", None), ("test_problem", None),
+                       ("single_line", jonswap)):
+        sim = _sim(name, method="sdirk", wave=wave)
         assert sim.system.compiled_rhs() is None, name
         assert make_solver("rk45", sim.system, 0.0, sim.solver.x).loop == "python"
         with pytest.raises(SceneError, match="solver.loop"):
@@ -189,3 +202,31 @@ def test_outputs_read_the_loops_last_evaluation():
     sy.forget_evaluation()          # forgotten: a new f, and the same outputs
     assert sim.kind.compute_outputs(sy, x, t) == out and calls == [t]
     assert sy.evaluation_at(t, x + 1e-9) is not None and len(calls) == 2    # another state: f
+
+
+def test_kernel_evaluations_of_the_net_in_waves():
+    # the hydrodynamic force (the net's drag output) and the wave's acceleration read back too
+    sim = _sim("net_20x20", method="sdirk")
+    sy = sim.system
+    x = _states(sim, 1)[0]
+    f = sy.fun(1.7, x)                  # the kernel
+    ev, fresh = sy.evaluation_at(1.7, x), sy.evaluate(1.7, x)
+    assert np.array_equal(f, fresh.dx)
+    for name in ("dx", "uf", "af", "hydro", "point_force", "node_force", "P", "V"):
+        assert np.array_equal(getattr(ev, name), getattr(fresh, name)), name
+
+
+def test_sdirk_with_the_kernel_f_takes_the_same_steps():
+    # the net in its Airy wave: f in one kernel call and the Jacobians at the Newton iterates
+    # from the kernel's evaluation, against f group by group, bit for bit
+    runs = []
+    for kernel in (True, False):
+        sim = _sim("net_20x20", method="sdirk")
+        sim.system.kernel_f = kernel            # False: the groups one by one
+        for i in range(10):
+            sim.advance(0.1 * i, 0.1)
+        s = sim.solver
+        runs.append((s.x.copy(), tuple(getattr(s, c) for c in s.COUNTERS), sim.outputs()))
+    (x1, c1, o1), (x2, c2, o2) = runs
+    assert c1 == c2 and np.array_equal(x1, x2) and o1 == o2
+    assert c1[1] > 0            # Jacobians were taken

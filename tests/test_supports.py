@@ -74,6 +74,10 @@ def test_driven_support_follows_the_first_order_hold(kind):
         sim = Simulator(_net_scene())
         i, absolute = 0, False         # the top edge
     sim.initialize()
+    # the groups one by one, so that the spy sees every evaluation's support points (the
+    # one-kernel f of these node-only scenes places them in C, equal to this bit for bit:
+    # tests/test_compiled_explicit.py)
+    sim.system.kernel_f = False
     sup = sim.system.supports
     pts = sup.sets[i].points
     rows = _drive(sim, i, absolute)

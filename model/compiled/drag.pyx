@@ -96,7 +96,7 @@ def knot_drag_forces(uf, vel, c, wet, node_force, hydro) -> None:
     """Sphere drag c |u| u [N], u = uf - vel, on nodes 0..N-1 (N = len(c), ``c`` [kg/m]) times
     their wet fraction, added to ``node_force`` and ``hydro`` (N,3)
     (``model.components.knot_drag.KnotDrag.add_forces``); ``uf`` has at least N rows."""
-    cdef Py_ssize_t N = nrows(c), n
+    cdef Py_ssize_t N = nrows(c)
     cdef bint surface = none_or(wet, N, "wet") > 0
     cdef const double* U = rd(uf, -1, 3, "uf")
     cdef const double* v = rd(vel, N, 3, "vel")
@@ -104,25 +104,10 @@ def knot_drag_forces(uf, vel, c, wet, node_force, hydro) -> None:
     cdef const double* w = rd(wet, -1, 0, "wet")
     cdef double* f = wr(node_force, N, 3, "node_force")
     cdef double* h = wr(hydro, N, 3, "hydro")
-    cdef double u0, u1, u2, cm
     if nrows(uf) < N:
         raise ValueError("uf: at least a row per node")
     with nogil:
-        for n in range(N):
-            u0 = U[3 * n] - v[3 * n]
-            u1 = U[3 * n + 1] - v[3 * n + 1]
-            u2 = U[3 * n + 2] - v[3 * n + 2]
-            cm = cc[n] * sqrt(u0 * u0 + u1 * u1 + u2 * u2)
-            if surface:
-                u0, u1, u2 = cm * u0 * w[n], cm * u1 * w[n], cm * u2 * w[n]
-            else:
-                u0, u1, u2 = cm * u0, cm * u1, cm * u2
-            f[3 * n] += u0
-            f[3 * n + 1] += u1
-            f[3 * n + 2] += u2
-            h[3 * n] += u0
-            h[3 * n + 1] += u1
-            h[3 * n + 2] += u2
+        knot_drag_core(U, v, cc, N, w if surface else NULL, f, h)
 
 
 def knot_drag_blocks(const double[:, ::1] uf, const double[:, ::1] vel, const double[::1] c,

@@ -75,3 +75,27 @@ cdef inline void seabed_core(const double* p, const double* v, const index_t* nd
         pen = -depth - p[3 * n + 2]
         if pen > 0:
             f[3 * n + 2] += kk[i] * pen - cc[i] * v[3 * n + 2]
+
+
+cdef inline void knot_drag_core(const double* U, const double* v, const double* cc, Py_ssize_t N,
+                                const double* w, double* f, double* h) noexcept nogil:
+    """Sphere drag c |u| u, u = U - v, on nodes 0..N-1 times their wet fraction unless w is
+    NULL, added to f (and h unless NULL) (``knot_drag_forces``)."""
+    cdef Py_ssize_t n
+    cdef double u0, u1, u2, cm
+    for n in range(N):
+        u0 = U[3 * n] - v[3 * n]
+        u1 = U[3 * n + 1] - v[3 * n + 1]
+        u2 = U[3 * n + 2] - v[3 * n + 2]
+        cm = cc[n] * sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+        if w != NULL:
+            u0, u1, u2 = cm * u0 * w[n], cm * u1 * w[n], cm * u2 * w[n]
+        else:
+            u0, u1, u2 = cm * u0, cm * u1, cm * u2
+        f[3 * n] += u0
+        f[3 * n + 1] += u1
+        f[3 * n + 2] += u2
+        if h != NULL:
+            h[3 * n] += u0
+            h[3 * n + 1] += u1
+            h[3 * n + 2] += u2

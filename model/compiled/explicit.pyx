@@ -1,12 +1,13 @@
 """The Dormand-Prince loop of ``model.solvers.rk45.RK45`` with a node-only line's whole f in C:
 Python calls it once per ``advance`` (a communication step), not once per stage.
 
-``LineRhs`` is f of a scene made of line nodes, tension-only springs, half-segment drag, a
-penalty seabed and supports that are fixed, harmonic or driven, in still water or a uniform
-current (``model.system.System.compiled_rhs`` says which scenes qualify; the others keep the
-Python loop). It calls the same kernels as the System's compiled f (``springs_core.pxi``,
-``drag_core.pxi``, ``nodes_core.pxi``: one source) in the same order, and the support motion
-as ``model.components.supports.Supports.update`` computes it.
+``LineRhs`` is f of a scene made of nodes only: tension-only springs, half-segment drag, a
+penalty seabed, knot drag (a net) and supports that are fixed, harmonic or driven, in still
+water or a uniform current, with or without a regular wave (``model.line_kernel`` says which
+scenes qualify). It calls the same kernels as the System's compiled f (``springs_core.pxi``,
+``drag_core.pxi``, ``nodes_core.pxi``, ``waves_core.pxi``: one source) in the same order, and
+the support motion as ``model.components.supports.Supports.update`` computes it, so it equals
+``System.evaluate`` bit for bit; ``System.fun`` calls it (one call instead of one per group).
 
 ``ExplicitLoop.advance`` takes the steps of ``RK45._step_impl`` (the reference) up to a target
 time: the same tableau (passed in as data), step clipping, error norm and step control, with
@@ -26,10 +27,11 @@ include "arrays.pxi"
 include "springs_core.pxi"
 include "drag_core.pxi"
 include "nodes_core.pxi"
+include "waves_core.pxi"
 
 # support motions (``model.components.supports.MOTIONS`` without "table") and force groups
 MOTION_CODES = {"fixed": 0, "harmonic": 1, "driven": 2}
-GROUP_CODES = {"segment_drag": 1, "seabed": 2}
+GROUP_CODES = {"segment_drag": 1, "seabed": 2, "knot_drag": 3}
 DEF MAX_GROUPS = 4
 
 
@@ -40,8 +42,12 @@ cdef class LineRhs:
     frequency [rad/s] and phase [rad] (each (sets,3)) and its driven hold d0 [m], v0 [m/s] from
     t0 [s]; the segments (ends a, b, L0 [m], k [N/m], c [N s/m]); the drag ends (node, segment,
     ct, cn: ``model.components.segment_drag``); the seabed nodes (k [N/m], c [N s/m], depth
-    [m]); the node rows (N,3) of net weight [N] and mass [kg]; the fluid velocity (3,) [m/s];
-    the force groups in evaluation order (``GROUP_CODES``). Arrays are held, not copied."""
+    [m]); the node rows (N,3) of net weight [N], mass [kg] and fluid inertia rho V + A [kg];
+    the knots' drag constants (N,) [kg/m] (empty: none); the current (3,) [m/s]; a regular
+    wave's 14 kernel parameters (``model.waves.base.Wave.kernel_parameters``; empty: still
+    water) and its stretching; whether the drag is summed into a hydrodynamic force (a net's
+    output); the force groups in evaluation order (``GROUP_CODES``). Arrays are held, not
+    copied."""
     cdef object keep
     cdef readonly Py_ssize_t n
     cdef Py_ssize_t N, pos0, vel0, n_points, m_sup, n_sets, S, E, M, n_groups
@@ -68,8 +74,14 @@ cdef class LineRhs:
     cdef const double* sbc
     cdef const double* weight
     cdef const double* mass
+    cdef const double* inertia
+    cdef const double* knot_c
+    cdef double wave[14]
+    cdef double cur[3]
+    cdef bint waves, wheeler, record
     cdef int groups[MAX_GROUPS]
-    cdef double[::1] P, V, pf, Fn, U, length, tangent, tension, rel_vel, disp, dvel, x_last, dx_last
+    cdef double[::1] P, V, pf, Fn, U, A, eta, hydro, length, tangent, tension, rel_vel, disp, dvel
+    cdef double[::1] x_last, dx_last
     cdef unsigned char[::1] taut
     cdef double t_last
     cdef bint evaluated
@@ -77,7 +89,8 @@ cdef class LineRhs:
     def __init__(self, Py_ssize_t N, Py_ssize_t pos0, Py_ssize_t vel0, home, set_of_point, motion,
                  amplitude, omega, phase, d0, v0, double t0, a, b, L0, k, c, drag_node, drag_seg,
                  ct, cn, seabed_nodes, seabed_k, seabed_c, double depth, weight_rows, mass_rows,
-                 fluid_velocity, groups) -> None:
+                 inertia_rows, knot_c, fluid_velocity, wave, bint wheeler, bint record_hydro,
+                 groups) -> None:
         self.N, self.pos0, self.vel0, self.n = N, pos0, vel0, 6 * N
         if not (pos0 >= 0 and vel0 >= 0 and pos0 + 3 * N <= self.n and vel0 + 3 * N <= self.n):
             raise ValueError("node rows outside the state")
@@ -88,14 +101,23 @@ cdef class LineRhs:
             raise ValueError(f"groups: at most {MAX_GROUPS}")
         self.n_groups = len(groups)
         for i, g in enumerate(groups):
-            if g not in (1, 2):
+            if g not in (1, 2, 3):
                 raise ValueError(f"groups: codes of GROUP_CODES, got {g}")
             self.groups[i] = g
         U = np.empty((N, 3))
         U[:] = np.asarray(fluid_velocity, dtype=float)
+        cdef const double* cu = rd(np.ascontiguousarray(fluid_velocity, dtype=float), 3, 0, "fluid_velocity")
+        self.cur[0], self.cur[1], self.cur[2] = cu[0], cu[1], cu[2]
+        self.waves, self.wheeler, self.record = nrows(wave) > 0, wheeler, record_hydro
+        cdef const double* wv
+        cdef int q
+        if self.waves:
+            wv = rd(wave, 14, 0, "wave (the 14 kernel parameters)")
+            for q in range(14):
+                self.wave[q] = wv[q]
         self.keep = (home, set_of_point, motion, amplitude, omega, phase, d0, v0, a, b, L0, k, c,
                      drag_node, drag_seg, ct, cn, seabed_nodes, seabed_k, seabed_c, weight_rows,
-                     mass_rows, U)
+                     mass_rows, inertia_rows, knot_c, U)
         self.home = rd(home, self.m_sup, 3, "home")
         self.set_of = ri(set_of_point, self.m_sup, "set_of_point")
         self.motion = ri(motion, self.n_sets, "motion")
@@ -112,6 +134,10 @@ cdef class LineRhs:
         self.sb = ri(seabed_nodes, self.M, "seabed_nodes")
         self.sbk, self.sbc = rd(seabed_k, self.M, 0, "seabed_k"), rd(seabed_c, self.M, 0, "seabed_c")
         self.weight, self.mass = rd(weight_rows, N, 3, "weight_rows"), rd(mass_rows, N, 3, "mass_rows")
+        self.inertia = rd(inertia_rows, N, 3, "inertia_rows")
+        self.knot_c = NULL if nrows(knot_c) == 0 else rd(knot_c, N, 0, "knot_c")
+        if 3 in groups and self.knot_c == NULL:
+            raise ValueError("knot_c: a constant per node with knot drag")
         cdef Py_ssize_t s, i_, m_
         for s in range(self.S):
             if not (0 <= self.a[s] < self.n_points and 0 <= self.b[s] < self.n_points):
@@ -129,7 +155,8 @@ cdef class LineRhs:
             if not 0 <= self.motion[s] <= 2:
                 raise ValueError(f"support set {s}: motion codes of MOTION_CODES")
         self.P, self.V, self.pf = np.empty(3 * self.n_points), np.empty(3 * self.n_points), np.empty(3 * self.n_points)
-        self.Fn, self.U = np.empty(3 * N), U.reshape(-1)
+        self.Fn, self.U, self.A = np.empty(3 * N), U.reshape(-1), np.zeros(3 * N)
+        self.eta, self.hydro = np.empty(N), np.zeros(3 * N)
         self.length, self.tension = np.empty(self.S), np.empty(self.S)
         self.tangent, self.rel_vel = np.empty(3 * self.S), np.empty(3 * self.S)
         self.taut = np.empty(self.S, dtype=np.uint8)
@@ -141,6 +168,7 @@ cdef class LineRhs:
         """dx = f(t, x) (n entries each)."""
         cdef Py_ssize_t i, r, j, m, N3 = 3 * self.N
         cdef double ph, aw
+        cdef double prm[19]
         cdef double* P = &self.P[0]
         cdef double* V = &self.V[0]
         cdef double* pf = &self.pf[0]
@@ -167,19 +195,29 @@ cdef class LineRhs:
             for r in range(3):
                 P[N3 + 3 * i + r] = self.home[3 * i + r] + self.disp[j + r]
                 V[N3 + 3 * i + r] = self.dvel[j + r]
+        # the fluid at the nodes (System.fluid_and_elevation: the current, plus a regular wave)
+        if self.waves:
+            regular_parameters(self.wave, t, self.cur[0], self.cur[1], prm)
+            wv_regular(pos, self.N, t, prm, self.wheeler, 0, &self.U[0], &self.A[0], &self.eta[0])
         # segments (eq 7-10) and their end forces, the node loads, the force groups, Newton
         state_core(P, V, self.a, self.b, self.L0, self.k, self.c, self.S, &self.length[0],
                    &self.tangent[0], &self.taut[0], &self.tension[0], &self.rel_vel[0])
         for m in range(3 * self.n_points):
             pf[m] = 0.0
         end_forces_core(&self.tension[0], &self.tangent[0], self.a, self.b, self.S, pf)
-        node_loads_core(pf, self.weight, NULL, NULL, N3, Fn)
+        node_loads_core(pf, self.weight, self.inertia, &self.A[0] if self.waves else NULL, N3, Fn)
+        if self.record:
+            for m in range(N3):
+                self.hydro[m] = 0.0
         for i in range(self.n_groups):
             if self.groups[i] == 1:
                 segment_drag_core(&self.U[0], vel, self.nd, self.sl, &self.length[0], &self.tangent[0],
-                                  self.ct, self.cn, self.E, NULL, Fn, NULL)
-            else:
+                                  self.ct, self.cn, self.E, NULL, Fn, &self.hydro[0] if self.record else NULL)
+            elif self.groups[i] == 2:
                 seabed_core(pos, vel, self.sb, self.sbk, self.sbc, self.M, self.depth, Fn)
+            else:
+                knot_drag_core(&self.U[0], vel, self.knot_c, self.N, NULL, Fn,
+                               &self.hydro[0] if self.record else NULL)
         node_rates_core(x, Fn, self.mass, self.pos0, self.vel0, N3, dx)
         # what this evaluation was made at and gave (``last_evaluation``)
         self.t_last, self.evaluated = t, True
@@ -191,8 +229,10 @@ cdef class LineRhs:
         forgotten since), else None: (x, dx, P and V (points,3) [m], [m/s], the segments'
         length [m], tangent (S,3), taut (bool), tension [N] and relative velocity (S,3) [m/s],
         their forces on the points (points,3) [N], the node forces (N,3) [N], the fluid
-        velocity at the nodes (N,3) [m/s]). The explicit loop's last evaluation is the FSAL one
-        at its accepted state: the outputs there need no new f."""
+        velocity at the nodes (N,3) [m/s], its acceleration (N,3) [m/s^2] (None in still water),
+        the hydrodynamic force on the nodes (N,3) [N] (None unless recorded)). The explicit
+        loop's last evaluation is the FSAL one at its accepted state: the outputs there need no
+        new f."""
         cdef const double* xs = rd(x, self.n, 0, "x")
         cdef Py_ssize_t j
         if not self.evaluated or t != self.t_last:
@@ -203,7 +243,8 @@ cdef class LineRhs:
         r = lambda a, w: np.array(a).reshape(-1, w)
         return (np.array(self.x_last), np.array(self.dx_last), r(self.P, 3), r(self.V, 3),
                 np.array(self.length), r(self.tangent, 3), np.array(self.taut).astype(bool),
-                np.array(self.tension), r(self.rel_vel, 3), r(self.pf, 3), r(self.Fn, 3), r(self.U, 3))
+                np.array(self.tension), r(self.rel_vel, 3), r(self.pf, 3), r(self.Fn, 3), r(self.U, 3),
+                r(self.A, 3) if self.waves else None, r(self.hydro, 3) if self.record else None)
 
     def forget(self) -> None:
         """Drop the record of the latest evaluation (``last_evaluation`` gives None until the

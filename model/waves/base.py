@@ -149,6 +149,14 @@ class Wave(ABC):
             self._fluid_kernel = None if self._kernel_wave is None else \
                 kernels.waves.RegularWave(self._kernel_wave, self.stretching == "wheeler")
 
+    def kernel_parameters(self) -> tuple[np.ndarray, bool] | None:
+        """(the 14 parameters of ``model.compiled.waves.regular``, Wheeler stretching or not)
+        of a regular wave on the compiled backend, for kernels that take the fluid themselves
+        (``model.compiled.explicit``); None otherwise (irregular seas, the numpy backend)."""
+        if not self.compiled or self._kernel_wave is None:
+            return None
+        return self._kernel_wave, self.stretching == "wheeler"
+
     def kernel_constants(self) -> tuple[float, ...]:
         """(e1, e1t, e2, e2t, a1, a2, f2) of ``model.compiled.waves.regular``: the unramped
         η = e1 cos θ + e2 cos 2θ [m], ∂η/∂t = e1t sin θ + e2t sin 2θ [m/s], the velocity scales
