@@ -57,6 +57,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/fmu_overhead.py
 	$(PY) benchmarks/newton_settings.py
 	$(PY) benchmarks/stage_loop.py
+	$(PY) benchmarks/kernel_f.py
 	$(PY) benchmarks/moordyn_compare.py
 
 clean:
