@@ -29,15 +29,16 @@ from model.layout import Layout
 
 def line_rhs(layout: Layout, springs: AxialSprings, supports: Supports, groups: list[ElementGroup],
              force_groups: list[ElementGroup], weight_rows: np.ndarray, mass_rows: np.ndarray,
-             inertia_rows: np.ndarray, current: np.ndarray, wave: tuple[np.ndarray, bool] | None,
-             record_hydro: bool) -> Any:
+             inertia_rows: np.ndarray, current: np.ndarray, wave: Any, record_hydro: bool) -> Any:
     """The kernel of f for these groups (``groups``: all but the springs; ``force_groups``: those
     that add forces, in evaluation order), node rows of net weight [N], mass [kg] and fluid
-    inertia [kg] (N,3), the uniform current (3,) [m/s], the regular wave's kernel parameters
-    (``Wave.kernel_parameters``; None: still water) and whether the drag is summed into
-    ``Evaluation.hydro``; None if the scene does not qualify."""
+    inertia [kg] (N,3), the uniform current (3,) [m/s], the wave (a ``model.waves`` wave with a
+    compiled kernel, ``Wave.kernel_parameters``; None: still water) and whether the drag is
+    summed into ``Evaluation.hydro``; None if the scene does not qualify."""
     k = compiled.explicit
     N = layout.n_nodes
+    no_i, no_d = np.zeros(0, np.int64), np.zeros(0)
+    kernel_wave = None if wave is None else wave.kernel_parameters()
     others = [g for g in groups if not isinstance(g, Supports)]
     if k is None or layout.n_bodies or layout.n_z or layout.n != 6 * N or springs.caps \
             or any(type(g) not in (SegmentDrag, SeabedContact, KnotDrag) for g in others) \
@@ -45,8 +46,10 @@ def line_rhs(layout: Layout, springs: AxialSprings, supports: Supports, groups: 
             or any(isinstance(g, KnotDrag) and (g.N != N or not record_hydro) for g in others) \
             or any(s.motion not in k.MOTION_CODES for s in supports.sets) \
             or springs.n_points != N + len(supports.points) \
-            or not np.array_equal(supports.points, np.arange(N, springs.n_points)):
+            or not np.array_equal(supports.points, np.arange(N, springs.n_points)) \
+            or (wave is not None and kernel_wave is None):
         return None
+    kind, wave_data, wheeler = kernel_wave or ("none", no_d, False)
     n_sets = len(supports.sets)
     amp, omega, phase = (np.zeros((n_sets, 3)) for _ in range(3))
     for i, (a, w, ph) in supports.harmonics.items():
@@ -56,7 +59,6 @@ def line_rhs(layout: Layout, springs: AxialSprings, supports: Supports, groups: 
     drag = next((g for g in others if isinstance(g, SegmentDrag)), None)
     bed = next((g for g in others if isinstance(g, SeabedContact)), None)
     knots = next((g for g in others if isinstance(g, KnotDrag)), None)
-    no_i, no_d = np.zeros(0, np.int64), np.zeros(0)
     seg = springs.seg
     return k.LineRhs(
         N, layout.s_pos.start, layout.s_vel.start, np.ascontiguousarray(supports.home, float),
@@ -67,8 +69,9 @@ def line_rhs(layout: Layout, springs: AxialSprings, supports: Supports, groups: 
         drag.ct if drag else no_d, drag.cn if drag else no_d,
         bed.nodes if bed else no_i, bed.k if bed else no_d, bed.c if bed else no_d,
         float(bed.depth) if bed else 0.0, weight_rows, mass_rows, inertia_rows,
-        knots.c if knots else no_d, np.asarray(current, float), no_d if wave is None else wave[0],
-        wave is not None and wave[1], record_hydro, [k.GROUP_CODES[g.name] for g in force_groups])
+        knots.c if knots else no_d, np.asarray(current, float), k.WAVE_CODES[kind], wave_data, wheeler,
+        float(wave.depth) if wave is not None else 0.0, float(wave.ramp_time) if wave is not None else 0.0,
+        record_hydro, [k.GROUP_CODES[g.name] for g in force_groups])
 
 
 def kernel_evaluation(rhs: Any, t: float, x: np.ndarray, layout: Layout,

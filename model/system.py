@@ -377,7 +377,8 @@ class System(FluidEnvironment, OdeProblem):
 
     def compiled_rhs(self) -> Any:
         """f as one compiled kernel (``model.line_kernel``) for a scene of nodes only, in still
-        water or a uniform current, with a regular wave or none, on the compiled backend; None
+        water or a uniform current, with a regular wave, an irregular sea or none, on the
+        compiled backend; None
         otherwise (f calls the groups one by one, the solvers keep their Python loops). Kept
         while its inputs are the same: the driven supports' hold, the current, the segments'
         stiffness (the static solver's continuation replaces it) and the waves (off in
@@ -388,11 +389,10 @@ class System(FluidEnvironment, OdeProblem):
         key = (self.supports.driven_ref, self._uniform_current, self.springs.seg.k, self._has_waves)
         kept = self._line_rhs
         if kept is None or any(a is not b for a, b in zip(kept[0], key)):
-            wave = self.wave.kernel_parameters() if self._has_waves else None
-            rhs = None if self._has_waves and wave is None else line_rhs(
-                self.layout, self.springs, self.supports, self._others, self.force_groups,
-                self._weight_rows, self._mass_rows, self._fluid_inertia_rows, self._uniform_current,
-                wave, self._records_hydro)
+            rhs = line_rhs(self.layout, self.springs, self.supports, self._others, self.force_groups,
+                           self._weight_rows, self._mass_rows, self._fluid_inertia_rows,
+                           self._uniform_current, self.wave if self._has_waves else None,
+                           self._records_hydro)
             kept = self._line_rhs = (key, rhs)
         return kept[1]
 

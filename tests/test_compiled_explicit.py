@@ -27,6 +27,7 @@ pytestmark = pytest.mark.skipif(compiled.explicit is None, reason="compiled kern
 
 HEAVE = {"amplitude": [0.5, 0.0, 2.0], "period": [7.0, 0.0, 10.0], "phase": [30.0, 0.0, 0.0]}
 STOKES = {"theory": "stokes2", "height": 3.0, "period": 8.0, "direction": 30.0, "ramp_time": 4.0}
+JONSWAP = {"theory": "jonswap", "Hs": 2.5, "Tp": 8.0, "direction": 20.0, "seed": 4, "ramp_time": 5.0}
 
 
 def _sim(name: str = "single_line", heave: bool = False, current: float = 0.0,
@@ -57,7 +58,9 @@ def _states(sim: Simulator, k: int = 4, seed: int = 3) -> list[np.ndarray]:
     dict(wave=STOKES, current=0.4), dict(wave={**STOKES, "stretching": "clip"}),
     dict(name="vessel_line", wave={**STOKES, "theory": "airy"}),
     dict(name="net_20x20", method="sdirk"),                     # its Airy wave and 2 m/s current
-    dict(name="net_20x20", method="sdirk", wave=STOKES)])
+    dict(name="net_20x20", method="sdirk", wave=STOKES),
+    dict(heave=True, current=0.3, wave=JONSWAP), dict(name="vessel_line", wave={**JONSWAP, "stretching": "clip"}),
+    dict(name="net_20x20", method="sdirk", wave=JONSWAP)])
 def test_line_rhs_is_the_systems_f(case):
     sim = _sim(**case)
     ref = _sim(backend="numpy", **case)
@@ -69,9 +72,11 @@ def test_line_rhs_is_the_systems_f(case):
         # the same kernels in the same order: equal to the groups' f bit for bit ...
         assert np.array_equal(f, sim.system.evaluate(t, x).dx)
         assert np.array_equal(f, sim.system.fun(t, x))
-        # ... and to the numpy reference to round-off
+        # ... and to the numpy reference to round-off (an irregular sea's numpy kinematics are
+        # single precision by default, model.waves.irregular: to their 1e-6)
         f_ref = ref.system.fun(t, x)
-        assert np.abs(f - f_ref).max() <= 1e-10 * np.abs(f_ref).max()
+        tol = 1e-6 if (case.get("wave") or {}).get("theory") == "jonswap" else 1e-10
+        assert np.abs(f - f_ref).max() <= tol * np.abs(f_ref).max()
 
 
 def test_line_rhs_follows_the_driven_inputs():
@@ -168,10 +173,9 @@ def test_which_scenes_run_the_compiled_loop():
         assert sim.solver.name == "rk45" and sim.solver.loop == "compiled", name
         sim.advance(0.0, 0.2)
         assert sim.solver.naccepted > 0
-    # bodies, blocks, a free surface, an irregular sea: the Python loop, and "compiled" refused
-    jonswap = {"theory": "jonswap", "Hs": 2.0, "Tp": 7.0, "seed": 1}
+    # bodies, blocks, a free surface: the Python loop, and "compiled" refused
     for name, wave in (("cascapedia", None), ("surface_longline", None), ("test_problem", None),
-                       ("single_line", jonswap)):
+                       ("cascapedia", JONSWAP)):
         sim = _sim(name, method="sdirk", wave=wave)
         assert sim.system.compiled_rhs() is None, name
         assert make_solver("rk45", sim.system, 0.0, sim.solver.x).loop == "python"

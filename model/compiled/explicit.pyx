@@ -32,6 +32,7 @@ include "waves_core.pxi"
 # support motions (``model.components.supports.MOTIONS`` without "table") and force groups
 MOTION_CODES = {"fixed": 0, "harmonic": 1, "driven": 2}
 GROUP_CODES = {"segment_drag": 1, "seabed": 2, "knot_drag": 3}
+WAVE_CODES = {"none": 0, "regular": 1, "irregular": 2}
 DEF MAX_GROUPS = 4
 
 
@@ -43,11 +44,12 @@ cdef class LineRhs:
     t0 [s]; the segments (ends a, b, L0 [m], k [N/m], c [N s/m]); the drag ends (node, segment,
     ct, cn: ``model.components.segment_drag``); the seabed nodes (k [N/m], c [N s/m], depth
     [m]); the node rows (N,3) of net weight [N], mass [kg] and fluid inertia rho V + A [kg];
-    the knots' drag constants (N,) [kg/m] (empty: none); the current (3,) [m/s]; a regular
-    wave's 14 kernel parameters (``model.waves.base.Wave.kernel_parameters``; empty: still
-    water) and its stretching; whether the drag is summed into a hydrodynamic force (a net's
-    output); the force groups in evaluation order (``GROUP_CODES``). Arrays are held, not
-    copied."""
+    the knots' drag constants (N,) [kg/m] (empty: none); the current (3,) [m/s]; the wave
+    (``WAVE_CODES``; ``model.waves.base.Wave.kernel_parameters``): a regular wave's 14 kernel
+    parameters or an irregular sea's (17, N) components, its stretching, the water depth [m]
+    and ramp time [s] (an irregular sea's; a regular wave has them among its parameters);
+    whether the drag is summed into a hydrodynamic force (a net's output); the force groups in
+    evaluation order (``GROUP_CODES``). Arrays are held, not copied."""
     cdef object keep
     cdef readonly Py_ssize_t n
     cdef Py_ssize_t N, pos0, vel0, n_points, m_sup, n_sets, S, E, M, n_groups
@@ -77,11 +79,15 @@ cdef class LineRhs:
     cdef const double* inertia
     cdef const double* knot_c
     cdef double wave[14]
+    cdef const double* comp
+    cdef Py_ssize_t n_comp
+    cdef double wave_depth, ramp_time
     cdef double cur[3]
-    cdef bint waves, wheeler, record
+    cdef int waves
+    cdef bint wheeler, record
     cdef int groups[MAX_GROUPS]
     cdef double[::1] P, V, pf, Fn, U, A, eta, hydro, length, tangent, tension, rel_vel, disp, dvel
-    cdef double[::1] x_last, dx_last
+    cdef double[::1] x_last, dx_last, work
     cdef unsigned char[::1] taut
     cdef double t_last
     cdef bint evaluated
@@ -89,8 +95,8 @@ cdef class LineRhs:
     def __init__(self, Py_ssize_t N, Py_ssize_t pos0, Py_ssize_t vel0, home, set_of_point, motion,
                  amplitude, omega, phase, d0, v0, double t0, a, b, L0, k, c, drag_node, drag_seg,
                  ct, cn, seabed_nodes, seabed_k, seabed_c, double depth, weight_rows, mass_rows,
-                 inertia_rows, knot_c, fluid_velocity, wave, bint wheeler, bint record_hydro,
-                 groups) -> None:
+                 inertia_rows, knot_c, fluid_velocity, int wave_kind, wave, bint wheeler,
+                 double wave_depth, double ramp_time, bint record_hydro, groups) -> None:
         self.N, self.pos0, self.vel0, self.n = N, pos0, vel0, 6 * N
         if not (pos0 >= 0 and vel0 >= 0 and pos0 + 3 * N <= self.n and vel0 + 3 * N <= self.n):
             raise ValueError("node rows outside the state")
@@ -108,16 +114,25 @@ cdef class LineRhs:
         U[:] = np.asarray(fluid_velocity, dtype=float)
         cdef const double* cu = rd(np.ascontiguousarray(fluid_velocity, dtype=float), 3, 0, "fluid_velocity")
         self.cur[0], self.cur[1], self.cur[2] = cu[0], cu[1], cu[2]
-        self.waves, self.wheeler, self.record = nrows(wave) > 0, wheeler, record_hydro
+        self.waves, self.wheeler, self.record = wave_kind, wheeler, record_hydro
+        self.wave_depth, self.ramp_time, self.comp, self.n_comp = wave_depth, ramp_time, NULL, 0
         cdef const double* wv
         cdef int q
-        if self.waves:
+        if wave_kind == 1:
             wv = rd(wave, 14, 0, "wave (the 14 kernel parameters)")
             for q in range(14):
                 self.wave[q] = wv[q]
+        elif wave_kind == 2:
+            if cnp.PyArray_NDIM(<cnp.ndarray>wave) != 2 or cnp.PyArray_DIM(<cnp.ndarray>wave, 0) != 17 \
+                    or cnp.PyArray_DIM(<cnp.ndarray>wave, 1) % 2:
+                raise ValueError("wave: the (17, N) components of an irregular sea, N even")
+            self.n_comp = cnp.PyArray_DIM(<cnp.ndarray>wave, 1)
+            self.comp = rd(wave, 17, self.n_comp, "wave")
+        elif wave_kind != 0:
+            raise ValueError(f"wave_kind: a code of WAVE_CODES, got {wave_kind}")
         self.keep = (home, set_of_point, motion, amplitude, omega, phase, d0, v0, a, b, L0, k, c,
                      drag_node, drag_seg, ct, cn, seabed_nodes, seabed_k, seabed_c, weight_rows,
-                     mass_rows, inertia_rows, knot_c, U)
+                     mass_rows, inertia_rows, knot_c, U, wave)
         self.home = rd(home, self.m_sup, 3, "home")
         self.set_of = ri(set_of_point, self.m_sup, "set_of_point")
         self.motion = ri(motion, self.n_sets, "motion")
@@ -162,6 +177,7 @@ cdef class LineRhs:
         self.taut = np.empty(self.S, dtype=np.uint8)
         self.disp, self.dvel = np.zeros(3 * self.n_sets), np.zeros(3 * self.n_sets)
         self.x_last, self.dx_last = np.empty(self.n), np.empty(self.n)
+        self.work = np.empty(3 * self.n_comp + 1)
         self.t_last, self.evaluated = 0.0, False
 
     cdef void eval(self, double t, const double* x, double* dx) noexcept nogil:
@@ -196,9 +212,13 @@ cdef class LineRhs:
                 P[N3 + 3 * i + r] = self.home[3 * i + r] + self.disp[j + r]
                 V[N3 + 3 * i + r] = self.dvel[j + r]
         # the fluid at the nodes (System.fluid_and_elevation: the current, plus a regular wave)
-        if self.waves:
+        if self.waves == 1:
             regular_parameters(self.wave, t, self.cur[0], self.cur[1], prm)
             wv_regular(pos, self.N, t, prm, self.wheeler, 0, &self.U[0], &self.A[0], &self.eta[0])
+        elif self.waves == 2:
+            irregular_core(pos, self.N, t, self.comp, self.n_comp, self.wave_depth, self.ramp_time,
+                           self.wheeler, 0, self.cur[0], self.cur[1], &self.U[0], &self.A[0],
+                           &self.eta[0], &self.work[0])
         # segments (eq 7-10) and their end forces, the node loads, the force groups, Newton
         state_core(P, V, self.a, self.b, self.L0, self.k, self.c, self.S, &self.length[0],
                    &self.tangent[0], &self.taut[0], &self.tension[0], &self.rel_vel[0])

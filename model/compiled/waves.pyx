@@ -198,58 +198,14 @@ def irregular(const double[:, ::1] P, double t, const double[:, ::1] comp,
     taken once per point (kept in ``work`` (3, N)) for the surface (Wheeler) and the field;
     cosh, sinh(k(z+h))/sinh(kh) from e^{kz} and e^{−2kh}/e^{kz}.
     """
-    cdef Py_ssize_t i, j, M = P.shape[0], N = comp.shape[1]
-    cdef double h = depth, r, dr, z, zs, dzs, et, ett, eta0, eta0t, inv_he, th
-    cdef double two_pi = 2.0 * M_PI
-    cdef double f[9]
-    cdef const double[::1] phi = comp[2], om = comp[3]
-    cdef double[::1] b = work[0]
-    if N % 2 or work.shape[1] != N or work.shape[0] < 3:
+    cdef Py_ssize_t M = P.shape[0], N = comp.shape[1]
+    if N % 2 or work.shape[1] != N or work.shape[0] < 3 or comp.shape[0] != 17:
         raise ValueError("comp (17, N) with N even and work (3, N)")
     if M == 0 or N == 0:
         return
     with nogil:
-        r = ramp_value(t, ramp_time, &dr)
-        for j in range(N):              # time part of the phase, reduced to [−π, π]
-            th = phi[j] - om[j] * t
-            b[j] = th - two_pi * nearbyint(th / two_pi)
-        for i in range(M):
-            wv_irregular_surface_pass(P[i, 0], P[i, 1], &comp[0, 0], N, &work[0, 0], &work[1, 0],
-                                      &work[2, 0], &eta0, &eta0t)
-            et = r * eta0
-            eta[i] = et
-            z = P[i, 2]
-            if z < -h:
-                z = -h
-            if wheeler:
-                ett = dr * eta0 + r * eta0t
-                inv_he = 1.0 / (h + et)
-                zs = h * (z + h) * inv_he - h
-                if zs > 0.0:
-                    zs = 0.0
-                if z < et and z > -h:
-                    dzs = -(zs + h) * inv_he * ett
-                else:
-                    dzs = 0.0
-            else:
-                zs = z
-                if zs > 0.0:
-                    zs = 0.0
-                dzs = 0.0
-            wv_irregular_field_pass(zs, &comp[0, 0], N, &work[1, 0], &work[2, 0], f)
-            # f: u dx, u dy, w; u_z dx, u_z dy, w_t; u_t dx, u_t dy, w_z (unramped)
-            # acceleration r (∂u/∂t + ∂u/∂z dzs/dt) + r' u; velocity r u
-            acc[i, 0] = r * (f[6] + f[3] * dzs) + dr * f[0]
-            acc[i, 1] = r * (f[7] + f[4] * dzs) + dr * f[1]
-            acc[i, 2] = r * (f[5] + f[8] * dzs) + dr * f[2]
-            if add:
-                vel[i, 0] += r * f[0]
-                vel[i, 1] += r * f[1]
-                vel[i, 2] += r * f[2]
-            else:
-                vel[i, 0] = cx + r * f[0]
-                vel[i, 1] = cy + r * f[1]
-                vel[i, 2] = r * f[2]
+        irregular_core(&P[0, 0], M, t, &comp[0, 0], N, depth, ramp_time, wheeler, add, cx, cy,
+                       &vel[0, 0], &acc[0, 0], &eta[0], &work[0, 0])
 
 
 def irregular_surface(const double[:] x, const double[:] y, const double[:] t,

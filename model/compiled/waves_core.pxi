@@ -2,7 +2,7 @@
 # included by waves.pyx and explicit.pyx: one source for both (the numpy reference is
 # model.waves).
 
-from libc.math cimport cos, sin, exp, expm1, M_PI
+from libc.math cimport cos, sin, exp, expm1, nearbyint, M_PI
 
 
 cdef inline double ramp_value(double t, double T, double *dr) noexcept nogil:
@@ -263,3 +263,59 @@ cdef inline void regular_parameters(const double* wave, double t, double cx, dou
     prm[15] = wave[13] / -expm1(-4.0 * kh)
     prm[16] = exp(-2.0 * kh)
     prm[17], prm[18] = cx, cy
+
+
+cdef inline void irregular_core(const double* P, Py_ssize_t M, double t, const double* comp,
+                                Py_ssize_t N, double h, double ramp_time, bint wheeler, bint add,
+                                double cx, double cy, double* vel, double* acc, double* eta,
+                                double* work) noexcept nogil:
+    """``model.compiled.waves.irregular`` on raw arrays: P, vel, acc (M,3), eta (M,), comp
+    (17, N) with N even, work (3, N)."""
+    cdef Py_ssize_t i, j
+    cdef double r, dr, z, zs, dzs, et, ett, eta0, eta0t, inv_he, th
+    cdef double two_pi = 2.0 * M_PI
+    cdef double f[9]
+    cdef const double* phi = comp + 2 * N
+    cdef const double* om = comp + 3 * N
+    cdef double* b = work
+    r = ramp_value(t, ramp_time, &dr)
+    for j in range(N):              # time part of the phase, reduced to [-pi, pi]
+        th = phi[j] - om[j] * t
+        b[j] = th - two_pi * nearbyint(th / two_pi)
+    for i in range(M):
+        wv_irregular_surface_pass(P[3 * i], P[3 * i + 1], comp, N, work, work + N, work + 2 * N,
+                                  &eta0, &eta0t)
+        et = r * eta0
+        eta[i] = et
+        z = P[3 * i + 2]
+        if z < -h:
+            z = -h
+        if wheeler:
+            ett = dr * eta0 + r * eta0t
+            inv_he = 1.0 / (h + et)
+            zs = h * (z + h) * inv_he - h
+            if zs > 0.0:
+                zs = 0.0
+            if z < et and z > -h:
+                dzs = -(zs + h) * inv_he * ett
+            else:
+                dzs = 0.0
+        else:
+            zs = z
+            if zs > 0.0:
+                zs = 0.0
+            dzs = 0.0
+        wv_irregular_field_pass(zs, comp, N, work + N, work + 2 * N, f)
+        # f: u dx, u dy, w; u_z dx, u_z dy, w_t; u_t dx, u_t dy, w_z (unramped)
+        # acceleration r (du/dt + du/dz dzs/dt) + r' u; velocity r u
+        acc[3 * i] = r * (f[6] + f[3] * dzs) + dr * f[0]
+        acc[3 * i + 1] = r * (f[7] + f[4] * dzs) + dr * f[1]
+        acc[3 * i + 2] = r * (f[5] + f[8] * dzs) + dr * f[2]
+        if add:
+            vel[3 * i] += r * f[0]
+            vel[3 * i + 1] += r * f[1]
+            vel[3 * i + 2] += r * f[2]
+        else:
+            vel[3 * i] = cx + r * f[0]
+            vel[3 * i + 1] = cy + r * f[1]
+            vel[3 * i + 2] = r * f[2]

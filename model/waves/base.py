@@ -149,13 +149,14 @@ class Wave(ABC):
             self._fluid_kernel = None if self._kernel_wave is None else \
                 kernels.waves.RegularWave(self._kernel_wave, self.stretching == "wheeler")
 
-    def kernel_parameters(self) -> tuple[np.ndarray, bool] | None:
-        """(the 14 parameters of ``model.compiled.waves.regular``, Wheeler stretching or not)
-        of a regular wave on the compiled backend, for kernels that take the fluid themselves
-        (``model.compiled.explicit``); None otherwise (irregular seas, the numpy backend)."""
+    def kernel_parameters(self) -> tuple[str, np.ndarray, bool] | None:
+        """For kernels that take the fluid themselves (``model.compiled.explicit``), on the
+        compiled backend: ("regular", the 14 parameters of ``model.compiled.waves.regular``,
+        Wheeler stretching or not) (an irregular sea: ``IrregularWave``'s); None on the numpy
+        backend or for a theory without a compiled kernel."""
         if not self.compiled or self._kernel_wave is None:
             return None
-        return self._kernel_wave, self.stretching == "wheeler"
+        return "regular", self._kernel_wave, self.stretching == "wheeler"
 
     def kernel_constants(self) -> tuple[float, ...]:
         """(e1, e1t, e2, e2t, a1, a2, f2) of ``model.compiled.waves.regular``: the unramped

@@ -178,6 +178,13 @@ class IrregularWave(Wave):
     def surface_kernel(self, x: Array, y: Array, t: Array, out: Array) -> None:
         kernels.waves.irregular_surface(x, y, t, self._components, self.ramp_time, out)
 
+    def kernel_parameters(self) -> tuple[str, np.ndarray, bool] | None:
+        """("irregular", the (17, N) components of ``model.compiled.waves.irregular``, Wheeler
+        stretching or not) on the compiled backend, else None (see ``Wave.kernel_parameters``)."""
+        if not self.compiled:
+            return None
+        return "irregular", self._components, self.stretching == "wheeler"
+
     def kinematics_kernel(self, p: Array, t: float, wheeler: bool, add: bool, cx: float, cy: float,
                           vel: Array, acc: Array, eta: Array) -> None:
         kernels.waves.irregular(p, t, self._components, self.depth, self.ramp_time, wheeler, add,
