@@ -234,3 +234,20 @@ def test_sdirk_with_the_kernel_f_takes_the_same_steps():
     (x1, c1, o1), (x2, c2, o2) = runs
     assert c1 == c2 and np.array_equal(x1, x2) and o1 == o2
     assert c1[1] > 0            # Jacobians were taken
+
+
+def test_simulator_state_round_trip_with_the_compiled_loop():
+    # a Simulator saved mid-run and resumed in a new one: the same states and outputs, bit for
+    # bit (the compiled loop, its kernel's evaluation read back for the outputs)
+    a = _sim(heave=True, wave=JONSWAP)
+    for i in range(5):
+        a.advance(0.1 * i, 0.1)
+    saved = a.get_state()
+    for i in range(5, 10):
+        a.advance(0.1 * i, 0.1)
+    b = _sim(heave=True, wave=JONSWAP)
+    b.set_state(saved)
+    for i in range(5, 10):
+        b.advance(0.1 * i, 0.1)
+    assert b.solver.loop == "compiled"
+    assert np.array_equal(a.solver.x, b.solver.x) and a.outputs() == b.outputs()
