@@ -17,41 +17,14 @@ value handed to f lives in one of two buffers, and a buffer f has seen is not wr
 the next f call (an Evaluation of ``model.system`` views the state it was made at, and a
 Jacobian refreshed at that iterate reuses it).
 """
-from libc.math cimport sqrt, fabs, pow, isfinite, isnan, INFINITY
-from scipy.linalg.cython_blas cimport ddot
+from libc.math cimport pow, INFINITY
 
 import numpy as np
 
 cdef double EPS = np.finfo(float).eps
 
 
-cdef inline double rms(double* w, int n) noexcept nogil:
-    """rms_norm of model.solvers.base: sqrt(w . w) / sqrt(n) (w . w by BLAS, as numpy's)."""
-    cdef int inc = 1
-    return sqrt(ddot(&n, w, &inc, w, &inc)) / sqrt(<double>n)
-
-
-cdef inline Py_ssize_t first_nonfinite(const double[:] v) noexcept nogil:
-    cdef Py_ssize_t j
-    for j in range(v.shape[0]):
-        if not isfinite(v[j]):
-            return j
-    return -1
-
-
-cdef inline Py_ssize_t argmax_ratio(const double[:] v, const double[::1] scale) noexcept nogil:
-    """np.argmax(np.abs(v) / scale): the first largest entry, or the first NaN."""
-    cdef Py_ssize_t j, best = 0
-    cdef double r, m = fabs(v[0]) / scale[0]
-    if isnan(m):
-        return 0
-    for j in range(1, v.shape[0]):
-        r = fabs(v[j]) / scale[j]
-        if isnan(r):
-            return j
-        if r > m:
-            m, best = r, j
-    return best
+include "step_core.pxi"
 
 
 cdef class StageLoop:
@@ -93,7 +66,7 @@ cdef class StageLoop:
         cdef const double[:] x = x_in
         cdef const double[:] f = f_in
         cdef const double[:] F
-        cdef const double[:] dY
+        cdef const double[::1] dY
         cdef double[:, ::1] K = self.Kv
         cdef double[::1] base = self.base, rhs = self.rhs, w = self.w, scale = self.scale
         cdef double[::1] Y = self.Yav, Yn = self.Ybv, tmpv
@@ -129,7 +102,7 @@ cdef class StageLoop:
                     rhs[j] = base[j] + hg * F[j] - Y[j]
                 dY_obj = solver.lu.solve(self.rhs_arr)
                 dY = dY_obj
-                bad = first_nonfinite(dY)
+                bad = first_nonfinite(&dY[0], n)
                 if bad >= 0:
                     self.worst, self.why = bad, "non-finite Newton iterate"
                     return False, rate_max
@@ -151,7 +124,7 @@ cdef class StageLoop:
                     if not failing:
                         eta = rate / (1 - rate)
                 if failing or (k == max_newton - 1 and not eta * dn < tol):
-                    if refreshes > 0 and first_nonfinite(Y) < 0:
+                    if refreshes > 0 and first_nonfinite(&Y[0], n) < 0:
                         # J at the last iterate, this stage's Newton restarted there
                         refreshes -= 1
                         if not solver.refresh_jacobian(ti, Yarr, h):
@@ -160,7 +133,7 @@ cdef class StageLoop:
                             return False, rate_max
                         dn_old, k, eta, rate_max = INFINITY, 0, 1.0, 0.0
                         continue
-                    self.worst = argmax_ratio(dY, scale)
+                    self.worst = argmax_ratio(&dY[0], &scale[0], n)
                     self.why = (f"Newton not converging (rate {rate:.2f})" if failing
                                 else "Newton max iter")
                     return False, rate_max
@@ -173,7 +146,7 @@ cdef class StageLoop:
                 dn_old = dn
                 k += 1
             if not converged:
-                self.worst, self.why = argmax_ratio(dY, scale), "Newton max iter"
+                self.worst, self.why = argmax_ratio(&dY[0], &scale[0], n), "Newton max iter"
                 return False, rate_max
             for j in range(n):      # z-form stage slope
                 K[i, j] = (Y[j] - base[j]) / hg

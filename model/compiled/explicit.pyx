@@ -17,9 +17,9 @@ the stages from the fifth on differ in the last bit), so the two loops agree bit
 both BLAS sum alike
 (tests/test_compiled_explicit.py).
 """
-from libc.math cimport sin, cos, pow, fabs, isfinite, isnan, INFINITY
+from libc.math cimport sin, cos, pow, fabs, isfinite, INFINITY
 from libc.string cimport memcpy
-from scipy.linalg.cython_blas cimport ddot, dgemv
+from scipy.linalg.cython_blas cimport dgemv
 
 import numpy as np
 
@@ -28,6 +28,7 @@ include "springs_core.pxi"
 include "drag_core.pxi"
 include "nodes_core.pxi"
 include "waves_core.pxi"
+include "step_core.pxi"
 
 # support motions (``model.components.supports.MOTIONS`` without "table") and force groups
 MOTION_CODES = {"fixed": 0, "harmonic": 1, "driven": 2}
@@ -280,35 +281,6 @@ cdef class LineRhs:
         return dx
 
 
-cdef inline double rms(double* w, int n) noexcept nogil:
-    """rms_norm of model.solvers.base: sqrt(w . w) / sqrt(n) (w . w by BLAS, as numpy's)."""
-    cdef int inc = 1
-    return sqrt(ddot(&n, w, &inc, w, &inc)) / sqrt(<double>n)
-
-
-cdef inline Py_ssize_t first_nonfinite(const double* v, Py_ssize_t n) noexcept nogil:
-    cdef Py_ssize_t j
-    for j in range(n):
-        if not isfinite(v[j]):
-            return j
-    return -1
-
-
-cdef inline Py_ssize_t argmax_abs(const double* v, Py_ssize_t n) noexcept nogil:
-    """np.argmax(np.abs(v)): the first largest entry, or the first NaN."""
-    cdef Py_ssize_t j, best = 0
-    cdef double r, m = fabs(v[0])
-    if isnan(m):
-        return 0
-    for j in range(1, n):
-        r = fabs(v[j])
-        if isnan(r):
-            return j
-        if r > m:
-            m, best = r, j
-    return best
-
-
 cdef class ExplicitLoop:
     """The accepted steps of ``RK45`` for a problem of ``n`` states (tableau ``A`` (s,s), ``c``,
     error weights ``e``; tolerances; the controller's constants) up to a target time.
@@ -415,7 +387,7 @@ cdef class ExplicitLoop:
                     nrej += 1
                     rejected = True
                     if isfinite(err_norm):
-                        self.worst, why, rejected_norm = argmax_abs(R, n), 2, err_norm
+                        self.worst, why, rejected_norm = argmax_ratio(R, NULL, n), 2, err_norm
                         factor = self.safety * pow(err_norm, self.exponent)
                         h_abs = h * (self.min_factor if self.min_factor > factor else factor)
                     else:
