@@ -7,7 +7,8 @@ Python), everything else equal (not a test).
 Cases: the 20 x 20 net in Airy waves H 2 m, T 6 s with its 2 m/s current (``targets.py``'s),
 sdirk rtol 1e-2, 30 s at 0.1 s and 1 s communication steps; the single line of
 ``moordyn_compare.py`` (2 m / 10 s fairlead heave), sdirk rtol 1e-3 and rk45 rtol 1e-3, 20 s
-at 0.05 s. Each row: process CPU of the Simulator's ``advance`` calls (outputs included), the
+at 0.05 s; the mooring line of ``vessel_line`` (its fairlead held where it is) in Stokes-2
+waves with sdirk and rk45 and in a JONSWAP sea with rk45, 30 s at 0.1 s. Each row: process CPU of the Simulator's ``advance`` calls (outputs included), the
 two settings alternating in one process, best of ``--repeats``; the solver counters (equal in
 both: the kernel gives the same f bit for bit, tests/test_compiled_explicit.py); the time per f
 from a separate timing of ``System.fun`` at the final state.
@@ -49,10 +50,27 @@ def line_scene(method: str, rtol: float):
     return scene_from_dict(raw)
 
 
+def mooring_scene(method: str, rtol: float, wave: dict):
+    raw = tomllib.loads(load_scene("vessel_line").source)
+    raw["wave"] = dict(wave)
+    raw["solver"] = {"method": method, "rtol": rtol, "atol": rtol * 1e-2}
+    raw["experiment"] = {"start": 0.0, "stop": 30.0, "step": 0.1}
+    return scene_from_dict(raw)
+
+
+STOKES = {"theory": "stokes2", "height": 3.0, "period": 8.0}
+JONSWAP = {"theory": "jonswap", "Hs": 6.0, "Tp": 10.0, "seed": 1}
+
 CASES = [("net 20x20 in waves, sdirk rtol 1e-2, 30 s, 0.1 s steps", lambda: net_scene(1e-2, 0.1)),
          ("net 20x20 in waves, sdirk rtol 1e-2, 30 s, 1 s steps", lambda: net_scene(1e-2, 1.0)),
          ("single line, heave, sdirk rtol 1e-3, 20 s, 0.05 s steps", lambda: line_scene("sdirk", 1e-3)),
-         ("single line, heave, rk45 rtol 1e-3, 20 s, 0.05 s steps", lambda: line_scene("rk45", 1e-3))]
+         ("single line, heave, rk45 rtol 1e-3, 20 s, 0.05 s steps", lambda: line_scene("rk45", 1e-3)),
+         ("vessel_line in Stokes-2 H 3 m T 8 s, sdirk rtol 1e-3, 30 s, 0.1 s steps",
+          lambda: mooring_scene("sdirk", 1e-3, STOKES)),
+         ("vessel_line in Stokes-2 H 3 m T 8 s, rk45 rtol 1e-3, 30 s, 0.1 s steps",
+          lambda: mooring_scene("rk45", 1e-3, STOKES)),
+         ("vessel_line in JONSWAP Hs 6 m Tp 10 s (200 components), rk45 rtol 1e-3, 30 s, 0.1 s steps",
+          lambda: mooring_scene("rk45", 1e-3, JONSWAP))]
 
 
 def one(scene, kernel: bool) -> dict:
