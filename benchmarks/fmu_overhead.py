@@ -30,6 +30,8 @@ sys.path.insert(0, str(REPO))
 
 STOKES = {"wave.theory": "stokes2", "wave.height": 3.0, "wave.period": 8.5, "wave.direction": 67.5,
           "solver.rtol": 1e-2, "solver.atol": 1e-3}
+LINE = {"wave.theory": "stokes2", "wave.height": 3.0, "wave.period": 8.0, "solver.method": "rk45",
+        "solver.rtol": 1e-3, "solver.atol": 1e-5}
 # (label, scene, parameters, simulated [s], recorded outputs: None = all of them, fmpy's default)
 CASES = [
     ("test problem, all outputs", "test_problem", {"wave.theory": "airy", "wave.height": 1.0, "wave.period": 5.0,
@@ -38,6 +40,10 @@ CASES = [
     ("Cascapedia, all outputs", "cascapedia", STOKES, 20.0, None),
     ("Cascapedia, anchor and line tensions", "cascapedia", STOKES, 20.0,
      ["anchor[1].tension", "anchor[2].tension", "mainline.tension_max"]),
+    # a node-only line: rk45's whole step in C, so the FMU's fixed cost per step shows most
+    ("single line in Stokes-2, rk45, all outputs", "single_line", LINE, 30.0, None),
+    ("single line in Stokes-2, rk45, anchor tensions", "single_line", LINE, 30.0,
+     ["anchor[1].tension", "anchor[2].tension"]),
 ]
 
 
