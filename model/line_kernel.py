@@ -19,12 +19,21 @@ import numpy as np
 
 from model import compiled
 from model.components.base import ElementGroup, Evaluation
+from model.components.block_paper import PaperBlocks
 from model.components.knot_drag import KnotDrag
+from model.components.point_bodies import PointBodies
+from model.components.rigid_bodies import RigidBodies
 from model.components.seabed import SeabedContact
 from model.components.segment_drag import SegmentDrag
 from model.components.springs import AxialSprings, SpringState
 from model.components.supports import Supports
+from model.components.touchdown import SockTouchdown
 from model.layout import Layout
+
+
+# the groups the kernel has: of node-only scenes, and of longlines with bodies and paper-rule blocks
+BODY_FREE = (SegmentDrag, SeabedContact, KnotDrag)
+WITH_BODIES = (RigidBodies, PointBodies, PaperBlocks, SockTouchdown)
 
 
 def line_rhs(layout: Layout, springs: AxialSprings, supports: Supports, groups: list[ElementGroup],
@@ -40,13 +49,15 @@ def line_rhs(layout: Layout, springs: AxialSprings, supports: Supports, groups: 
     no_i, no_d = np.zeros(0, np.int64), np.zeros(0)
     kernel_wave = None if wave is None else wave.kernel_parameters()
     others = [g for g in groups if not isinstance(g, Supports)]
-    if k is None or layout.n_bodies or layout.n_z or layout.n != 6 * N or springs.caps \
-            or any(type(g) not in (SegmentDrag, SeabedContact, KnotDrag) for g in others) \
+    rigid = next((g for g in others if isinstance(g, RigidBodies)), None)
+    B = rigid.B if rigid is not None else 0
+    if k is None or layout.n_z or layout.n_bodies != B or springs.caps \
+            or any(type(g) not in BODY_FREE + WITH_BODIES for g in others) \
+            or (rigid is not None and (rigid.surface or layout.s_rb.start != 3 * N)) \
             or any(isinstance(g, SegmentDrag) and g.record != record_hydro for g in others) \
             or any(isinstance(g, KnotDrag) and (g.N != N or not record_hydro) for g in others) \
             or any(s.motion not in k.MOTION_CODES for s in supports.sets) \
-            or springs.n_points != N + len(supports.points) \
-            or not np.array_equal(supports.points, np.arange(N, springs.n_points)) \
+            or not np.array_equal(supports.points, np.arange(N, N + len(supports.points))) \
             or (wave is not None and kernel_wave is None):
         return None
     kind, wave_data, wheeler = kernel_wave or ("none", no_d, False)
@@ -60,8 +71,8 @@ def line_rhs(layout: Layout, springs: AxialSprings, supports: Supports, groups: 
     bed = next((g for g in others if isinstance(g, SeabedContact)), None)
     knots = next((g for g in others if isinstance(g, KnotDrag)), None)
     seg = springs.seg
-    return k.LineRhs(
-        N, layout.s_pos.start, layout.s_vel.start, np.ascontiguousarray(supports.home, float),
+    rhs = k.LineRhs(
+        layout.n, springs.n_points, N + B, N, layout.s_pos.start, layout.s_vel.start, np.ascontiguousarray(supports.home, float),
         np.ascontiguousarray(supports.set_of_point, np.int64), motion, amp, omega, phase,
         np.ascontiguousarray(d0, float), np.ascontiguousarray(v0, float), float(t0),
         seg.a, seg.b, seg.L0, seg.k, seg.c,
@@ -72,6 +83,17 @@ def line_rhs(layout: Layout, springs: AxialSprings, supports: Supports, groups: 
         knots.c if knots else no_d, np.asarray(current, float), k.WAVE_CODES[kind], wave_data, wheeler,
         float(wave.depth) if wave is not None else 0.0, float(wave.ramp_time) if wave is not None else 0.0,
         record_hydro, [k.GROUP_CODES[g.name] for g in force_groups])
+    for g in others:            # the bodies' kernels, with the arguments of their own kernel objects
+        if isinstance(g, RigidBodies):
+            rhs.set_rigid(*g.kernel_args, g.inv_m)
+        elif isinstance(g, PointBodies):
+            rhs.set_point_bodies(*g.kernel_args)
+        elif isinstance(g, PaperBlocks):
+            rhs.set_paper_blocks(*g.kernel_args, g.blocks.slipped)
+    for g in others:
+        if isinstance(g, SockTouchdown):
+            rhs.set_touchdown(*g.kernel_args)
+    return rhs
 
 
 def kernel_evaluation(rhs: Any, t: float, x: np.ndarray, layout: Layout,
@@ -82,11 +104,15 @@ def kernel_evaluation(rhs: Any, t: float, x: np.ndarray, layout: Layout,
     got = rhs.last_evaluation(t, x)
     if got is None:
         return None
-    x_, dx, P, V, length, tangent, taut, tension, rel_vel, pf, Fn, U, A, hydro = got
+    x_, dx, P, V, length, tangent, taut, tension, rel_vel, pf, Fn, U, A, hydro, R, Fb, Tb, contact = got
     N = layout.n_nodes
     ev = Evaluation(t, x_)
     ev.pos, ev.vel = x_[layout.s_pos].reshape(N, 3), x_[layout.s_vel].reshape(N, 3)
     ev.P, ev.V, ev.uf, ev.af, ev.hydro = P, V, U, A, hydro
     ev.springs = SpringState(length, tangent, taut, tension, rel_vel)
     ev.point_force, ev.node_force, ev.mass, ev.dx = pf, Fn, node_mass, dx
+    if R is not None:           # rigid bodies (RigidBodies, SockTouchdown: no free surface)
+        ev.R, ev.body_force, ev.body_torque, ev.body_mass = R, Fb, Tb, None
+        if contact is not None:
+            ev.contact = contact
     return ev

@@ -259,7 +259,8 @@ class System(FluidEnvironment, OdeProblem):
                 return ev
         kept = self._line_rhs     # the compiled loop's kernel, if it evaluated there last
         if kept is not None and kept[1] is not None and self.compiled_rhs() is kept[1]:
-            ev = kernel_evaluation(kept[1], t, x, self.layout, self.node_mass_eff)
+            ev = kernel_evaluation(kept[1], t, np.ascontiguousarray(x, dtype=float), self.layout,
+                                   self.node_mass_eff)
             if ev is not None:
                 self._last = (ev, ev.x, self.current, self._has_waves)
                 return ev
@@ -384,7 +385,7 @@ class System(FluidEnvironment, OdeProblem):
         stiffness (the static solver's continuation replaces it) and the waves (off in
         ``steady()``)."""
         if not self.kernel_f or compiled.explicit is None or self.node_kernels is None \
-                or self._fluid_at_points or self._uniform_current is None or self.rate_groups:
+                or self._fluid_at_points or self._uniform_current is None:
             return None
         key = (self.supports.driven_ref, self._uniform_current, self.springs.seg.k, self._has_waves)
         kept = self._line_rhs

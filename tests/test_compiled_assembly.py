@@ -235,15 +235,19 @@ def test_outputs_after_advance_equal_a_fresh_evaluation_bitwise():
     sim = Simulator(scene_from_dict(raw))
     sim.initialize(0.0)
     s = sim.system
-    reused = []
-    evaluation_at = s.evaluation_at
+    reused, made = [], []
+    evaluation_at, evaluate = s.evaluation_at, s.evaluate
 
-    def spy(t, x):
-        last = s._last
+    def counted(t, x):
+        made.append(t)
+        return evaluate(t, x)
+
+    def spy(t, x):          # reused: no new evaluation (the latest one, or the kernel f's record)
+        n = len(made)
         ev = evaluation_at(t, x)
-        reused.append(last is not None and ev is last[0])
+        reused.append(len(made) == n)
         return ev
-    s.evaluation_at = spy
+    s.evaluate, s.evaluation_at = counted, spy
     t = 0.0
     for _ in range(3):
         sim.advance(t, 0.1)

@@ -60,7 +60,10 @@ def _states(sim: Simulator, k: int = 4, seed: int = 3) -> list[np.ndarray]:
     dict(name="net_20x20", method="sdirk"),                     # its Airy wave and 2 m/s current
     dict(name="net_20x20", method="sdirk", wave=STOKES),
     dict(heave=True, current=0.3, wave=JONSWAP), dict(name="vessel_line", wave={**JONSWAP, "stretching": "clip"}),
-    dict(name="net_20x20", method="sdirk", wave=JONSWAP)])
+    dict(name="net_20x20", method="sdirk", wave=JONSWAP),
+    # longlines with rigid socks, point buoys, paper-rule blocks and sock touchdown
+    dict(name="cascapedia", method="sdirk"), dict(name="cascapedia", method="sdirk", wave=STOKES),
+    dict(name="cascapedia", method="sdirk", wave=JONSWAP), dict(name="test_problem", method="sdirk", wave=STOKES)])
 def test_line_rhs_is_the_systems_f(case):
     sim = _sim(**case)
     ref = _sim(backend="numpy", **case)
@@ -173,11 +176,13 @@ def test_which_scenes_run_the_compiled_loop():
         assert sim.solver.name == "rk45" and sim.solver.loop == "compiled", name
         sim.advance(0.0, 0.2)
         assert sim.solver.naccepted > 0
-    # bodies, blocks, a free surface: the Python loop, and "compiled" refused
-    for name, wave in (("cascapedia", None), ("surface_longline", None), ("test_problem", None),
-                       ("cascapedia", JONSWAP)):
+    # bodies and blocks (the kernel f, but their projection and slips in Python), a free
+    # surface (no kernel f): rk45's Python loop, and "compiled" refused
+    for name, wave, kernel in (("cascapedia", None, True), ("test_problem", None, True),
+                               ("cascapedia", JONSWAP, True), ("surface_longline", None, False)):
         sim = _sim(name, method="sdirk", wave=wave)
-        assert sim.system.compiled_rhs() is None, name
+        rhs = sim.system.compiled_rhs()
+        assert (rhs is not None) == kernel and (rhs is None or not rhs.node_only), name
         assert make_solver("rk45", sim.system, 0.0, sim.solver.x).loop == "python"
         with pytest.raises(SceneError, match="solver.loop"):
             make_solver("rk45", sim.system, 0.0, sim.solver.x, loop="compiled")
@@ -251,3 +256,32 @@ def test_simulator_state_round_trip_with_the_compiled_loop():
         b.advance(0.1 * i, 0.1)
     assert b.solver.loop == "compiled"
     assert np.array_equal(a.solver.x, b.solver.x) and a.outputs() == b.outputs()
+
+
+def test_the_kernel_places_held_and_slipped_blocks():
+    # the paper rule's block points: at home while held, under the node once slipped; the
+    # kernel reads the set's slip flags at every evaluation
+    sim = _sim("cascapedia", method="sdirk", wave=STOKES)
+    sy = sim.system
+    rhs = sy.compiled_rhs()
+    slipped = sy.structure.blocks.slipped
+    for pattern in (np.arange(len(slipped)) % 3 == 0, np.zeros(len(slipped), bool)):
+        slipped[:] = pattern
+        for j, x in enumerate(_states(sim, 2, seed=7)):
+            assert np.array_equal(rhs.fun(1.1 + j, x), sy.evaluate(1.1 + j, x).dx)
+
+
+def test_sdirk_on_cascapedia_with_the_kernel_f_takes_the_same_steps():
+    # Cascapedia in Stokes-2 waves: f in one kernel call, the Jacobians and the outputs from the
+    # kernel's evaluations, against the groups one by one, bit for bit
+    runs = []
+    for kernel in (True, False):
+        sim = _sim("cascapedia", method="sdirk", wave=STOKES)
+        sim.system.kernel_f = kernel
+        for i in range(10):
+            sim.advance(0.1 * i, 0.1)
+        s = sim.solver
+        runs.append((s.x.copy(), tuple(getattr(s, c) for c in s.COUNTERS), sim.outputs()))
+    (x1, c1, o1), (x2, c2, o2) = runs
+    assert c1 == c2 and np.array_equal(x1, x2) and o1 == o2
+    assert c1[1] > 0

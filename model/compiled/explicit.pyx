@@ -29,12 +29,13 @@ include "drag_core.pxi"
 include "nodes_core.pxi"
 include "waves_core.pxi"
 include "step_core.pxi"
+include "bodies_core.pxi"
 
 # support motions (``model.components.supports.MOTIONS`` without "table") and force groups
 MOTION_CODES = {"fixed": 0, "harmonic": 1, "driven": 2}
-GROUP_CODES = {"segment_drag": 1, "seabed": 2, "knot_drag": 3}
+GROUP_CODES = {"segment_drag": 1, "seabed": 2, "knot_drag": 3, "rigid": 4, "point": 5, "touchdown": 6}
 WAVE_CODES = {"none": 0, "regular": 1, "irregular": 2}
-DEF MAX_GROUPS = 4
+DEF MAX_GROUPS = 8
 
 
 cdef class LineRhs:
@@ -86,6 +87,36 @@ cdef class LineRhs:
     cdef double cur[3]
     cdef int waves
     cdef bint wheeler, record
+    # bodies (``set_rigid``, ``set_point_bodies``, ``set_paper_blocks``, ``set_touchdown``)
+    cdef Py_ssize_t B, Bp, K, Ks, n_fluid, rb0, quat0, vb0, omega0, point0, fluid0
+    cdef const double* r_ct
+    cdef const double* r_cn
+    cdef const double* r_cs
+    cdef const unsigned char* r_sphere
+    cdef const double* r_weight
+    cdef const double* r_inertia_f
+    cdef const double* r_attach
+    cdef const double* r_rho_volume
+    cdef const double* r_mass
+    cdef const double* r_J
+    cdef const double* r_inv_m
+    cdef double r_g
+    cdef const index_t* p_node
+    cdef const index_t* p_parent
+    cdef const double* p_ct
+    cdef const double* p_cn
+    cdef const double* p_cs
+    cdef const unsigned char* p_sphere
+    cdef const index_t* k_idx
+    cdef const index_t* k_pts
+    cdef const index_t* k_node
+    cdef const double* k_home
+    cdef const unsigned char* k_slipped
+    cdef const double* t_bottom
+    cdef const unsigned char* t_sock
+    cdef double t_kE, t_depth
+    cdef double[::1] R, body_force, body_torque, contact
+    cdef object keep_bodies
     cdef int groups[MAX_GROUPS]
     cdef double[::1] P, V, pf, Fn, U, A, eta, hydro, length, tangent, tension, rel_vel, disp, dvel
     cdef double[::1] x_last, dx_last, work
@@ -93,25 +124,31 @@ cdef class LineRhs:
     cdef double t_last
     cdef bint evaluated
 
-    def __init__(self, Py_ssize_t N, Py_ssize_t pos0, Py_ssize_t vel0, home, set_of_point, motion,
+    def __init__(self, Py_ssize_t n, Py_ssize_t n_points, Py_ssize_t n_fluid, Py_ssize_t N,
+                 Py_ssize_t pos0, Py_ssize_t vel0, home, set_of_point, motion,
                  amplitude, omega, phase, d0, v0, double t0, a, b, L0, k, c, drag_node, drag_seg,
                  ct, cn, seabed_nodes, seabed_k, seabed_c, double depth, weight_rows, mass_rows,
                  inertia_rows, knot_c, fluid_velocity, int wave_kind, wave, bint wheeler,
                  double wave_depth, double ramp_time, bint record_hydro, groups) -> None:
-        self.N, self.pos0, self.vel0, self.n = N, pos0, vel0, 6 * N
-        if not (pos0 >= 0 and vel0 >= 0 and pos0 + 3 * N <= self.n and vel0 + 3 * N <= self.n):
-            raise ValueError("node rows outside the state")
+        self.N, self.pos0, self.vel0, self.n, self.n_fluid = N, pos0, vel0, n, n_fluid
+        if not (pos0 == 0 and vel0 >= 0 and 3 * N <= n and vel0 + 3 * N <= n and N <= n_fluid
+                and 3 * n_fluid <= n):
+            raise ValueError("node rows outside the state (positions first), or fewer fluid points than nodes")
+        self.B = self.Bp = self.K = self.Ks = 0
+        self.keep_bodies = []
         self.m_sup, self.n_sets, self.S, self.E, self.M = (nrows(set_of_point), nrows(motion), nrows(a),
                                                            nrows(drag_node), nrows(seabed_nodes))
-        self.n_points = N + self.m_sup
+        self.n_points = n_points
+        if n_points < N + self.m_sup:
+            raise ValueError("n_points: at least the nodes and the support points")
         if len(groups) > MAX_GROUPS:
             raise ValueError(f"groups: at most {MAX_GROUPS}")
         self.n_groups = len(groups)
         for i, g in enumerate(groups):
-            if g not in (1, 2, 3):
+            if g not in (1, 2, 3, 4, 5, 6):
                 raise ValueError(f"groups: codes of GROUP_CODES, got {g}")
             self.groups[i] = g
-        U = np.empty((N, 3))
+        U = np.empty((n_fluid, 3))
         U[:] = np.asarray(fluid_velocity, dtype=float)
         cdef const double* cu = rd(np.ascontiguousarray(fluid_velocity, dtype=float), 3, 0, "fluid_velocity")
         self.cur[0], self.cur[1], self.cur[2] = cu[0], cu[1], cu[2]
@@ -171,8 +208,10 @@ cdef class LineRhs:
             if not 0 <= self.motion[s] <= 2:
                 raise ValueError(f"support set {s}: motion codes of MOTION_CODES")
         self.P, self.V, self.pf = np.empty(3 * self.n_points), np.empty(3 * self.n_points), np.empty(3 * self.n_points)
-        self.Fn, self.U, self.A = np.empty(3 * N), U.reshape(-1), np.zeros(3 * N)
-        self.eta, self.hydro = np.empty(N), np.zeros(3 * N)
+        self.Fn, self.U, self.A = np.empty(3 * N), U.reshape(-1), np.zeros(3 * n_fluid)
+        self.eta, self.hydro = np.empty(n_fluid), np.zeros(3 * N)
+        self.R, self.body_force, self.body_torque, self.contact = (np.zeros(1), np.zeros(1), np.zeros(1),
+                                                                  np.zeros(1))
         self.length, self.tension = np.empty(self.S), np.empty(self.S)
         self.tangent, self.rel_vel = np.empty(3 * self.S), np.empty(3 * self.S)
         self.taut = np.empty(self.S, dtype=np.uint8)
@@ -180,6 +219,68 @@ cdef class LineRhs:
         self.x_last, self.dx_last = np.empty(self.n), np.empty(self.n)
         self.work = np.empty(3 * self.n_comp + 1)
         self.t_last, self.evaluated = 0.0, False
+
+    def set_rigid(self, ct, cn, c_sphere, sphere, weight, fluid_inertia, attach, rho_volume, mass,
+                  double g, inertia, tuple rows, inv_m) -> None:
+        """Rigid bodies: the arguments of ``model.compiled.bodies.RigidKernels`` and the inverse
+        translational masses (B,3) [1/kg]; their centres must follow the nodes in x and among
+        the fluid points (``model.layout``)."""
+        cdef Py_ssize_t B = nrows(ct)
+        n, self.rb0, self.quat0, self.vb0, self.omega0, self.point0, self.fluid0 = rows
+        if n != self.n or self.rb0 != 3 * self.N or self.fluid0 != self.N or self.n_fluid != self.N + B \
+                or self.point0 + B > self.n_points or max(self.quat0 + 4 * B, self.vb0 + 3 * B,
+                                                          self.omega0 + 3 * B) > self.n:
+            raise ValueError("rows: the bodies' state, points or fluid points out of place")
+        self.keep_bodies.append((ct, cn, c_sphere, sphere, weight, fluid_inertia, attach, rho_volume, mass,
+                                 inertia, inv_m))
+        self.r_ct, self.r_cn, self.r_cs = rd(ct, B, 0, "ct"), rd(cn, B, 0, "cn"), rd(c_sphere, B, 0, "c_sphere")
+        self.r_sphere, self.r_weight = ru8(sphere, B, "sphere"), rd(weight, B, 0, "weight")
+        self.r_inertia_f, self.r_attach = rd(fluid_inertia, B, 3, "fluid_inertia"), rd(attach, B, 3, "attach")
+        self.r_rho_volume, self.r_mass = rd(rho_volume, B, 0, "rho_volume"), rd(mass, B, 0, "mass")
+        self.r_J, self.r_inv_m, self.r_g = rd(inertia, B, 3, "inertia"), rd(inv_m, B, 3, "inv_m"), g
+        self.R, self.body_force, self.body_torque = np.zeros(9 * B), np.zeros(3 * B), np.zeros(3 * B)
+        self.contact = np.zeros(B)
+        self.B = B
+
+    def set_point_bodies(self, node, parent, ct, cn, c_sphere, sphere) -> None:
+        """Point-mass bodies: the arguments of ``model.compiled.bodies.PointKernels``."""
+        cdef Py_ssize_t B = nrows(node), i
+        self.keep_bodies.append((node, parent, ct, cn, c_sphere, sphere))
+        self.p_node, self.p_parent = ri(node, B, "node"), ri(parent, B, "parent")
+        self.p_ct, self.p_cn, self.p_cs = rd(ct, B, 0, "ct"), rd(cn, B, 0, "cn"), rd(c_sphere, B, 0, "c_sphere")
+        self.p_sphere = ru8(sphere, B, "sphere")
+        for i in range(B):
+            if not (0 <= self.p_node[i] < self.N and 0 <= self.p_parent[i] < self.N):
+                raise ValueError(f"point body {i}: node or parent out of range")
+        self.Bp = B
+
+    def set_paper_blocks(self, idx, pts, node, home, slipped) -> None:
+        """Paper-rule blocks: the arguments of ``model.compiled.bodies.PaperKernels`` and the
+        block set's slip flags (held: read at every evaluation, as the set changes them)."""
+        cdef Py_ssize_t K = nrows(idx), Ks = nrows(node), i
+        self.keep_bodies.append((idx, pts, node, home, slipped))
+        self.k_idx, self.k_pts = ri(idx, K, "idx"), ri(pts, K, "pts")
+        self.k_node, self.k_home = ri(node, Ks, "node"), rd(home, Ks, 3, "home")
+        self.k_slipped = ru8(slipped, Ks, "slipped")
+        for i in range(K):
+            if not (0 <= self.k_idx[i] < Ks and 0 <= self.k_pts[i] < self.n_points
+                    and 0 <= self.k_node[self.k_idx[i]] < self.N):
+                raise ValueError(f"paper block {i}: block, point or node out of range")
+        self.K, self.Ks = K, Ks
+
+    def set_touchdown(self, bottom, sock, double kE, double depth) -> None:
+        """Sock touchdown on the rigid bodies (after ``set_rigid``): the arguments of
+        ``model.compiled.bodies.TouchdownKernels``."""
+        if self.B == 0:
+            raise ValueError("set_touchdown: the rigid bodies first (set_rigid)")
+        self.keep_bodies.append((bottom, sock))
+        self.t_bottom, self.t_sock = rd(bottom, self.B, 3, "bottom"), ru8(sock, self.B, "sock")
+        self.t_kE, self.t_depth = kE, depth
+
+    @property
+    def node_only(self) -> bool:
+        """No bodies and no blocks: the state is the nodes' (what the explicit loop takes)."""
+        return self.B == 0 and self.Bp == 0 and self.K == 0
 
     cdef void eval(self, double t, const double* x, double* dx) noexcept nogil:
         """dx = f(t, x) (n entries each)."""
@@ -212,12 +313,19 @@ cdef class LineRhs:
             for r in range(3):
                 P[N3 + 3 * i + r] = self.home[3 * i + r] + self.disp[j + r]
                 V[N3 + 3 * i + r] = self.dvel[j + r]
+        # the bodies' points (RigidBodies, PaperBlocks.place_points)
+        if self.B:
+            rigid_place_core(x + self.quat0, x + self.rb0, x + self.vb0, x + self.omega0, self.r_attach, self.B,
+                             &self.R[0], P + 3 * self.point0, V + 3 * self.point0)
+        if self.K:
+            paper_place_core(self.k_idx, self.k_pts, self.k_node, self.k_home, self.k_slipped, pos, vel,
+                             self.K, P, V)
         # the fluid at the nodes (System.fluid_and_elevation: the current, plus a regular wave)
         if self.waves == 1:
             regular_parameters(self.wave, t, self.cur[0], self.cur[1], prm)
-            wv_regular(pos, self.N, t, prm, self.wheeler, 0, &self.U[0], &self.A[0], &self.eta[0])
+            wv_regular(pos, self.n_fluid, t, prm, self.wheeler, 0, &self.U[0], &self.A[0], &self.eta[0])
         elif self.waves == 2:
-            irregular_core(pos, self.N, t, self.comp, self.n_comp, self.wave_depth, self.ramp_time,
+            irregular_core(pos, self.n_fluid, t, self.comp, self.n_comp, self.wave_depth, self.ramp_time,
                            self.wheeler, 0, self.cur[0], self.cur[1], &self.U[0], &self.A[0],
                            &self.eta[0], &self.work[0])
         # segments (eq 7-10) and their end forces, the node loads, the force groups, Newton
@@ -236,10 +344,29 @@ cdef class LineRhs:
                                   self.ct, self.cn, self.E, NULL, Fn, &self.hydro[0] if self.record else NULL)
             elif self.groups[i] == 2:
                 seabed_core(pos, vel, self.sb, self.sbk, self.sbc, self.M, self.depth, Fn)
-            else:
+            elif self.groups[i] == 3:
                 knot_drag_core(&self.U[0], vel, self.knot_c, self.N, NULL, Fn,
                                &self.hydro[0] if self.record else NULL)
+            elif self.groups[i] == 4:
+                rigid_forces_core(&self.R[0], pf + 3 * self.point0, x + self.vb0, &self.U[3 * self.fluid0],
+                                  &self.A[3 * self.fluid0], self.r_ct, self.r_cn, self.r_cs, self.r_sphere,
+                                  self.r_weight, self.r_inertia_f, self.r_attach, NULL, self.r_rho_volume,
+                                  self.r_mass, self.r_g, self.B, self.waves != 0, 0, &self.body_force[0],
+                                  &self.body_torque[0])
+            elif self.groups[i] == 5:
+                point_forces_core(pos, vel, &self.U[0], self.p_node, self.p_parent, self.p_ct, self.p_cn,
+                                  self.p_cs, self.p_sphere, NULL, self.Bp, 0, Fn)
+            else:
+                touchdown_forces_core(&self.R[0], x + self.rb0, self.t_bottom, self.t_sock, self.t_kE,
+                                      self.t_depth, self.B, &self.contact[0], &self.body_force[0],
+                                      &self.body_torque[0])
         node_rates_core(x, Fn, self.mass, self.pos0, self.vel0, N3, dx)
+        if self.B:              # RigidBodies.add_rates
+            rigid_rates_core(&self.R[0], &self.body_force[0], &self.body_torque[0], self.r_inv_m, self.r_J,
+                             x + self.quat0, x + self.omega0, self.B, dx + self.vb0, dx + self.omega0,
+                             dx + self.quat0)
+            for m in range(3 * self.B):
+                dx[self.rb0 + m] = x[self.vb0 + m]
         # what this evaluation was made at and gave (``last_evaluation``)
         self.t_last, self.evaluated = t, True
         memcpy(&self.x_last[0], x, self.n * sizeof(double))
@@ -251,7 +378,9 @@ cdef class LineRhs:
         length [m], tangent (S,3), taut (bool), tension [N] and relative velocity (S,3) [m/s],
         their forces on the points (points,3) [N], the node forces (N,3) [N], the fluid
         velocity at the nodes (N,3) [m/s], its acceleration (N,3) [m/s^2] (None in still water),
-        the hydrodynamic force on the nodes (N,3) [N] (None unless recorded)). The explicit
+        the hydrodynamic force on the nodes (N,3) [N] (None unless recorded), the rigid bodies'
+        rotations (B,3,3), forces (B,3) [N], torques (B,3) [N m, body frame] and touchdown
+        reactions (B,) [N] (None without them)). The explicit
         loop's last evaluation is the FSAL one at its accepted state: the outputs there need no
         new f."""
         cdef const double* xs = rd(x, self.n, 0, "x")
@@ -265,7 +394,10 @@ cdef class LineRhs:
         return (np.array(self.x_last), np.array(self.dx_last), r(self.P, 3), r(self.V, 3),
                 np.array(self.length), r(self.tangent, 3), np.array(self.taut).astype(bool),
                 np.array(self.tension), r(self.rel_vel, 3), r(self.pf, 3), r(self.Fn, 3), r(self.U, 3),
-                r(self.A, 3) if self.waves else None, r(self.hydro, 3) if self.record else None)
+                r(self.A, 3) if self.waves else None, r(self.hydro, 3) if self.record else None,
+                np.array(self.R).reshape(-1, 3, 3) if self.B else None,
+                r(self.body_force, 3) if self.B else None, r(self.body_torque, 3) if self.B else None,
+                np.array(self.contact) if self.B and self.t_bottom != NULL else None)
 
     def forget(self) -> None:
         """Drop the record of the latest evaluation (``last_evaluation`` gives None until the

@@ -26,8 +26,9 @@ class PaperBlocks(ElementGroup):
         self.blocks, self.idx, self.depth = blocks, np.asarray(idx, np.int64), depth
         self.pts = np.ascontiguousarray(blocks.point[self.idx], np.int64)
         # views of the set's arrays (never copies: the kernel reads what the set holds)
-        self.kernels = kernels.PaperKernels(self.idx, self.pts, blocks.node, blocks.home) \
-            if kernels is not None else None
+        #: the arguments of ``PaperKernels`` (also the one-kernel f's, ``model.line_kernel``)
+        self.kernel_args = (self.idx, self.pts, blocks.node, blocks.home)
+        self.kernels = kernels.PaperKernels(*self.kernel_args) if kernels is not None else None
 
     def place_points(self, ev: Evaluation) -> None:
         blk, i = self.blocks, self.idx

@@ -49,8 +49,9 @@ class PointBodies(ElementGroup):
         self.cylinder = ~data.sphere
         self.sphere_u8 = np.ascontiguousarray(data.sphere, np.uint8)
         self.no_values = np.empty(0)        # "no free surface" kernel input
-        self.kernels = kernels.PointKernels(data.node, data.parent, self.ct, self.cn, self.c_sphere,
-                                            self.sphere_u8) if kernels is not None else None
+        #: the arguments of ``PointKernels`` (also the one-kernel f's, ``model.line_kernel``)
+        self.kernel_args = (data.node, data.parent, self.ct, self.cn, self.c_sphere, self.sphere_u8)
+        self.kernels = kernels.PointKernels(*self.kernel_args) if kernels is not None else None
 
     def _axis(self, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         nb = self.data

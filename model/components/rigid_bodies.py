@@ -97,9 +97,10 @@ class RigidBodies(ElementGroup):
         # the compiled place / forces / rates holding the constants above (views of them)
         rows = (layout.n, layout.s_rb.start, layout.s_quat.start, layout.s_vb.start, layout.s_omega.start,
                 first_point, first_fluid)
-        self.kernels = kernels.RigidKernels(self.ct, self.cn, self.c_sphere, self.sphere_u8, self.weight,
-                                            self.fluid_inertia, b.attach, self.rho_volume, b.mass, g,
-                                            b.inertia, rows) if kernels is not None else None
+        #: the arguments of ``RigidKernels`` (also the one-kernel f's, ``model.line_kernel``)
+        self.kernel_args = (self.ct, self.cn, self.c_sphere, self.sphere_u8, self.weight,
+                            self.fluid_inertia, b.attach, self.rho_volume, b.mass, g, b.inertia, rows)
+        self.kernels = kernels.RigidKernels(*self.kernel_args) if kernels is not None else None
         self.no_rows = np.empty((0, 3))         # "no waves" / "no free surface" kernel inputs
         self.no_values = np.empty(0)
         # the state's rows (centre, quaternion, velocity, angular velocity) of the latest x

@@ -35,8 +35,9 @@ class SockTouchdown(ElementGroup):
         self.any_sock = bool(self.sock.any())
         self.sock_u8 = self.sock.astype(np.uint8)
         self.socks = np.flatnonzero(self.sock)
-        self.kernels = kernels.TouchdownKernels(bodies.data.bottom, self.sock_u8, stiffness, depth) \
-            if kernels is not None else None
+        #: the arguments of ``TouchdownKernels`` (also the one-kernel f's, ``model.line_kernel``)
+        self.kernel_args = (bodies.data.bottom, self.sock_u8, stiffness, depth)
+        self.kernels = kernels.TouchdownKernels(*self.kernel_args) if kernels is not None else None
 
     def add_forces(self, ev: Evaluation) -> None:
         b = self.bodies

@@ -90,7 +90,8 @@ class RK45(Solver):
         if loop not in ("auto", "compiled", "python"):
             raise SceneError("solver.loop", loop, "one of 'auto', 'compiled', 'python'")
         super().__init__(problem, t0, x0, **kw)
-        has_rhs = compiled.explicit is not None and problem.compiled_rhs() is not None
+        rhs = None if compiled.explicit is None else problem.compiled_rhs()
+        has_rhs = rhs is not None and rhs.node_only     # bodies: projection, discrete updates
         if loop == "compiled" and not has_rhs:
             raise SceneError("solver.loop", loop, "'auto' or 'python': this problem has no compiled f "
                              "(model.system.System.compiled_rhs says which scenes have one)")
@@ -103,7 +104,7 @@ class RK45(Solver):
     def advance(self, t_end: float) -> None:
         """As ``Solver.advance``; with the compiled loop, every step in one call."""
         rhs = None if self._loop is None else self.problem.compiled_rhs()
-        if rhs is None:
+        if rhs is None or not rhs.node_only:
             super().advance(t_end)
             return
         t_end = float(t_end)
