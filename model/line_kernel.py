@@ -1,15 +1,17 @@
-"""The compiled f of a node-only scene (``model.compiled.explicit.LineRhs``): which scenes have
-one, and its arguments taken from the System's groups.
+"""The compiled f of a scene in one kernel call (``model.compiled.explicit.LineRhs``): which
+scenes have one, and its arguments taken from the System's groups.
 
-A scene qualifies when its state is nodes only (no rigid, point-mass or lumped bodies, no
-Coulomb block states) and its groups are the springs without a tension cap, the half-segment
-drag, the seabed, knot drag and supports that are fixed, harmonic or driven (a time table's
-spline stays in Python). The System adds the fluid conditions (still water or a uniform current,
-a regular wave or none, no free surface, no split line added mass; ``System.compiled_rhs``).
-Mooring and single lines and the net are such scenes: ``System.fun`` is then one kernel call,
-explicit rk45 runs each ``advance`` in one C call (``model.solvers.rk45``), and an evaluation the
-kernel made last (the outputs after an rk45 advance, a Jacobian at a Newton iterate) is read
-from it (``kernel_evaluation``) instead of a new f.
+A scene qualifies when its groups are the springs without a tension cap, the half-segment drag,
+the seabed, knot drag, supports that are fixed, harmonic or driven (a time table's spline stays
+in Python), rigid bodies, point-mass bodies, paper-rule blocks and sock touchdown; not lumped
+bodies, lift-off or Coulomb blocks. The System adds the fluid conditions (still water or a
+uniform current, a regular wave, an irregular sea or none, no free surface, no split line added
+mass; ``System.compiled_rhs``). Single and mooring lines, the net and Cascapedia with its rigid
+socks are such scenes: ``System.fun`` is then one kernel call, and an evaluation the kernel made
+last (a Jacobian at a Newton iterate, the outputs after a step) is read from it
+(``kernel_evaluation``) instead of a new f. On a scene of nodes only (``LineRhs.node_only``:
+no quaternions to renormalise, no blocks to slip between steps) explicit rk45 also runs each
+``advance`` in one C call (``model.solvers.rk45``).
 """
 from __future__ import annotations
 

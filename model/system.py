@@ -377,10 +377,10 @@ class System(FluidEnvironment, OdeProblem):
                 "v": np.arange(lay.s_vel.start, lay.s_vel.stop)}
 
     def compiled_rhs(self) -> Any:
-        """f as one compiled kernel (``model.line_kernel``) for a scene of nodes only, in still
-        water or a uniform current, with a regular wave, an irregular sea or none, on the
-        compiled backend; None
-        otherwise (f calls the groups one by one, the solvers keep their Python loops). Kept
+        """f as one compiled kernel (``model.line_kernel`` says for which groups), in still water
+        or a uniform current, with a regular wave, an irregular sea or none, on the compiled
+        backend; None otherwise (f calls the groups one by one, the solvers keep their Python
+        loops). Kept
         while its inputs are the same: the driven supports' hold, the current, the segments'
         stiffness (the static solver's continuation replaces it) and the waves (off in
         ``steady()``)."""
