@@ -225,12 +225,14 @@ def test_kernel_evaluations_of_the_net_in_waves():
         assert np.array_equal(getattr(ev, name), getattr(fresh, name)), name
 
 
-def test_sdirk_with_the_kernel_f_takes_the_same_steps():
-    # the net in its Airy wave: f in one kernel call and the Jacobians at the Newton iterates
-    # from the kernel's evaluation, against f group by group, bit for bit
+@pytest.mark.parametrize("name,wave", [("net_20x20", None), ("cascapedia", STOKES)])
+def test_sdirk_with_the_kernel_f_takes_the_same_steps(name, wave):
+    # the net in its Airy wave, Cascapedia in Stokes-2: f in one kernel call, the Jacobians at
+    # the Newton iterates and the outputs from the kernel's evaluations, against f group by
+    # group, bit for bit
     runs = []
     for kernel in (True, False):
-        sim = _sim("net_20x20", method="sdirk")
+        sim = _sim(name, method="sdirk", wave=wave)
         sim.system.kernel_f = kernel            # False: the groups one by one
         for i in range(10):
             sim.advance(0.1 * i, 0.1)
@@ -269,19 +271,3 @@ def test_the_kernel_places_held_and_slipped_blocks():
         slipped[:] = pattern
         for j, x in enumerate(_states(sim, 2, seed=7)):
             assert np.array_equal(rhs.fun(1.1 + j, x), sy.evaluate(1.1 + j, x).dx)
-
-
-def test_sdirk_on_cascapedia_with_the_kernel_f_takes_the_same_steps():
-    # Cascapedia in Stokes-2 waves: f in one kernel call, the Jacobians and the outputs from the
-    # kernel's evaluations, against the groups one by one, bit for bit
-    runs = []
-    for kernel in (True, False):
-        sim = _sim("cascapedia", method="sdirk", wave=STOKES)
-        sim.system.kernel_f = kernel
-        for i in range(10):
-            sim.advance(0.1 * i, 0.1)
-        s = sim.solver
-        runs.append((s.x.copy(), tuple(getattr(s, c) for c in s.COUNTERS), sim.outputs()))
-    (x1, c1, o1), (x2, c2, o2) = runs
-    assert c1 == c2 and np.array_equal(x1, x2) and o1 == o2
-    assert c1[1] > 0
