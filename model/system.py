@@ -12,7 +12,7 @@ each node floats and carries water; with a split line added mass
 (``model.components.line_added_mass``, Cat != Can) each node's mass is a 3x3 matrix, solved per
 node (otherwise the diagonal fast path). It is the problem every
 solver integrates (``model.solvers.base.OdeProblem``: size, f, Jacobian and its layouts,
-projection, discrete-state hooks, the compiled f of a node-only line). The module is
+projection, discrete-state hooks, f as one compiled kernel). The module is
 longer than 400 lines because it is the one place where those hooks meet the groups; each hook
 is short.
 
@@ -132,8 +132,8 @@ class System(FluidEnvironment, OdeProblem):
         # the latest evaluation and what it was made of (``evaluation_at``)
         self._last: tuple | None = None
         self._line_rhs: tuple | None = None     # (inputs, kernel) of ``compiled_rhs``
-        #: False: no compiled f of a node-only scene (``compiled_rhs`` None), the groups one by
-        #: one, the reference that kernel is tested and measured against
+        #: False: no one-kernel f (``compiled_rhs`` None), the groups one by one: the reference
+        #: that kernel is tested and measured against
         self.kernel_f = True
 
     # ------------------------------------------------------------------ state
@@ -157,8 +157,8 @@ class System(FluidEnvironment, OdeProblem):
 
     # ------------------------------------------------------------------ right-hand side
     def fun(self, t: float, x: np.ndarray) -> np.ndarray:
-        """dx/dt: the compiled f of a node-only scene in one call where it has one (the same
-        values as ``evaluate``, which calls the groups one by one), else ``evaluate``."""
+        """dx/dt: f in one compiled kernel call where the scene has one (``compiled_rhs``: the
+        same values as ``evaluate``, which calls the groups one by one), else ``evaluate``."""
         rhs = self.compiled_rhs()
         if rhs is not None:
             return rhs.fun(t, np.ascontiguousarray(x, dtype=float))
@@ -257,7 +257,7 @@ class System(FluidEnvironment, OdeProblem):
             if ev.t == t and current is self.current and waves == self._has_waves \
                     and np.array_equal(x_then, x):
                 return ev
-        kept = self._line_rhs     # the compiled loop's kernel, if it evaluated there last
+        kept = self._line_rhs     # the one-kernel f, if it evaluated there last
         if kept is not None and kept[1] is not None and self.compiled_rhs() is kept[1]:
             ev = kernel_evaluation(kept[1], t, np.ascontiguousarray(x, dtype=float), self.layout,
                                    self.node_mass_eff)
@@ -380,9 +380,8 @@ class System(FluidEnvironment, OdeProblem):
         """f as one compiled kernel (``model.line_kernel`` says for which groups), in still water
         or a uniform current, with a regular wave, an irregular sea or none, on the compiled
         backend; None otherwise (f calls the groups one by one, the solvers keep their Python
-        loops). Kept
-        while its inputs are the same: the driven supports' hold, the current, the segments'
-        stiffness (the static solver's continuation replaces it) and the waves (off in
+        loops). Kept while its inputs are the same: the driven supports' hold, the current, the
+        segments' stiffness (the static solver's continuation replaces it) and the waves (off in
         ``steady()``)."""
         if not self.kernel_f or compiled.explicit is None or self.node_kernels is None \
                 or self._fluid_at_points or self._uniform_current is None:

@@ -30,9 +30,9 @@ class OdeProblem:
     ``component_name(i)``: names state index ``i`` in error messages; ``linear_layout()`` and
     ``second_order_layout()``: structures the implicit solver's linear algebra can use
     (``model.solvers.blocktree``, ``model.solvers.second_order``), or None;
-    ``compiled_rhs()``: f as a compiled kernel the explicit solver's compiled loop calls without
-    Python (``model.compiled.explicit.LineRhs``), up to date with the problem's inputs at each
-    call, or None (``project`` and ``after_step`` must then do nothing).
+    ``compiled_rhs()``: f as one compiled kernel (``model.compiled.explicit.LineRhs``), up to date
+    with the problem's inputs at each call, or None; the explicit solver's compiled loop calls it
+    without Python where it is ``node_only`` (then ``project`` and ``after_step`` do nothing).
     """
 
     n: int = 0
