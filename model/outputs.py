@@ -99,23 +99,20 @@ def compute_outputs(system: System, x: np.ndarray, t: float) -> dict[str, float 
     """All output variables (names as in ``model.variables.output_specs``)."""
     line = system.structure.builder
     ev = system.evaluation_at(t, x)       # the same values as a fresh evaluate(t, x)
+    names = _NAMES.get(system)
+    if names is None:
+        names = _NAMES[system] = _Names(system)
     out: dict[str, float | bool] = {}
-    i_anchor = 0
     half_w = support_half_weights(system, x)
-    for i, a in enumerate(line.anchors):
+    for i, (force, tension) in enumerate(names.anchors):
         # the support carries the end segment's force and the submerged weight of the half
         # segment next to it (lumped masses sit at interior nodes only)
         F = ev.point_force[line.P_anchor + i] - np.array([0.0, 0.0, half_w[i]])
-        if a.driven:
-            for c in range(3):
-                out[f"{a.name}.force[{c + 1}]"] = float(F[c])
-        else:
-            i_anchor += 1
-            for c in range(3):
-                out[f"anchor[{i_anchor}].force[{c + 1}]"] = float(F[c])
-            out[f"anchor[{i_anchor}].tension"] = math.sqrt(F.dot(F))   # = np.linalg.norm, bitwise
+        out.update(zip(force, F.tolist()))
+        if tension is not None:
+            out[tension] = math.sqrt(F.dot(F))   # = np.linalg.norm, bitwise
     out["mainline.tension_max"] = float(ev.springs.tension[:line.n_mainline_segments].max())
-    names, gather = _output_layout(system, x, ev)
+    body_names, gather = _output_layout(system, x, ev)
     pos = ev.pos[:line.n_main]
     if len(gather):
         kinds, ks, cs, axs, cl = body_arrays(system, x, ev)
@@ -124,21 +121,44 @@ def compute_outputs(system: System, x: np.ndarray, t: float) -> dict[str, float 
         values = np.concatenate([pos.ravel(), rows.ravel()[gather]])
     else:       # a line without bodies: the node positions only
         values = pos.ravel()
-    out.update(zip(names, values.tolist()))
+    out.update(zip(body_names, values.tolist()))
     blk = line.blocks
-    if len(blk.node):
+    if names.slipped:
         slipped = blk.slipped.copy()
-        for g in system.groups:
-            if isinstance(g, CoulombBlocks):
-                slipped[g.idx] |= g.moved(x)
-        for j in range(len(blk.node)):
-            out[f"block[{int(blk.node[j]) + 1}].slipped"] = bool(slipped[j])
+        for g in names.coulomb:
+            slipped[g.idx] |= g.moved(x)
+        out.update(zip(names.slipped, slipped.tolist()))
         capped = ev.springs.capped
-        for j in (j for j, law in enumerate(blk.law) if law == "lift"):   # off the seabed: held at W
-            out[f"block[{int(blk.node[j]) + 1}].lifted"] = bool(
-                blk.slipped[j] and capped is not None and capped[blk.segment[j]])
+        for j, name in names.lifted:        # off the seabed: held at W
+            out[name] = bool(blk.slipped[j] and capped is not None and capped[blk.segment[j]])
     out["wave.elevation"] = system.elevation(t)
     return out
+
+
+class _Names:
+    """The per-system names of the anchor and block outputs (its supports and blocks do not
+    change): per support its force names and tension name (None for a driven one), the
+    blocks' ``slipped`` names, (block, name) of the lift-rule blocks' ``lifted``, and the
+    Coulomb groups (their slider moves count as slipped)."""
+
+    def __init__(self, system: System) -> None:
+        line = system.structure.builder
+        self.anchors, i_anchor = [], 0
+        for a in line.anchors:
+            if a.driven:
+                self.anchors.append(([f"{a.name}.force[{c + 1}]" for c in range(3)], None))
+            else:
+                i_anchor += 1
+                self.anchors.append(([f"anchor[{i_anchor}].force[{c + 1}]" for c in range(3)],
+                                     f"anchor[{i_anchor}].tension"))
+        blk = line.blocks
+        self.slipped = [f"block[{int(k) + 1}].slipped" for k in blk.node]
+        self.lifted = [(j, f"block[{int(blk.node[j]) + 1}].lifted")
+                       for j, law in enumerate(blk.law) if law == "lift"]
+        self.coulomb = [g for g in system.groups if isinstance(g, CoulombBlocks)]
+
+
+_NAMES: "weakref.WeakKeyDictionary[System, _Names]" = weakref.WeakKeyDictionary()
 
 
 def _output_layout(system: System, x: np.ndarray, ev: Evaluation):

@@ -23,7 +23,8 @@ class OdeProblem:
     name): a problem subclasses this and overrides what it has.
 
     ``n`` and ``fun`` are mandatory. ``jac(t, x)``: analytic Jacobian (sparse or dense) or
-    None; ``jac_sparsity``: structural (n, n) pattern for a coloured finite-difference
+    None, a new matrix at each call or one the problem does not change afterwards (the implicit
+    solver keeps it across steps without a copy); ``jac_sparsity``: structural (n, n) pattern for a coloured finite-difference
     Jacobian, or None (dense differences); ``project(x)``: called on every accepted state
     (e.g. quaternion renormalisation); ``after_step(t, x) -> bool``: discrete-state update,
     True if it changed (the solver then drops FSAL values, Newton history and its Jacobian);
@@ -63,6 +64,34 @@ class OdeProblem:
 
     def compiled_rhs(self) -> Any:
         return None
+
+
+class SparsityMemo:
+    """The sparsity pattern of the matrix last ``remember``-ed: ``same(J)`` is True when J's
+    (format, indptr, indices) are that pattern. A copy is compared, and the arrays themselves
+    are remembered too: a J that shares them (the System's Jacobians share their pattern's
+    arrays) has the same pattern without a compare (``OdeProblem.jac``: a problem does not
+    change a matrix it has handed over). Remember a pattern only once the maps built for it
+    exist (a build that raises leaves the memo as it was)."""
+
+    def __init__(self) -> None:
+        self._copy: tuple | None = None
+        self._seen: tuple | None = None
+
+    def same(self, J: Any) -> bool:
+        seen = self._seen
+        if seen is not None and J.indptr is seen[1] and J.indices is seen[2] and J.format == seen[0]:
+            return True
+        c = self._copy
+        if c is None or c[0] != J.format or not (np.array_equal(c[1], J.indptr)
+                                                and np.array_equal(c[2], J.indices)):
+            return False
+        self._seen = (J.format, J.indptr, J.indices)
+        return True
+
+    def remember(self, J: Any) -> None:
+        self._copy = (J.format, J.indptr.copy(), J.indices.copy())
+        self._seen = (J.format, J.indptr, J.indices)
 
 
 def rms_norm(x: np.ndarray) -> float:
@@ -265,8 +294,9 @@ class Solver(ABC):
 
 
 def as_csr(J: Any, n: int) -> sps.csr_matrix:
-    """A Jacobian (sparse or dense) as float CSR of shape (n, n)."""
-    J = sps.csr_matrix(J, dtype=float) if not sps.issparse(J) else J.tocsr().astype(float)
+    """A Jacobian (sparse or dense) as float CSR of shape (n, n); a float CSR matrix itself, not
+    a copy (``OdeProblem.jac``'s contract: the solver may keep what jac returns)."""
+    J = sps.csr_matrix(J, dtype=float) if not sps.issparse(J) else J.tocsr().astype(float, copy=False)
     if J.shape != (n, n):
         raise SceneError("problem.jac", J.shape, f"a matrix of shape ({n}, {n})")
     return J

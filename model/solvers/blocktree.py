@@ -11,6 +11,7 @@ import scipy.sparse as sps
 from scipy.linalg.lapack import dgbtrf, dgbtrs
 
 from model import compiled as kernels
+from model.solvers.base import SparsityMemo
 
 
 class NotStructured(Exception):
@@ -77,7 +78,8 @@ class BlockTreeLU:
         #: so a caller may overwrite its values in place between factorizations
         #: (``model.solvers.velocity_tree`` does)
         self.values = np.zeros(0)
-        self._map = None           # (format, indptr, indices, entry map) of the last J
+        self._map = None           # entry map of the last J
+        self._pattern = SparsityMemo()     # of the last J
         self.kernel = None         # compiled kernel of the current map (compiled only)
         self._buf = np.zeros(0)
 
@@ -89,12 +91,12 @@ class BlockTreeLU:
         if not (sps.issparse(J) and J.format in ("csr", "csc")):
             J = sps.csr_matrix(J)
         m = self._map
-        if m is None or not (m[0] == J.format and np.array_equal(m[1], J.indptr)
-                             and np.array_equal(m[2], J.indices)):
-            self._map = m = (J.format, J.indptr.copy(), J.indices.copy(), *self._entry_map(J))
+        if m is None or not self._pattern.same(J):
+            self._map = m = self._entry_map(J)
             if self.compiled:
-                self.kernel = self._build_kernel(*m[3:])
-        target, size, views = m[3:]
+                self.kernel = self._build_kernel(*m)
+            self._pattern.remember(J)
+        target, size, views = m
         if self.compiled:
             buf = self._buf
             kernels.blocktree.scatter(target, np.ascontiguousarray(J.data, dtype=float), buf)

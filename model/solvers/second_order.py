@@ -31,6 +31,7 @@ import scipy.sparse as sps
 from scipy.sparse.linalg import splu
 
 from model import compiled as kernels
+from model.solvers.base import SparsityMemo
 from model.solvers.blocktree import NotStructured
 
 
@@ -61,7 +62,7 @@ class SecondOrderLU:
             raise NotStructured("q and v do not partition the state")
         self.q, self.v, self.n = q, v, n
         self._qs, self._vs = _index(q), _index(v)
-        self._pattern: tuple[np.ndarray, np.ndarray] | None = None
+        self._pattern = SparsityMemo()      # of the last J
         self._block = False     # compiled 3 x 3 block LU (set with the pattern maps)
 
     # ---- pattern maps (once per sparsity pattern) -----------------------------------------
@@ -93,7 +94,7 @@ class SecondOrderLU:
         # gathers below follow aq/av's COO order, which matches Aq.data / Av.data (CSR order)
         self._s_diag, self._s_aq, self._s_av = where(diag, diag), where(aq.row, aq.col), where(av.row, av.col)
         self._S = S
-        self._pattern = (J.indptr.copy(), J.indices.copy())
+        self._pattern.remember(J)
         self._block = self.compiled and m % 3 == 0
         if self._block:
             self._build_block_fill(S)
@@ -128,12 +129,11 @@ class SecondOrderLU:
         self._Dinv, self._W, self._x = np.zeros((mb, 3, 3)), np.zeros((mb, 3, 3)), np.zeros(m)
 
     def set_jacobian(self, J) -> None:
-        J = sps.csr_matrix(J)
+        J = J if sps.issparse(J) and J.format == "csr" else sps.csr_matrix(J)
         if not J.has_canonical_format:
             J = J.copy()
             J.sum_duplicates()
-        p = self._pattern
-        if p is None or not (np.array_equal(p[0], J.indptr) and np.array_equal(p[1], J.indices)):
+        if not self._pattern.same(J):
             self._build_maps(J)
         d = J.data
         # the kinematic rows are dq/dt = v by the layout's promise; a Jacobian that says

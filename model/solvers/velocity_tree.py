@@ -24,6 +24,7 @@ import numpy as np
 import scipy.sparse as sps
 
 from model import compiled as kernels
+from model.solvers.base import SparsityMemo
 from model.solvers.blocktree import BlockTreeLU, NotStructured
 
 
@@ -80,7 +81,7 @@ class VelocityTreeLU:
                                  self.m, compiled=compiled)
         self._pairs = self._pair_classes()
         self._dst_slots()
-        self._pattern = None        # (indptr, indices) of the last J's pattern
+        self._pattern = SparsityMemo()      # of the last J
         self._kernel = None
 
     # ---- structure (once per layout) --------------------------------------------------------
@@ -130,10 +131,9 @@ class VelocityTreeLU:
     def set_jacobian(self, J) -> None:
         """Take J (any scipy sparse or dense (n, n) matrix; duplicates are summed)."""
         J = J if sps.issparse(J) and J.format == "csr" else sps.csr_matrix(J)
-        p = self._pattern
-        if p is None or not (np.array_equal(p[0], J.indptr) and np.array_equal(p[1], J.indices)):
+        if not self._pattern.same(J):
             self._entry_map(J)
-            self._pattern = (J.indptr.copy(), J.indices.copy())
+            self._pattern.remember(J)
         data = np.ascontiguousarray(J.data, dtype=float)
         if self.compiled:
             kernels.blocktree.scatter(self._target, data, self._jbuf)
