@@ -1,10 +1,10 @@
 """The compiled f of a scene in one kernel call (``model.compiled.explicit.LineRhs``): which
 scenes have one, and its arguments taken from the System's groups.
 
-A scene qualifies when its groups are the springs without a tension cap, the half-segment drag,
-the seabed, knot drag, supports that are fixed, harmonic or driven (a time table's spline stays
-in Python), rigid bodies, point-mass bodies, paper-rule blocks and sock touchdown; not lumped
-bodies, lift-off or Coulomb blocks. The System adds the fluid conditions (still water or a
+A scene qualifies when its groups are the springs (a tension cap only a lift-off block's), the
+half-segment drag, the seabed, knot drag, supports that are fixed, harmonic or driven (a time
+table's spline stays in Python), rigid bodies, point-mass bodies, one set of paper-rule or
+lift-off blocks and sock touchdown; not lumped bodies or Coulomb blocks. The System adds the fluid conditions (still water or a
 uniform current, a regular wave, an irregular sea or none, no free surface, no split line added
 mass; ``System.compiled_rhs``). Single and mooring lines, the net and Cascapedia with its rigid
 socks are such scenes: ``System.fun`` is then one kernel call, and an evaluation the kernel made
@@ -21,6 +21,7 @@ import numpy as np
 
 from model import compiled
 from model.components.base import ElementGroup, Evaluation
+from model.components.block_lift import LiftBlocks
 from model.components.block_paper import PaperBlocks
 from model.components.knot_drag import KnotDrag
 from model.components.point_bodies import PointBodies
@@ -35,7 +36,7 @@ from model.layout import Layout
 
 # the groups the kernel has: of node-only scenes, and of longlines with bodies and paper-rule blocks
 BODY_FREE = (SegmentDrag, SeabedContact, KnotDrag)
-WITH_BODIES = (RigidBodies, PointBodies, PaperBlocks, SockTouchdown)
+WITH_BODIES = (RigidBodies, PointBodies, PaperBlocks, LiftBlocks, SockTouchdown)
 
 
 def line_rhs(layout: Layout, springs: AxialSprings, supports: Supports, groups: list[ElementGroup],
@@ -53,7 +54,9 @@ def line_rhs(layout: Layout, springs: AxialSprings, supports: Supports, groups: 
     others = [g for g in groups if not isinstance(g, Supports)]
     rigid = next((g for g in others if isinstance(g, RigidBodies)), None)
     B = rigid.B if rigid is not None else 0
-    if k is None or layout.n_z or layout.n_bodies != B or springs.caps \
+    paper = [g for g in others if isinstance(g, PaperBlocks)]      # lift blocks among them
+    if k is None or layout.n_z or layout.n_bodies != B or len(paper) > 1 \
+            or any(cap not in paper or not isinstance(cap, LiftBlocks) for cap in springs.caps) \
             or any(type(g) not in BODY_FREE + WITH_BODIES for g in others) \
             or (rigid is not None and (rigid.surface or layout.s_rb.start != 3 * N)) \
             or any(isinstance(g, SegmentDrag) and g.record != record_hydro for g in others) \
@@ -92,6 +95,8 @@ def line_rhs(layout: Layout, springs: AxialSprings, supports: Supports, groups: 
             rhs.set_point_bodies(*g.kernel_args)
         elif isinstance(g, PaperBlocks):
             rhs.set_paper_blocks(*g.kernel_args, g.blocks.slipped)
+            if isinstance(g, LiftBlocks):
+                rhs.set_lift(*g.lift_args)
     for g in others:
         if isinstance(g, SockTouchdown):
             rhs.set_touchdown(*g.kernel_args)
@@ -106,12 +111,12 @@ def kernel_evaluation(rhs: Any, t: float, x: np.ndarray, layout: Layout,
     got = rhs.last_evaluation(t, x)
     if got is None:
         return None
-    x_, dx, P, V, length, tangent, taut, tension, rel_vel, pf, Fn, U, A, hydro, R, Fb, Tb, contact = got
+    x_, dx, P, V, length, tangent, taut, tension, rel_vel, pf, Fn, U, A, hydro, R, Fb, Tb, contact, capped = got
     N = layout.n_nodes
     ev = Evaluation(t, x_)
     ev.pos, ev.vel = x_[layout.s_pos].reshape(N, 3), x_[layout.s_vel].reshape(N, 3)
     ev.P, ev.V, ev.uf, ev.af, ev.hydro = P, V, U, A, hydro
-    ev.springs = SpringState(length, tangent, taut, tension, rel_vel)
+    ev.springs = SpringState(length, tangent, taut, tension, rel_vel, capped)
     ev.point_force, ev.node_force, ev.mass, ev.dx = pf, Fn, node_mass, dx
     if R is not None:           # rigid bodies (RigidBodies, SockTouchdown: no free surface)
         ev.R, ev.body_force, ev.body_torque, ev.body_mass = R, Fb, Tb, None

@@ -31,8 +31,12 @@ JONSWAP = {"theory": "jonswap", "Hs": 2.5, "Tp": 8.0, "direction": 20.0, "seed":
 
 
 def _sim(name: str = "single_line", heave: bool = False, current: float = 0.0,
-         backend: str = "compiled", method: str = "rk45", wave: dict | None = None) -> Simulator:
+         backend: str = "compiled", method: str = "rk45", wave: dict | None = None,
+         blocks: str | None = None) -> Simulator:
     raw = tomllib.loads(load_scene(name).source)
+    if blocks:          # every block under this law ("lift", "coulomb")
+        for b in raw["block"]:
+            b["model"] = blocks
     if heave:
         raw["anchor"][1]["motion"] = dict(HEAVE)
     if current:
@@ -63,7 +67,8 @@ def _states(sim: Simulator, k: int = 4, seed: int = 3) -> list[np.ndarray]:
     dict(name="net_20x20", method="sdirk", wave=JONSWAP),
     # longlines with rigid socks, point buoys, paper-rule blocks and sock touchdown
     dict(name="cascapedia", method="sdirk"), dict(name="cascapedia", method="sdirk", wave=STOKES),
-    dict(name="cascapedia", method="sdirk", wave=JONSWAP), dict(name="test_problem", method="sdirk", wave=STOKES)])
+    dict(name="cascapedia", method="sdirk", wave=JONSWAP), dict(name="test_problem", method="sdirk", wave=STOKES),
+    dict(name="cascapedia", method="sdirk", wave=STOKES, blocks="lift")])       # lift-off blocks
 def test_line_rhs_is_the_systems_f(case):
     sim = _sim(**case)
     ref = _sim(backend="numpy", **case)
@@ -178,9 +183,10 @@ def test_which_scenes_run_the_compiled_loop():
         assert sim.solver.naccepted > 0
     # bodies and blocks (the kernel f, but their projection and slips in Python), a free
     # surface (no kernel f): rk45's Python loop, and "compiled" refused
-    for name, wave, kernel in (("cascapedia", None, True), ("test_problem", None, True),
-                               ("cascapedia", JONSWAP, True), ("surface_longline", None, False)):
-        sim = _sim(name, method="sdirk", wave=wave)
+    for name, wave, blocks, kernel in (("cascapedia", None, None, True), ("test_problem", None, None, True),
+                                       ("cascapedia", JONSWAP, None, True), ("surface_longline", None, None, False),
+                                       ("cascapedia", None, "lift", True), ("cascapedia", None, "coulomb", False)):
+        sim = _sim(name, method="sdirk", wave=wave, blocks=blocks)
         rhs = sim.system.compiled_rhs()
         assert (rhs is not None) == kernel and (rhs is None or not rhs.node_only), name
         assert make_solver("rk45", sim.system, 0.0, sim.solver.x).loop == "python"
@@ -225,14 +231,15 @@ def test_kernel_evaluations_of_the_net_in_waves():
         assert np.array_equal(getattr(ev, name), getattr(fresh, name)), name
 
 
-@pytest.mark.parametrize("name,wave", [("net_20x20", None), ("cascapedia", STOKES)])
-def test_sdirk_with_the_kernel_f_takes_the_same_steps(name, wave):
-    # the net in its Airy wave, Cascapedia in Stokes-2: f in one kernel call, the Jacobians at
-    # the Newton iterates and the outputs from the kernel's evaluations, against f group by
-    # group, bit for bit
+@pytest.mark.parametrize("name,wave,blocks", [("net_20x20", None, None), ("cascapedia", STOKES, None),
+                                               ("cascapedia", STOKES, "lift")])
+def test_sdirk_with_the_kernel_f_takes_the_same_steps(name, wave, blocks):
+    # the net in its Airy wave, Cascapedia in Stokes-2 (paper-rule and lift-off blocks): f in
+    # one kernel call, the Jacobians at the Newton iterates and the outputs from the kernel's
+    # evaluations, against f group by group, bit for bit
     runs = []
     for kernel in (True, False):
-        sim = _sim(name, method="sdirk", wave=wave)
+        sim = _sim(name, method="sdirk", wave=wave, blocks=blocks)
         sim.system.kernel_f = kernel            # False: the groups one by one
         for i in range(10):
             sim.advance(0.1 * i, 0.1)
@@ -271,3 +278,33 @@ def test_the_kernel_places_held_and_slipped_blocks():
         slipped[:] = pattern
         for j, x in enumerate(_states(sim, 2, seed=7)):
             assert np.array_equal(rhs.fun(1.1 + j, x), sy.evaluate(1.1 + j, x).dx)
+
+
+def test_the_kernel_holds_lifted_blocks_at_their_weight():
+    # lift-off: a slipped block's line tension held at the block's submerged weight W, read at
+    # every evaluation from the set's slip flags and the group's switch; the held segments
+    # read back from the kernel as the groups' f marks them
+    sim = _sim("cascapedia", method="sdirk", wave=STOKES, blocks="lift")
+    sy = sim.system
+    rhs = sy.compiled_rhs()
+    blk = sy.structure.blocks
+    lift = next(g for g in sy.groups if g.name == "lift")
+    blk.slipped[:] = True
+    held = 0
+    for on in (True, False):
+        sy.set_lift_off(on)
+        for j, x in enumerate(_states(sim, 2, seed=11)):
+            t = 2.3 + j
+            f = rhs.fun(t, x)
+            ev, fresh = sy.evaluation_at(t, x), sy.evaluate(t, x)
+            assert np.array_equal(f, fresh.dx)
+            assert np.array_equal(ev.springs.tension, fresh.springs.tension)
+            if fresh.springs.capped is None:
+                assert ev.springs.capped is None
+                continue
+            assert np.array_equal(ev.springs.capped, fresh.springs.capped)
+            seg = blk.segment[fresh.springs.capped[blk.segment]]
+            # independent of both: a held line carries exactly W of its block
+            assert np.array_equal(fresh.springs.tension[seg], blk.weight[np.isin(blk.segment, seg)])
+            held += int(on)
+    assert lift.enabled is False and held > 0      # the states did lift blocks while on

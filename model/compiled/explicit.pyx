@@ -112,6 +112,13 @@ cdef class LineRhs:
     cdef const index_t* k_node
     cdef const double* k_home
     cdef const unsigned char* k_slipped
+    cdef Py_ssize_t KL
+    cdef const index_t* l_idx
+    cdef const index_t* l_seg
+    cdef const double* l_weight
+    cdef const unsigned char* l_enabled
+    cdef unsigned char[::1] capped
+    cdef bint any_capped
     cdef const double* t_bottom
     cdef const unsigned char* t_sock
     cdef double t_kE, t_depth
@@ -134,7 +141,8 @@ cdef class LineRhs:
         if not (pos0 == 0 and vel0 >= 0 and 3 * N <= n and vel0 + 3 * N <= n and N <= n_fluid
                 and 3 * n_fluid <= n):
             raise ValueError("node rows outside the state (positions first), or fewer fluid points than nodes")
-        self.B = self.Bp = self.K = self.Ks = 0
+        self.B = self.Bp = self.K = self.Ks = self.KL = 0
+        self.any_capped = False
         self.keep_bodies = []
         self.m_sup, self.n_sets, self.S, self.E, self.M = (nrows(set_of_point), nrows(motion), nrows(a),
                                                            nrows(drag_node), nrows(seabed_nodes))
@@ -215,6 +223,7 @@ cdef class LineRhs:
         self.length, self.tension = np.empty(self.S), np.empty(self.S)
         self.tangent, self.rel_vel = np.empty(3 * self.S), np.empty(3 * self.S)
         self.taut = np.empty(self.S, dtype=np.uint8)
+        self.capped = np.zeros(self.S, dtype=np.uint8)
         self.disp, self.dvel = np.zeros(3 * self.n_sets), np.zeros(3 * self.n_sets)
         self.x_last, self.dx_last = np.empty(self.n), np.empty(self.n)
         self.work = np.empty(3 * self.n_comp + 1)
@@ -267,6 +276,23 @@ cdef class LineRhs:
                     and 0 <= self.k_node[self.k_idx[i]] < self.N):
                 raise ValueError(f"paper block {i}: block, point or node out of range")
         self.K, self.Ks = K, Ks
+
+    def set_lift(self, idx, segment, weight, enabled) -> None:
+        """Lift-off of the paper-rule blocks ``idx`` (after ``set_paper_blocks``, of the same
+        block set: its slip flags): a slipped block's line ``segment`` (Ks,) holds its tension at
+        most at the block's submerged ``weight`` (Ks,) [N] (``model.components.block_lift``),
+        while ``enabled`` (1,) is set (held: read at every evaluation)."""
+        cdef Py_ssize_t KL = nrows(idx), i
+        if self.K == 0:
+            raise ValueError("set_lift: the paper-rule blocks first (set_paper_blocks)")
+        self.keep_bodies.append((idx, segment, weight, enabled))
+        self.l_idx = ri(idx, KL, "idx")
+        self.l_seg, self.l_weight = ri(segment, self.Ks, "segment"), rd(weight, self.Ks, 0, "weight")
+        self.l_enabled = ru8(enabled, 1, "enabled")
+        for i in range(KL):
+            if not (0 <= self.l_idx[i] < self.Ks and 0 <= self.l_seg[self.l_idx[i]] < self.S):
+                raise ValueError(f"lift block {i}: block or segment out of range")
+        self.KL = KL
 
     def set_touchdown(self, bottom, sock, double kE, double depth) -> None:
         """Sock touchdown on the rigid bodies (after ``set_rigid``): the arguments of
@@ -331,6 +357,8 @@ cdef class LineRhs:
         # segments (eq 7-10) and their end forces, the node loads, the force groups, Newton
         state_core(P, V, self.a, self.b, self.L0, self.k, self.c, self.S, &self.length[0],
                    &self.tangent[0], &self.taut[0], &self.tension[0], &self.rel_vel[0])
+        if self.KL:             # LiftBlocks.cap (model.components.springs.cap_tension)
+            self.lift_caps()
         for m in range(3 * self.n_points):
             pf[m] = 0.0
         end_forces_core(&self.tension[0], &self.tangent[0], self.a, self.b, self.S, pf)
@@ -372,6 +400,24 @@ cdef class LineRhs:
         memcpy(&self.x_last[0], x, self.n * sizeof(double))
         memcpy(&self.dx_last[0], dx, self.n * sizeof(double))
 
+    cdef void lift_caps(self) noexcept nogil:
+        """A slipped lift block's line tension held at most at its weight W; ``capped`` marks
+        the held segments (all zero, and ``any_capped`` False, when none is held)."""
+        cdef Py_ssize_t i, j, sg
+        if self.any_capped:
+            for sg in range(self.S):
+                self.capped[sg] = 0
+        self.any_capped = False
+        if not self.l_enabled[0]:
+            return
+        for i in range(self.KL):
+            j = self.l_idx[i]
+            sg = self.l_seg[j]
+            if self.k_slipped[j] and self.tension[sg] > self.l_weight[j]:
+                self.tension[sg] = self.l_weight[j]
+                self.capped[sg] = 1
+                self.any_capped = True
+
     def last_evaluation(self, double t, x) -> tuple | None:
         """The latest evaluation as new arrays if it was made at exactly (t [s], x) (and not
         forgotten since), else None: (x, dx, P and V (points,3) [m], [m/s], the segments'
@@ -380,7 +426,8 @@ cdef class LineRhs:
         velocity at the nodes (N,3) [m/s], its acceleration (N,3) [m/s^2] (None in still water),
         the hydrodynamic force on the nodes (N,3) [N] (None unless recorded), the rigid bodies'
         rotations (B,3,3), forces (B,3) [N], torques (B,3) [N m, body frame] and touchdown
-        reactions (B,) [N] (None without them)). The explicit
+        reactions (B,) [N] (None without them), the segments held at a lift block's weight (S,)
+        (bool; None when none is)). The explicit
         loop's last evaluation is the FSAL one at its accepted state: the outputs there need no
         new f."""
         cdef const double* xs = rd(x, self.n, 0, "x")
@@ -397,7 +444,8 @@ cdef class LineRhs:
                 r(self.A, 3) if self.waves else None, r(self.hydro, 3) if self.record else None,
                 np.array(self.R).reshape(-1, 3, 3) if self.B else None,
                 r(self.body_force, 3) if self.B else None, r(self.body_torque, 3) if self.B else None,
-                np.array(self.contact) if self.B and self.t_bottom != NULL else None)
+                np.array(self.contact) if self.B and self.t_bottom != NULL else None,
+                np.array(self.capped).astype(bool) if self.any_capped else None)
 
     def forget(self) -> None:
         """Drop the record of the latest evaluation (``last_evaluation`` gives None until the

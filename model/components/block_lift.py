@@ -9,7 +9,10 @@ while the static solver finds the paper-rule equilibrium first (``model.equilibr
 """
 from __future__ import annotations
 
+import numpy as np
+
 from model.components.block_paper import PaperBlocks
+from model.components.blocks import BlockSet
 from model.components.springs import SpringState, cap_tension
 
 
@@ -17,7 +20,22 @@ class LiftBlocks(PaperBlocks):
     """Blocks ``idx`` under the paper's rule with lift-off once slipped."""
 
     name = "lift"
-    enabled = True
+
+    def __init__(self, blocks: BlockSet, idx: np.ndarray, depth: float) -> None:
+        super().__init__(blocks, idx, depth)
+        # one flag in an array: the one-kernel f reads it at each evaluation (model.line_kernel)
+        self.enabled_flag = np.ones(1, np.uint8)
+        #: the arguments of the one-kernel f's lift-off (``LineRhs.set_lift``)
+        self.lift_args = (self.idx, blocks.segment, blocks.weight, self.enabled_flag)
+
+    @property
+    def enabled(self) -> bool:
+        """Lift-off acts (off while the static solver finds the paper-rule equilibrium)."""
+        return bool(self.enabled_flag[0])
+
+    @enabled.setter
+    def enabled(self, on: bool) -> None:
+        self.enabled_flag[0] = bool(on)
 
     def cap(self, springs: SpringState) -> None:
         blk = self.blocks
