@@ -4,7 +4,8 @@ scenes have one, and its arguments taken from the System's groups.
 A scene qualifies when its groups are the springs (a tension cap only a lift-off block's), the
 half-segment drag, the seabed, knot drag, supports that are fixed, harmonic or driven (a time
 table's spline stays in Python), rigid bodies, point-mass bodies, one set of paper-rule or
-lift-off blocks and sock touchdown; not lumped bodies or Coulomb blocks. The System adds the fluid conditions (still water or a
+lift-off blocks, one set of Coulomb blocks (their sliders the state's only first-order rows) and
+sock touchdown; not lumped bodies. The System adds the fluid conditions (still water or a
 uniform current, a regular wave, an irregular sea or none, no free surface, no split line added
 mass; ``System.compiled_rhs``). Single and mooring lines, the net and Cascapedia with its rigid
 socks are such scenes: ``System.fun`` is then one kernel call, and an evaluation the kernel made
@@ -21,6 +22,7 @@ import numpy as np
 
 from model import compiled
 from model.components.base import ElementGroup, Evaluation
+from model.components.block_coulomb import CoulombBlocks
 from model.components.block_lift import LiftBlocks
 from model.components.block_paper import PaperBlocks
 from model.components.knot_drag import KnotDrag
@@ -36,7 +38,7 @@ from model.layout import Layout
 
 # the groups the kernel has: of node-only scenes, and of longlines with bodies and paper-rule blocks
 BODY_FREE = (SegmentDrag, SeabedContact, KnotDrag)
-WITH_BODIES = (RigidBodies, PointBodies, PaperBlocks, LiftBlocks, SockTouchdown)
+WITH_BODIES = (RigidBodies, PointBodies, PaperBlocks, LiftBlocks, CoulombBlocks, SockTouchdown)
 
 
 def line_rhs(layout: Layout, springs: AxialSprings, supports: Supports, groups: list[ElementGroup],
@@ -55,7 +57,10 @@ def line_rhs(layout: Layout, springs: AxialSprings, supports: Supports, groups: 
     rigid = next((g for g in others if isinstance(g, RigidBodies)), None)
     B = rigid.B if rigid is not None else 0
     paper = [g for g in others if isinstance(g, PaperBlocks)]      # lift blocks among them
-    if k is None or layout.n_z or layout.n_bodies != B or len(paper) > 1 \
+    coulomb = [g for g in others if isinstance(g, CoulombBlocks)]   # the only first-order states
+    n_z = sum(2 * len(g.idx) for g in coulomb)
+    if k is None or layout.n_z != n_z or len(coulomb) > 1 or (coulomb and coulomb[0].s_z != layout.s_z) \
+            or layout.n_bodies != B or len(paper) > 1 \
             or any(cap not in paper or not isinstance(cap, LiftBlocks) for cap in springs.caps) \
             or any(type(g) not in BODY_FREE + WITH_BODIES for g in others) \
             or (rigid is not None and (rigid.surface or layout.s_rb.start != 3 * N)) \
@@ -97,6 +102,8 @@ def line_rhs(layout: Layout, springs: AxialSprings, supports: Supports, groups: 
             rhs.set_paper_blocks(*g.kernel_args, g.blocks.slipped)
             if isinstance(g, LiftBlocks):
                 rhs.set_lift(*g.lift_args)
+        elif isinstance(g, CoulombBlocks):
+            rhs.set_coulomb(*g.kernel_args)
     for g in others:
         if isinstance(g, SockTouchdown):
             rhs.set_touchdown(*g.kernel_args)

@@ -68,7 +68,8 @@ def _states(sim: Simulator, k: int = 4, seed: int = 3) -> list[np.ndarray]:
     # longlines with rigid socks, point buoys, paper-rule blocks and sock touchdown
     dict(name="cascapedia", method="sdirk"), dict(name="cascapedia", method="sdirk", wave=STOKES),
     dict(name="cascapedia", method="sdirk", wave=JONSWAP), dict(name="test_problem", method="sdirk", wave=STOKES),
-    dict(name="cascapedia", method="sdirk", wave=STOKES, blocks="lift")])       # lift-off blocks
+    dict(name="cascapedia", method="sdirk", wave=STOKES, blocks="lift"),        # lift-off blocks
+    dict(name="cascapedia", method="sdirk", wave=STOKES, blocks="coulomb")])    # Coulomb sliders
 def test_line_rhs_is_the_systems_f(case):
     sim = _sim(**case)
     ref = _sim(backend="numpy", **case)
@@ -185,7 +186,7 @@ def test_which_scenes_run_the_compiled_loop():
     # surface (no kernel f): rk45's Python loop, and "compiled" refused
     for name, wave, blocks, kernel in (("cascapedia", None, None, True), ("test_problem", None, None, True),
                                        ("cascapedia", JONSWAP, None, True), ("surface_longline", None, None, False),
-                                       ("cascapedia", None, "lift", True), ("cascapedia", None, "coulomb", False)):
+                                       ("cascapedia", None, "lift", True), ("cascapedia", None, "coulomb", True)):
         sim = _sim(name, method="sdirk", wave=wave, blocks=blocks)
         rhs = sim.system.compiled_rhs()
         assert (rhs is not None) == kernel and (rhs is None or not rhs.node_only), name
@@ -232,7 +233,7 @@ def test_kernel_evaluations_of_the_net_in_waves():
 
 
 @pytest.mark.parametrize("name,wave,blocks", [("net_20x20", None, None), ("cascapedia", STOKES, None),
-                                               ("cascapedia", STOKES, "lift")])
+                                               ("cascapedia", STOKES, "lift"), ("cascapedia", STOKES, "coulomb")])
 def test_sdirk_with_the_kernel_f_takes_the_same_steps(name, wave, blocks):
     # the net in its Airy wave, Cascapedia in Stokes-2 (paper-rule and lift-off blocks): f in
     # one kernel call, the Jacobians at the Newton iterates and the outputs from the kernel's

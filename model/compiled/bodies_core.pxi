@@ -217,3 +217,41 @@ cdef void paper_place_core(const index_t* idx, const index_t* pts, const index_t
             P[p], P[p + 1], P[p + 2] = home[3 * b], home[3 * b + 1], home[3 * b + 2]
             V[p], V[p + 1] = 0.0, 0.0
         V[p + 2] = 0.0
+
+
+cdef inline double np_max(double a, double b) noexcept nogil:
+    """``np.maximum(a, b)``: a where a >= b or a is NaN."""
+    return a if (a >= b or a != a) else b
+
+
+cdef void coulomb_place_core(const index_t* idx, const index_t* pts, const double* home,
+                             const double* z, Py_ssize_t K, double* P, double* V) noexcept nogil:
+    """``CoulombBlocks.place_points``: a block point at its horizontal position z (K,2) [m]
+    and its home height, at rest."""
+    cdef Py_ssize_t k, p
+    for k in range(K):
+        p = 3 * pts[k]
+        P[p], P[p + 1], P[p + 2] = z[2 * k], z[2 * k + 1], home[3 * idx[k] + 2]
+        V[p], V[p + 1], V[p + 2] = 0.0, 0.0, 0.0
+
+
+cdef void coulomb_rates_core(const index_t* idx, const index_t* segment, const double* friction,
+                             const double* weight, const double* c_s, const double* tension,
+                             const double* tangent, Py_ssize_t K, double* dz) noexcept nogil:
+    """``CoulombBlocks.add_rates``: dz/dt = (T_H - mu (W - T_V))+ / c_s along the pull, the same
+    operations in the same order as its numpy code."""
+    cdef Py_ssize_t k, b, sg
+    cdef double f0, f1, f2, TH, cap, excess, inv, rate
+    for k in range(K):
+        b = idx[k]
+        sg = segment[b]
+        f0 = -(tension[sg] * tangent[3 * sg])           # the line pulls the block toward the node
+        f1 = -(tension[sg] * tangent[3 * sg + 1])
+        f2 = -(tension[sg] * tangent[3 * sg + 2])
+        TH = sqrt(f0 * f0 + f1 * f1)
+        cap = friction[b] * np_max(weight[b] - f2, 0.0)
+        excess = np_max(TH - cap, 0.0)
+        inv = np_max(TH, 1e-12)
+        rate = excess / c_s[k]
+        dz[2 * k] = rate * (f0 / inv)
+        dz[2 * k + 1] = rate * (f1 / inv)

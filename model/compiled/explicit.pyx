@@ -119,6 +119,14 @@ cdef class LineRhs:
     cdef const unsigned char* l_enabled
     cdef unsigned char[::1] capped
     cdef bint any_capped
+    cdef Py_ssize_t KC, z0
+    cdef const index_t* c_idx
+    cdef const index_t* c_pts
+    cdef const double* c_home
+    cdef const index_t* c_seg
+    cdef const double* c_friction
+    cdef const double* c_weight
+    cdef const double* c_s
     cdef const double* t_bottom
     cdef const unsigned char* t_sock
     cdef double t_kE, t_depth
@@ -141,7 +149,7 @@ cdef class LineRhs:
         if not (pos0 == 0 and vel0 >= 0 and 3 * N <= n and vel0 + 3 * N <= n and N <= n_fluid
                 and 3 * n_fluid <= n):
             raise ValueError("node rows outside the state (positions first), or fewer fluid points than nodes")
-        self.B = self.Bp = self.K = self.Ks = self.KL = 0
+        self.B = self.Bp = self.K = self.Ks = self.KL = self.KC = 0
         self.any_capped = False
         self.keep_bodies = []
         self.m_sup, self.n_sets, self.S, self.E, self.M = (nrows(set_of_point), nrows(motion), nrows(a),
@@ -294,6 +302,24 @@ cdef class LineRhs:
                 raise ValueError(f"lift block {i}: block or segment out of range")
         self.KL = KL
 
+    def set_coulomb(self, idx, pts, home, segment, friction, weight, c_s, Py_ssize_t z0) -> None:
+        """Coulomb blocks ``idx`` (K,) of a block set (its points ``pts`` (K,), ``home`` (Ks,3)
+        [m], line ``segment``, ``friction`` and submerged ``weight`` [N] (Ks,)) with sliding
+        resistances ``c_s`` (K,) [N s/m] and their horizontal positions at x[z0:z0 + 2K]
+        (``model.components.block_coulomb``)."""
+        cdef Py_ssize_t K = nrows(idx), Ks = nrows(home), i
+        if not (0 <= z0 and z0 + 2 * K <= self.n):
+            raise ValueError("z0: the blocks' positions outside the state")
+        self.keep_bodies.append((idx, pts, home, segment, friction, weight, c_s))
+        self.c_idx, self.c_pts, self.c_s = ri(idx, K, "idx"), ri(pts, K, "pts"), rd(c_s, K, 0, "c_s")
+        self.c_home, self.c_seg = rd(home, Ks, 3, "home"), ri(segment, Ks, "segment")
+        self.c_friction, self.c_weight = rd(friction, Ks, 0, "friction"), rd(weight, Ks, 0, "weight")
+        for i in range(K):
+            if not (0 <= self.c_idx[i] < Ks and 0 <= self.c_pts[i] < self.n_points
+                    and 0 <= self.c_seg[self.c_idx[i]] < self.S):
+                raise ValueError(f"coulomb block {i}: block, point or segment out of range")
+        self.KC, self.z0 = K, z0
+
     def set_touchdown(self, bottom, sock, double kE, double depth) -> None:
         """Sock touchdown on the rigid bodies (after ``set_rigid``): the arguments of
         ``model.compiled.bodies.TouchdownKernels``."""
@@ -306,7 +332,7 @@ cdef class LineRhs:
     @property
     def node_only(self) -> bool:
         """No bodies and no blocks: the state is the nodes' (what the explicit loop takes)."""
-        return self.B == 0 and self.Bp == 0 and self.K == 0
+        return self.B == 0 and self.Bp == 0 and self.K == 0 and self.KC == 0
 
     cdef void eval(self, double t, const double* x, double* dx) noexcept nogil:
         """dx = f(t, x) (n entries each)."""
@@ -346,6 +372,8 @@ cdef class LineRhs:
         if self.K:
             paper_place_core(self.k_idx, self.k_pts, self.k_node, self.k_home, self.k_slipped, pos, vel,
                              self.K, P, V)
+        if self.KC:
+            coulomb_place_core(self.c_idx, self.c_pts, self.c_home, x + self.z0, self.KC, P, V)
         # the fluid at the nodes (System.fluid_and_elevation: the current, plus a regular wave)
         if self.waves == 1:
             regular_parameters(self.wave, t, self.cur[0], self.cur[1], prm)
@@ -395,6 +423,9 @@ cdef class LineRhs:
                              dx + self.quat0)
             for m in range(3 * self.B):
                 dx[self.rb0 + m] = x[self.vb0 + m]
+        if self.KC:             # CoulombBlocks.add_rates
+            coulomb_rates_core(self.c_idx, self.c_seg, self.c_friction, self.c_weight, self.c_s,
+                               &self.tension[0], &self.tangent[0], self.KC, dx + self.z0)
         # what this evaluation was made at and gave (``last_evaluation``)
         self.t_last, self.evaluated = t, True
         memcpy(&self.x_last[0], x, self.n * sizeof(double))

@@ -25,6 +25,9 @@ class CoulombBlocks(ElementGroup):
         self.pts = blocks.point[self.idx]
         self.component0 = component0          # first slider component (Jacobian sparsity)
         self.c_s = np.maximum(blocks.friction[self.idx] * blocks.weight[self.idx], 1.0) / 0.1
+        #: the arguments of the one-kernel f's sliders (``LineRhs.set_coulomb``, model.line_kernel)
+        self.kernel_args = (self.idx, np.ascontiguousarray(self.pts, np.int64), blocks.home, blocks.segment,
+                            blocks.friction, blocks.weight, self.c_s, s_z.start)
 
     def initial_state(self) -> np.ndarray:
         return self.blocks.home[self.idx, :2].ravel()
