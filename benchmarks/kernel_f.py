@@ -1,10 +1,11 @@
 """f as one compiled kernel (``System.compiled_rhs``, ``model.compiled.explicit``: node-only scenes and
-longlines with rigid socks, point buoys and paper-rule blocks) against f group by group (``System.kernel_f = False``: each group's compiled kernel called from
+longlines with rigid socks, point buoys and paper-rule, lift-off or Coulomb blocks) against f group by group (``System.kernel_f = False``: each group's compiled kernel called from
 Python), everything else equal (not a test).
 
     .venv/bin/python benchmarks/kernel_f.py [--repeats 5] [-o results/kernel_f.md]
 
-Cases: Cascapedia in ``targets.py``'s Stokes-2 sea, sdirk rtol 1e-2, 30 s at 0.1 s and 1 s; the 20 x 20 net in Airy waves H 2 m, T 6 s with its 2 m/s current (``targets.py``'s),
+Cases: Cascapedia in ``targets.py``'s Stokes-2 sea, sdirk rtol 1e-2, 30 s at 0.1 s and 1 s, with
+the paper's block rule, lift-off and Coulomb blocks; the 20 x 20 net in Airy waves H 2 m, T 6 s with its 2 m/s current (``targets.py``'s),
 sdirk rtol 1e-2, 30 s at 0.1 s and 1 s communication steps; the single line of
 ``moordyn_compare.py`` (2 m / 10 s fairlead heave), sdirk rtol 1e-3 and rk45 rtol 1e-3, 20 s
 at 0.05 s; the mooring line of ``vessel_line`` (its fairlead held where it is) in Stokes-2
@@ -61,8 +62,10 @@ def mooring_scene(method: str, rtol: float, wave: dict):
 STOKES = {"theory": "stokes2", "height": 3.0, "period": 8.0}
 JONSWAP = {"theory": "jonswap", "Hs": 6.0, "Tp": 10.0, "seed": 1}
 
-def cascapedia_scene(comm: float):
+def cascapedia_scene(comm: float, blocks: str | None = None):
     raw = tomllib.loads(load_scene("cascapedia").source)
+    for b in raw["block"] if blocks else ():        # every block under this law
+        b["model"] = blocks
     raw["wave"] = {"theory": "stokes2", "height": 3.0, "period": 8.5, "direction": 67.5}
     raw["solver"] = {"method": "sdirk", "rtol": 1e-2, "atol": 1e-3}
     raw["experiment"] = {"start": 0.0, "stop": 30.0, "step": comm}
@@ -72,6 +75,10 @@ def cascapedia_scene(comm: float):
 CASES = [("Cascapedia in Stokes-2 waves (targets.py's), sdirk rtol 1e-2, 30 s, 0.1 s steps",
           lambda: cascapedia_scene(0.1)),
          ("Cascapedia in Stokes-2 waves, sdirk rtol 1e-2, 30 s, 1 s steps", lambda: cascapedia_scene(1.0)),
+         ("Cascapedia, lift-off blocks, sdirk rtol 1e-2, 30 s, 0.1 s steps", lambda: cascapedia_scene(0.1, "lift")),
+         ("Cascapedia, lift-off blocks, sdirk rtol 1e-2, 30 s, 1 s steps", lambda: cascapedia_scene(1.0, "lift")),
+         ("Cascapedia, Coulomb blocks, sdirk rtol 1e-2, 30 s, 0.1 s steps", lambda: cascapedia_scene(0.1, "coulomb")),
+         ("Cascapedia, Coulomb blocks, sdirk rtol 1e-2, 30 s, 1 s steps", lambda: cascapedia_scene(1.0, "coulomb")),
          ("net 20x20 in waves, sdirk rtol 1e-2, 30 s, 0.1 s steps", lambda: net_scene(1e-2, 0.1)),
          ("net 20x20 in waves, sdirk rtol 1e-2, 30 s, 1 s steps", lambda: net_scene(1e-2, 1.0)),
          ("single line, heave, sdirk rtol 1e-3, 20 s, 0.05 s steps", lambda: line_scene("sdirk", 1e-3)),
