@@ -257,14 +257,16 @@ class System(FluidEnvironment, OdeProblem):
             if ev.t == t and current is self.current and waves == self._has_waves \
                     and np.array_equal(x_then, x):
                 return ev
-        kept = self._line_rhs     # the one-kernel f, if it evaluated there last
-        if kept is not None and kept[1] is not None and self.compiled_rhs() is kept[1]:
-            ev = kernel_evaluation(kept[1], t, np.ascontiguousarray(x, dtype=float), self.layout,
-                                   self.node_mass_eff)
-            if ev is not None:
-                self._last = (ev, ev.x, self.current, self._has_waves)
-                return ev
-        return self.evaluate(t, x)
+        rhs = self.compiled_rhs()     # the one-kernel f: its evaluation there, else a new one
+        if rhs is None:
+            return self.evaluate(t, x)
+        x = np.ascontiguousarray(x, dtype=float)
+        ev = kernel_evaluation(rhs, t, x, self.layout, self.node_mass_eff)
+        if ev is None:
+            rhs.fun(t, x)
+            ev = kernel_evaluation(rhs, t, x, self.layout, self.node_mass_eff)
+        self._last = (ev, ev.x, self.current, self._has_waves)
+        return ev
 
     def forget_evaluation(self) -> None:
         """Drop the latest evaluation (an input or the discrete state changed, or a caller
@@ -402,7 +404,7 @@ class System(FluidEnvironment, OdeProblem):
         movers = [g for g in self._others if g.may_change()]
         if not movers:
             return False
-        ev = self.evaluate(t, x)
+        ev = self.evaluation_at(t, x)
         changed = False
         for g in movers:
             changed |= g.after_step(ev)

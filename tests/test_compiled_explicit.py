@@ -215,9 +215,16 @@ def test_outputs_read_the_loops_last_evaluation():
         assert np.array_equal(getattr(ev.springs, name), getattr(fresh.springs, name)), name
     assert ev.af is None and fresh.af is None
     out = sim.outputs()
-    sy.forget_evaluation()          # forgotten: a new f, and the same outputs
-    assert sim.kind.compute_outputs(sy, x, t) == out and calls == [t]
-    assert sy.evaluation_at(t, x + 1e-9) is not None and len(calls) == 2    # another state: f
+    rhs = sy.compiled_rhs()
+    sy.forget_evaluation()          # forgotten: a new f (the kernel's), and the same outputs
+    assert rhs.last_evaluation(t, x) is None
+    assert sim.kind.compute_outputs(sy, x, t) == out and calls == []
+    assert rhs.last_evaluation(t, x) is not None
+    # another state: a new kernel f there, equal to the groups' f
+    x2 = x + 1e-9
+    ev2, fresh2 = sy.evaluation_at(t, x2), evaluate(t, x2)
+    assert rhs.last_evaluation(t, x2) is not None and np.array_equal(ev2.dx, fresh2.dx)
+    assert np.array_equal(ev2.springs.tension, fresh2.springs.tension) and len(calls) == 0
 
 
 def test_kernel_evaluations_of_the_net_in_waves():
