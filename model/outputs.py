@@ -82,17 +82,25 @@ def support_half_weights(system: System, x: np.ndarray) -> np.ndarray:
     Zero where the neighbouring node rests on the seabed: that half segment then lies on the
     seabed, not on the support.
     """
+    nodes, w = _HALF.get(system) or _half_weights(system)
+    z = x[system.layout.s_pos][3 * nodes + 2]
+    return np.where(z <= -system.depth, 0.0, w)
+
+
+def _half_weights(system: System) -> tuple[np.ndarray, np.ndarray]:
+    """(the nodes next to the two supports, the half segments' submerged weights [N]): constants
+    of the system, kept."""
     line = system.structure.builder
-    props = line.segment_props
-    out = np.zeros(2)
-    pos = x[system.layout.s_pos].reshape(-1, 3)
-    for i, (seg, node) in enumerate(((0, 0), (line.n_mainline_segments - 1, line.n_main - 1))):
+    props, nodes, w = line.segment_props, np.array([0, line.n_main - 1]), np.zeros(2)
+    for i, seg in enumerate((0, line.n_mainline_segments - 1)):
         p = props[seg]
-        L0 = line.seg.L0[seg]
-        w = (p.mass_per_length - system.rho * p.volume_per_length(system.rho)) * system.g * 0.5 * L0
-        on_seabed = pos[node, 2] <= -system.depth
-        out[i] = 0.0 if on_seabed else w
-    return out
+        w[i] = (p.mass_per_length - system.rho * p.volume_per_length(system.rho)) * system.g * 0.5 \
+            * line.seg.L0[seg]
+    _HALF[system] = (nodes, w)
+    return nodes, w
+
+
+_HALF: "weakref.WeakKeyDictionary[System, tuple]" = weakref.WeakKeyDictionary()
 
 
 def compute_outputs(system: System, x: np.ndarray, t: float) -> dict[str, float | bool]:
