@@ -151,7 +151,7 @@ class Jacobian:
         if self.compiled:
             KC = pat.work[:pat.nsum]
             compiled.assembly.pair_sums(np.ascontiguousarray(blk.vector(), float), pat.sums_vsrc,
-                                        pat.sums_sign, pat.sums_tgt, pat.n_first, KC)
+                                        pat.sums_neg, pat.sums_tgt, pat.n_first, KC)
         else:
             v = blk.vector()[pat.vsrc]
             if pat.sign is not None:

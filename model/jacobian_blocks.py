@@ -25,7 +25,7 @@ class Blocks:
     """Jacobian blocks of one evaluation. ``add(kind, ci, cj, M, sign, r0, c0)`` puts
     ``sign * M[s]`` (S, a, b) at rows r0.., columns c0.. of the w x w block of the component
     pair (ci[s], cj[s]); entries of a fixed point (component -1) or on a node's padding DOFs
-    3..5 (scenes with rigid bodies) are dropped. ``sign`` a tuple of n signs: M added n times,
+    3..5 (scenes with rigid bodies) are dropped. ``sign`` (+1 or -1) a tuple of n signs: M added n times,
     the k-th time with sign[k] at the pairs ci[k S:(k+1) S], cj[...] (ci, cj of n S). An array
     added several times (other signs or targets) is stored once."""
 
@@ -127,8 +127,10 @@ class Pattern:
         rank = np.arange(len(tgt)) - np.flatnonzero(first)[np.cumsum(first) - 1]
         split = np.lexsort((tgt, rank))
         self.n_first = int(first.sum())
-        self.sums_tgt, self.sums_vsrc = tgt[split], vsrc[split]
-        self.sums_sign = np.zeros(0) if self.sign is None else sign[split]
+        self.sums_tgt, self.sums_vsrc = index32(tgt[split]), index32(vsrc[split])
+        if self.sign is not None and not np.all(np.abs(sign) == 1.0):
+            raise ValueError("Blocks.add: signs are +1 or -1 (the compiled sums take a flag)")
+        self.sums_neg = np.zeros(0, np.int8) if self.sign is None else (sign[split] < 0).astype(np.int8)
         self.ci, self.cj = keys // Nc, keys % Nc
         self.brow = np.flatnonzero(self.ci >= Nn); self.bi = self.ci[self.brow] - Nn
         self.bcol = np.flatnonzero(self.cj >= Nn); self.bj = self.cj[self.bcol] - Nn
@@ -184,6 +186,14 @@ class Pattern:
         return self._reduced
 
 
+def index32(a: np.ndarray) -> np.ndarray:
+    """An index array as C-contiguous int32: the compiled assembly's and scatter's index type
+    (half the memory traffic of int64; the Jacobian is memory-bound in a run)."""
+    if a.size and (a.max() > np.iinfo(np.int32).max or a.min() < np.iinfo(np.int32).min):
+        raise ValueError("index array beyond int32: a system too large for the compiled assembly")
+    return np.ascontiguousarray(a, dtype=np.int32)
+
+
 def csr_structure(I: np.ndarray, J: np.ndarray, S: np.ndarray, n: int, m: int | None = None) -> tuple:
     """(indices, indptr, source of each entry, shape (n, m or n), template matrix) in CSR
     order; entries must be unique."""
@@ -201,7 +211,7 @@ def csr_structure(I: np.ndarray, J: np.ndarray, S: np.ndarray, n: int, m: int | 
     if not (template.has_sorted_indices and template.has_canonical_format):
         raise RuntimeError("a Jacobian structure not in canonical CSR form")
     template.indices.flags.writeable = template.indptr.flags.writeable = False
-    return indices, indptr, S[order], shape, template
+    return indices, indptr, index32(S[order]), shape, template
 
 
 def csr_from_structure(structure: tuple, data: np.ndarray) -> sps.csr_matrix:

@@ -26,6 +26,14 @@ def _sums_reference(values, vsrc, sign, tgt, n):
     return np.bincount(tgt, v, n)
 
 
+NO_NEG = np.zeros(0, np.int8)         # pair_sums' sign flags: none (all +1)
+
+
+def i32(a) -> np.ndarray:
+    """An index array of the compiled assembly's type."""
+    return np.asarray(a, dtype=np.int32)
+
+
 def _first_split(tgt):
     """Entry order of a Pattern's compiled sums: each target's first entry, then the others."""
     first = np.r_[True, tgt[1:] != tgt[:-1]]
@@ -37,13 +45,13 @@ def test_pair_sums_equal_bincount_bit_for_bit(signed):
     rng = np.random.default_rng(3)
     values = rng.normal(size=500) * 10.0 ** rng.integers(-6, 7, 500)
     E, n = 4000, 300
-    vsrc = rng.integers(0, len(values), E)
-    tgt = np.sort(rng.integers(0, n // 2, E) * 2)          # odd slots: no entry
-    sign = rng.choice([-1.0, 1.0, 0.5], E) if signed else None
+    vsrc = rng.integers(0, len(values), E).astype(np.int32)
+    tgt = np.sort(rng.integers(0, n // 2, E) * 2).astype(np.int32)       # odd slots: no entry
+    sign = rng.choice([-1.0, 1.0], E) if signed else None
     order, n_first = _first_split(tgt)
     out = np.full(n, np.nan)          # stale content of a hit slot must be overwritten
-    asm.pair_sums(values, vsrc[order], np.zeros(0) if sign is None else sign[order], tgt[order],
-                  n_first, out)
+    neg = NO_NEG if sign is None else (sign[order] < 0).astype(np.int8)
+    asm.pair_sums(values, vsrc[order], neg, tgt[order], n_first, out)
     ref = _sums_reference(values, vsrc, sign, tgt, n)
     hit = np.zeros(n, bool)
     hit[tgt] = True
@@ -52,30 +60,29 @@ def test_pair_sums_equal_bincount_bit_for_bit(signed):
     assert np.isnan(out[~hit]).all() and (~hit).any()      # slots no entry targets: untouched
     # a target out of range is refused, never written past the end
     with pytest.raises(ValueError, match=r"\[0, 300\), got 300"):
-        asm.pair_sums(values, vsrc, np.zeros(0), tgt + 2, 0, out)
+        asm.pair_sums(values, vsrc, NO_NEG, tgt + 2, 0, out)
     with pytest.raises(ValueError, match=r"\[0, 300\)"):
-        asm.pair_sums(values, vsrc, np.zeros(0), tgt - 2, 0, out)
+        asm.pair_sums(values, vsrc, NO_NEG, tgt - 2, 0, out)
 
 
 def test_pair_sums_empty_and_cancelling_entries():
     out = np.full(5, 7.0)
-    asm.pair_sums(np.zeros(0), np.zeros(0, np.int64), np.zeros(0), np.zeros(0, np.int64), 0, out)
+    asm.pair_sums(np.zeros(0), i32([]), NO_NEG, i32([]), 0, out)
     assert np.array_equal(out, np.full(5, 7.0))
-    asm.pair_sums(np.zeros(0), np.zeros(0, np.int64), np.zeros(0), np.zeros(0, np.int64), 0,
-                  np.zeros(0))
+    asm.pair_sums(np.zeros(0), i32([]), NO_NEG, i32([]), 0, np.zeros(0))
     # a slot hit by +v and -v is exactly zero, the others keep their content
     out = np.full(4, 7.0)
-    asm.pair_sums(np.array([2.5]), np.array([0, 0]), np.array([1.0, -1.0]), np.array([2, 2]), 1, out)
+    asm.pair_sums(np.array([2.5]), i32([0, 0]), np.array([0, 1], np.int8), i32([2, 2]), 1, out)
     assert np.array_equal(out, [7.0, 7.0, 0.0, 7.0])
 
 
 def test_pair_sums_refuse_mismatched_lengths():
     with pytest.raises(ValueError, match="one entry per target"):
-        asm.pair_sums(np.ones(3), np.array([0, 1]), np.zeros(0), np.array([0, 1, 2]), 0, np.zeros(3))
+        asm.pair_sums(np.ones(3), i32([0, 1]), NO_NEG, i32([0, 1, 2]), 0, np.zeros(3))
     with pytest.raises(ValueError, match="one entry per target"):
-        asm.pair_sums(np.ones(3), np.array([0, 1, 2]), np.ones(2), np.array([0, 1, 2]), 0, np.zeros(3))
+        asm.pair_sums(np.ones(3), i32([0, 1, 2]), np.ones(2, np.int8), i32([0, 1, 2]), 0, np.zeros(3))
     with pytest.raises(ValueError, match=r"n_first must lie in \[0, 3\], got 4"):
-        asm.pair_sums(np.ones(3), np.array([0, 1, 2]), np.zeros(0), np.array([0, 1, 2]), 4, np.zeros(3))
+        asm.pair_sums(np.ones(3), i32([0, 1, 2]), NO_NEG, i32([0, 1, 2]), 4, np.zeros(3))
 
 
 @pytest.mark.parametrize("U,K,B", [(40, 12, 5), (1, 1, 1), (7, 0, 3), (0, 0, 0)])
@@ -113,7 +120,7 @@ def test_row_gather_equals_a_scaled_gather():
     n, V = 30, 200
     counts = rng.integers(0, 8, n)
     indptr = np.r_[0, np.cumsum(counts)].astype(np.int32)
-    src = rng.integers(0, V, indptr[-1])
+    src = rng.integers(0, V, indptr[-1]).astype(np.int32)
     values, scale = rng.normal(size=V), rng.uniform(0.1, 3.0, n)
     out = np.full(len(src), np.nan)
     asm.row_gather(values, scale, indptr, src, out)
@@ -121,7 +128,7 @@ def test_row_gather_equals_a_scaled_gather():
     with pytest.raises(ValueError, match="row pointer"):
         asm.row_gather(values, scale, indptr[:-1], src, out)
     with pytest.raises(ValueError, match=f"sources must lie in \\[0, {V}\\), got {V}"):
-        asm.row_gather(values, scale, indptr, np.r_[src[:-1], V], out)
+        asm.row_gather(values, scale, indptr, i32(np.r_[src[:-1], V]), out)
     bad = indptr.copy()
     bad[5] = -3
     with pytest.raises(ValueError, match="indptr"):
@@ -258,3 +265,11 @@ def test_outputs_after_advance_equal_a_fresh_evaluation_bitwise():
         assert out.keys() == fresh.keys()
         assert all(out[k] == fresh[k] and type(out[k]) is type(fresh[k]) for k in out)
     assert any(reused)      # Cascapedia projects its quaternions: the outputs took the solver's f
+
+
+def test_index32_refuses_indices_beyond_int32():
+    from model.jacobian_blocks import index32
+    a = index32(np.array([0, 5, 2**31 - 1], np.int64))
+    assert a.dtype == np.int32 and a.flags.c_contiguous and a.tolist() == [0, 5, 2**31 - 1]
+    with pytest.raises(ValueError, match="beyond int32"):
+        index32(np.array([0, 2**31]))

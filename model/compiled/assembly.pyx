@@ -9,19 +9,25 @@ df/dx gathered from that buffer with one scale per row (the nodes' 1/m).
 """
 
 
-def pair_sums(const double[::1] values, const long[::1] vsrc, const double[::1] sign,
-              const long[::1] tgt, Py_ssize_t n_first, double[::1] out) -> None:
-    """``out[tgt[e]] = sign[e] * values[vsrc[e]]`` for the first ``n_first`` entries (one per
-    target hit), ``+=`` for the others, in entry order (``sign`` empty: all +1); targets in
-    [0, len(out)); slots no entry targets are left as they are. With every target's first
-    entry among the first ``n_first`` and its others after them in their order, this is
-    ``np.bincount(tgt, values[vsrc] * sign)`` at the targets hit, bit for bit (the same
-    products summed in the same order; bincount's 0.0 + v is v). No memset of the slots no
-    entry targets (a w = 6 pattern's node pairs are 3/4 padding), no branch per entry."""
+cdef double SIGN[2]
+SIGN[0], SIGN[1] = 1.0, -1.0
+
+
+def pair_sums(const double[::1] values, const int[::1] vsrc, const signed char[::1] neg,
+              const int[::1] tgt, Py_ssize_t n_first, double[::1] out) -> None:
+    """``out[tgt[e]] = s[e] * values[vsrc[e]]`` with s = -1 where ``neg[e]``, else +1, for the
+    first ``n_first`` entries (one per target hit), ``+=`` for the others, in entry order
+    (``neg`` empty: all +1); targets in [0, len(out)); slots no entry targets are left as they
+    are. With every target's first entry among the first ``n_first`` and its others after them
+    in their order, this is ``np.bincount(tgt, values[vsrc] * sign)`` at the targets hit, bit
+    for bit (the same products summed in the same order; bincount's 0.0 + v is v). No memset of
+    the slots no entry targets (a w = 6 pattern's node pairs are 3/4 padding), no branch per
+    entry. 32-bit indices and 8-bit signs: the Jacobian is memory-bound (a run's caches hold
+    f's and the solve's data between Jacobians), and the index arrays are most of its traffic."""
     cdef Py_ssize_t e, E = tgt.shape[0], n = out.shape[0], bad = -1
-    cdef bint signed = sign.shape[0] > 0
-    if vsrc.shape[0] != E or (signed and sign.shape[0] != E):
-        raise ValueError(f"pair_sums: vsrc ({vsrc.shape[0]}) and sign ({sign.shape[0]}) must have "
+    cdef bint signed = neg.shape[0] > 0
+    if vsrc.shape[0] != E or (signed and neg.shape[0] != E):
+        raise ValueError(f"pair_sums: vsrc ({vsrc.shape[0]}) and neg ({neg.shape[0]}) must have "
                          f"one entry per target ({E})")
     if not 0 <= n_first <= E:
         raise ValueError(f"pair_sums: n_first must lie in [0, {E}], got {n_first}")
@@ -31,12 +37,12 @@ def pair_sums(const double[::1] values, const long[::1] vsrc, const double[::1] 
                 if <size_t>tgt[e] >= <size_t>n:    # never taken for a Pattern: predicted
                     bad = e
                     break
-                out[tgt[e]] = sign[e] * values[vsrc[e]]
+                out[tgt[e]] = SIGN[neg[e] != 0] * values[vsrc[e]]
             for e in range(n_first if bad < 0 else E, E):
                 if <size_t>tgt[e] >= <size_t>n:
                     bad = e
                     break
-                out[tgt[e]] += sign[e] * values[vsrc[e]]
+                out[tgt[e]] += SIGN[neg[e] != 0] * values[vsrc[e]]
         else:
             for e in range(n_first):
                 if <size_t>tgt[e] >= <size_t>n:
@@ -105,7 +111,7 @@ def quaternion_terms(const double[:, :, ::1] Aq, const double[:, ::1] quat,
 
 
 def row_gather(const double[::1] values, const double[::1] row_scale, const int[::1] indptr,
-               const long[::1] src, double[::1] out) -> None:
+               const int[::1] src, double[::1] out) -> None:
     """CSR data ``out[e] = row_scale[i] * values[src[e]]`` for the entries e of row i
     (``indptr`` (n+1,) of the CSR structure, ``row_scale`` (n,)); sources in [0, len(values))."""
     cdef Py_ssize_t n = row_scale.shape[0], E = src.shape[0], V = values.shape[0], i, e, bad = -1

@@ -235,7 +235,7 @@ cdef void band_solve(int n, int kl, int ku, const double* ab, int ldab, const in
                 b[i] -= ab[j * ldab + kd + i - j] * v
 
 
-def scatter(const long[::1] target, const double[::1] data, double[::1] buf) -> None:
+def scatter(const int[::1] target, const double[::1] data, double[::1] buf) -> None:
     """``buf = bincount(target, data, buf.size)``: J's stored values summed into their band /
     leaf positions (duplicates add up)."""
     cdef Py_ssize_t k, K = target.shape[0], m = buf.shape[0]

@@ -11,6 +11,7 @@ import scipy.sparse as sps
 from scipy.linalg.lapack import dgbtrf, dgbtrs
 
 from model import compiled as kernels
+from model.jacobian_blocks import index32
 from model.solvers.base import SparsityMemo
 
 
@@ -143,7 +144,7 @@ class BlockTreeLU:
             views.append(group)
         if np.any(target < 0):
             raise NotStructured("coupling between leaves")
-        return target, o, views
+        return index32(target), o, views
 
     def _build_kernel(self, target: np.ndarray, size: int, views: list):
         """The compiled kernel's arrays for one entry map: per leaf (all groups in turn) its

@@ -24,6 +24,7 @@ import numpy as np
 import scipy.sparse as sps
 
 from model import compiled as kernels
+from model.jacobian_blocks import index32
 from model.solvers.base import SparsityMemo
 from model.solvers.blocktree import BlockTreeLU, NotStructured
 
@@ -189,7 +190,7 @@ class VelocityTreeLU:
             pc["kk"], pc["kq"] = kk, kq_
             views.append(((kk, (P, dki, dkj)), (kq_, (P, dki, dqj))))
         target[~kin] = tk
-        self._target, self._jbuf = target, np.zeros(o)
+        self._target, self._jbuf = index32(target), np.zeros(o)
         self._views = [tuple(self._jbuf[a:a + int(np.prod(sh))].reshape(sh) for a, sh in v) for v in views]
         self._kernel = self._build_kernel() if self.compiled else None
 
