@@ -36,7 +36,7 @@ from model.components.touchdown import SockTouchdown
 from model.layout import Layout
 
 
-# the groups the kernel has: of node-only scenes, and of longlines with bodies and paper-rule blocks
+# the groups the kernel has: of node-only scenes, and of longlines with bodies and blocks
 BODY_FREE = (SegmentDrag, SeabedContact, KnotDrag)
 WITH_BODIES = (RigidBodies, PointBodies, PaperBlocks, LiftBlocks, CoulombBlocks, SockTouchdown)
 

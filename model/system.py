@@ -249,7 +249,9 @@ class System(FluidEnvironment, OdeProblem):
     def evaluation_at(self, t: float, x: np.ndarray) -> Evaluation:
         """``evaluate(t, x)``, reusing the latest evaluation when it was made at this t [s] and
         state (same values), in the same current, waves and discrete state (a solver that
-        projects the state evaluates f at its accepted state: the outputs need no new f).
+        projects the state evaluates f at its accepted state: the outputs need no new f). On a
+        scene with the one-kernel f (``compiled_rhs``) a missing evaluation is the kernel's,
+        read back (the same values as ``evaluate``'s, bit for bit, tests/test_compiled_explicit.py).
         Callers read an evaluation, never change it: the next caller may get the same one."""
         last = self._last
         if last is not None:
