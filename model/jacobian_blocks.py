@@ -12,6 +12,8 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sps
 
+from model import compiled
+
 K_, C_ = 0, 1            # block kinds: dQ/dq (stiffness) and dQ/du (damping)
 MAX_PATTERNS = 8        # slip states seen in one run are few; bound the cache anyway
 
@@ -32,7 +34,8 @@ class Blocks:
     def __init__(self, discrete_key: bytes = b"") -> None:
         #: the System's discrete state the blocks were collected in (it selects the pattern)
         self.discrete_key = discrete_key
-        self.values: list[np.ndarray] = []     # also keeps the arrays alive: ids stay unique
+        self.values: list[np.ndarray] = []     # the stored arrays, in offset order
+        self._keep: list[np.ndarray] = []       # the arrays as added: their ids stay unique
         self._offset: dict[int, int] = {}
         self.size = 0
         self.meta: list[tuple] = []
@@ -43,7 +46,10 @@ class Blocks:
         off = self._offset.get(id(M))
         if off is None:
             off = self._offset[id(M)] = self.size
-            self.values.append(M)
+            # C-contiguous float64 as stored (the compiled sums read the arrays themselves);
+            # ``values`` also keeps M alive, so its id stays unique
+            self.values.append(np.ascontiguousarray(M, dtype=float))
+            self._keep.append(M)
             self.size += M.size
         S, a, b = M.shape
         signs = (float(sign),) if not isinstance(sign, tuple) else sign
@@ -127,7 +133,7 @@ class Pattern:
         rank = np.arange(len(tgt)) - np.flatnonzero(first)[np.cumsum(first) - 1]
         split = np.lexsort((tgt, rank))
         self.n_first = int(first.sum())
-        self.sums_tgt, self.sums_vsrc = index32(tgt[split]), index32(vsrc[split])
+        self.sums_tgt, self.sums_src = index32(tgt[split]), array_sources(blocks.meta, vsrc[split])
         if self.sign is not None and not np.all(np.abs(sign) == 1.0):
             raise ValueError("Blocks.add: signs are +1 or -1 (the compiled sums take a flag)")
         self.sums_neg = np.zeros(0, np.int8) if self.sign is None else (sign[split] < 0).astype(np.int8)
@@ -184,6 +190,25 @@ class Pattern:
             ok = (I >= 0) & (J >= 0)
             self._reduced = csr_structure(I[ok], J[ok], ((p * w + r) * w + c)[ok], jac.nr, jac.nr)
         return self._reduced
+
+
+def array_sources(meta: list[tuple], vsrc: np.ndarray) -> np.ndarray:
+    """The compiled sums' sources (``model.compiled.assembly.pair_sums``): each offset of
+    ``vsrc`` in the stored arrays concatenated, as the array's number << 24 | its entry there
+    (int32); ValueError where the arrays are too many or one too large for that; None without
+    the compiled kernels (the numpy sums take ``vsrc``)."""
+    assembly = compiled.assembly
+    if assembly is None:
+        return None
+    starts = sorted({m[7]: m[1] * m[2] * m[3] for m in meta}.items())
+    offs = np.array([o for o, _ in starts], np.int64)
+    sizes = np.array([n for _, n in starts], np.int64)
+    shift = assembly.SRC_SHIFT
+    if len(starts) > assembly.MAX_ARRAYS or (len(sizes) and sizes.max() >= 1 << shift):
+        raise ValueError(f"Jacobian blocks: {len(starts)} arrays of up to {sizes.max()} values, beyond "
+                         f"the compiled sums' {assembly.MAX_ARRAYS} arrays of < 2^{shift} values")
+    a = np.searchsorted(offs, vsrc, side="right") - 1
+    return index32((a << shift) | (vsrc - offs[a]))
 
 
 def index32(a: np.ndarray) -> np.ndarray:

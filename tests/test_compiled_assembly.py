@@ -51,7 +51,7 @@ def test_pair_sums_equal_bincount_bit_for_bit(signed):
     order, n_first = _first_split(tgt)
     out = np.full(n, np.nan)          # stale content of a hit slot must be overwritten
     neg = NO_NEG if sign is None else (sign[order] < 0).astype(np.int8)
-    asm.pair_sums(values, vsrc[order], neg, tgt[order], n_first, out)
+    asm.pair_sums([values], vsrc[order], neg, tgt[order], n_first, out)
     ref = _sums_reference(values, vsrc, sign, tgt, n)
     hit = np.zeros(n, bool)
     hit[tgt] = True
@@ -60,29 +60,62 @@ def test_pair_sums_equal_bincount_bit_for_bit(signed):
     assert np.isnan(out[~hit]).all() and (~hit).any()      # slots no entry targets: untouched
     # a target out of range is refused, never written past the end
     with pytest.raises(ValueError, match=r"\[0, 300\), got 300"):
-        asm.pair_sums(values, vsrc, NO_NEG, tgt + 2, 0, out)
+        asm.pair_sums([values], vsrc, NO_NEG, tgt + 2, 0, out)
     with pytest.raises(ValueError, match=r"\[0, 300\)"):
-        asm.pair_sums(values, vsrc, NO_NEG, tgt - 2, 0, out)
+        asm.pair_sums([values], vsrc, NO_NEG, tgt - 2, 0, out)
 
 
 def test_pair_sums_empty_and_cancelling_entries():
     out = np.full(5, 7.0)
-    asm.pair_sums(np.zeros(0), i32([]), NO_NEG, i32([]), 0, out)
+    asm.pair_sums([np.zeros(0)], i32([]), NO_NEG, i32([]), 0, out)
     assert np.array_equal(out, np.full(5, 7.0))
-    asm.pair_sums(np.zeros(0), i32([]), NO_NEG, i32([]), 0, np.zeros(0))
+    asm.pair_sums([], i32([]), NO_NEG, i32([]), 0, np.zeros(0))
     # a slot hit by +v and -v is exactly zero, the others keep their content
     out = np.full(4, 7.0)
-    asm.pair_sums(np.array([2.5]), i32([0, 0]), np.array([0, 1], np.int8), i32([2, 2]), 1, out)
+    asm.pair_sums([np.array([2.5])], i32([0, 0]), np.array([0, 1], np.int8), i32([2, 2]), 1, out)
     assert np.array_equal(out, [7.0, 7.0, 0.0, 7.0])
+
+
+@pytest.mark.parametrize("signed", [True, False])
+def test_pair_sums_read_the_block_arrays_as_their_concatenation(signed):
+    # the groups' arrays as made (several, different shapes): sources numbered array << 24 |
+    # entry, the same sums as over the concatenated vector, bit for bit
+    rng = np.random.default_rng(5)
+    arrays = [rng.normal(size=shape) for shape in ((7, 3, 3), (40,), (2, 6, 6), (5, 1, 1))]
+    values = np.concatenate([a.ravel() for a in arrays])
+    offs = np.cumsum([0] + [a.size for a in arrays])
+    E, n = 3000, 200
+    vsrc = rng.integers(0, len(values), E)
+    tgt = np.sort(rng.integers(0, n, E)).astype(np.int32)
+    sign = rng.choice([-1.0, 1.0], E) if signed else None
+    order, n_first = _first_split(tgt)
+    k = np.searchsorted(offs, vsrc, side="right") - 1
+    src = i32((k << asm.SRC_SHIFT) | (vsrc - offs[k]))
+    out = np.zeros(n)
+    neg = NO_NEG if sign is None else (sign[order] < 0).astype(np.int8)
+    asm.pair_sums(arrays, src[order], neg, tgt[order], n_first, out)
+    hit = np.zeros(n, bool)
+    hit[tgt] = True
+    assert np.array_equal(out[hit], _sums_reference(values, vsrc, sign, tgt, n)[hit])
+    # a source past its array, or an array number past the list, is refused
+    bad = src.copy()
+    bad[0] = (1 << asm.SRC_SHIFT) | 40
+    with pytest.raises(ValueError, match="outside the 4 arrays"):
+        asm.pair_sums(arrays, bad, NO_NEG, tgt, 0, out)
+    bad[0] = 4 << asm.SRC_SHIFT
+    with pytest.raises(ValueError, match="outside the 4 arrays"):
+        asm.pair_sums(arrays, bad, NO_NEG, tgt, 0, out)
+    with pytest.raises(ValueError, match="C-contiguous float64"):
+        asm.pair_sums([arrays[0], arrays[1][::2]], i32([0]), NO_NEG, i32([0]), 1, out)
 
 
 def test_pair_sums_refuse_mismatched_lengths():
     with pytest.raises(ValueError, match="one entry per target"):
-        asm.pair_sums(np.ones(3), i32([0, 1]), NO_NEG, i32([0, 1, 2]), 0, np.zeros(3))
+        asm.pair_sums([np.ones(3)], i32([0, 1]), NO_NEG, i32([0, 1, 2]), 0, np.zeros(3))
     with pytest.raises(ValueError, match="one entry per target"):
-        asm.pair_sums(np.ones(3), i32([0, 1, 2]), np.ones(2, np.int8), i32([0, 1, 2]), 0, np.zeros(3))
+        asm.pair_sums([np.ones(3)], i32([0, 1, 2]), np.ones(2, np.int8), i32([0, 1, 2]), 0, np.zeros(3))
     with pytest.raises(ValueError, match=r"n_first must lie in \[0, 3\], got 4"):
-        asm.pair_sums(np.ones(3), i32([0, 1, 2]), NO_NEG, i32([0, 1, 2]), 4, np.zeros(3))
+        asm.pair_sums([np.ones(3)], i32([0, 1, 2]), NO_NEG, i32([0, 1, 2]), 4, np.zeros(3))
 
 
 @pytest.mark.parametrize("U,K,B", [(40, 12, 5), (1, 1, 1), (7, 0, 3), (0, 0, 0)])

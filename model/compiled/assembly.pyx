@@ -9,53 +9,93 @@ df/dx gathered from that buffer with one scale per row (the nodes' 1/m).
 """
 
 
+from libc.stdlib cimport malloc, free
+
+cimport numpy as cnp
+
+cnp.import_array()
+
 cdef double SIGN[2]
 SIGN[0], SIGN[1] = 1.0, -1.0
+# a value's source: the block array's number in the high bits, its entry in the low 24
+SRC_SHIFT = 24
+cdef int SHIFT = 24
+cdef int LOCAL = (1 << 24) - 1
+MAX_ARRAYS = 127            # the array number fits the int32's 7 bits above the entry
 
 
-def pair_sums(const double[::1] values, const int[::1] vsrc, const signed char[::1] neg,
-              const int[::1] tgt, Py_ssize_t n_first, double[::1] out) -> None:
-    """``out[tgt[e]] = s[e] * values[vsrc[e]]`` with s = -1 where ``neg[e]``, else +1, for the
+def pair_sums(list arrays, const int[::1] src, const signed char[::1] neg, const int[::1] tgt,
+              Py_ssize_t n_first, double[::1] out) -> None:
+    """``out[tgt[e]] = s[e] * value[src[e]]`` with s = -1 where ``neg[e]``, else +1, for the
     first ``n_first`` entries (one per target hit), ``+=`` for the others, in entry order
-    (``neg`` empty: all +1); targets in [0, len(out)); slots no entry targets are left as they
+    (``neg`` empty: all +1); a value is entry ``src & (2^24 - 1)`` of the C-contiguous float64
+    array number ``src >> 24`` of ``arrays`` (the groups' block arrays as they made them: not
+    concatenated first); targets in [0, len(out)); slots no entry targets are left as they
     are. With every target's first entry among the first ``n_first`` and its others after them
-    in their order, this is ``np.bincount(tgt, values[vsrc] * sign)`` at the targets hit, bit
-    for bit (the same products summed in the same order; bincount's 0.0 + v is v). No memset of
-    the slots no entry targets (a w = 6 pattern's node pairs are 3/4 padding), no branch per
-    entry. 32-bit indices and 8-bit signs: the Jacobian is memory-bound (a run's caches hold
-    f's and the solve's data between Jacobians), and the index arrays are most of its traffic."""
-    cdef Py_ssize_t e, E = tgt.shape[0], n = out.shape[0], bad = -1
+    in their order, this is ``np.bincount(tgt, values[vsrc] * sign)`` at the targets hit (values
+    the arrays concatenated), bit for bit (the same products summed in the same order;
+    bincount's 0.0 + v is v). No memset of the slots no entry targets (a w = 6 pattern's node
+    pairs are 3/4 padding), no branch per entry. 32-bit sources, 8-bit signs, no concatenated
+    copy: the Jacobian is memory-bound in a run (a run's caches hold f's and the solve's data
+    between Jacobians), and these arrays are most of its traffic."""
+    cdef Py_ssize_t e, E = tgt.shape[0], n = out.shape[0], bad = -1, A = len(arrays), a
     cdef bint signed = neg.shape[0] > 0
-    if vsrc.shape[0] != E or (signed and neg.shape[0] != E):
-        raise ValueError(f"pair_sums: vsrc ({vsrc.shape[0]}) and neg ({neg.shape[0]}) must have "
+    cdef int v, k
+    cdef const double** base
+    cdef Py_ssize_t* size
+    cdef double x
+    if src.shape[0] != E or (signed and neg.shape[0] != E):
+        raise ValueError(f"pair_sums: src ({src.shape[0]}) and neg ({neg.shape[0]}) must have "
                          f"one entry per target ({E})")
     if not 0 <= n_first <= E:
         raise ValueError(f"pair_sums: n_first must lie in [0, {E}], got {n_first}")
-    with nogil:
-        if signed:      # separate loops: a test of `signed` per entry costs a third of the time
-            for e in range(n_first):
-                if <size_t>tgt[e] >= <size_t>n:    # never taken for a Pattern: predicted
-                    bad = e
-                    break
-                out[tgt[e]] = SIGN[neg[e] != 0] * values[vsrc[e]]
-            for e in range(n_first if bad < 0 else E, E):
-                if <size_t>tgt[e] >= <size_t>n:
-                    bad = e
-                    break
-                out[tgt[e]] += SIGN[neg[e] != 0] * values[vsrc[e]]
-        else:
-            for e in range(n_first):
-                if <size_t>tgt[e] >= <size_t>n:
-                    bad = e
-                    break
-                out[tgt[e]] = values[vsrc[e]]
-            for e in range(n_first if bad < 0 else E, E):
-                if <size_t>tgt[e] >= <size_t>n:
-                    bad = e
-                    break
-                out[tgt[e]] += values[vsrc[e]]
+    if A > MAX_ARRAYS:
+        raise ValueError(f"pair_sums: at most {MAX_ARRAYS} arrays, got {A}")
+    base = <const double**>malloc((A + 1) * sizeof(double*))
+    size = <Py_ssize_t*>malloc((A + 1) * sizeof(Py_ssize_t))
+    if base == NULL or size == NULL:
+        free(base)
+        free(size)
+        raise MemoryError()
+    try:
+        for a in range(A):
+            arr = arrays[a]
+            if not cnp.PyArray_Check(arr) or cnp.PyArray_TYPE(<cnp.ndarray>arr) != cnp.NPY_DOUBLE \
+                    or not cnp.PyArray_IS_C_CONTIGUOUS(<cnp.ndarray>arr):
+                raise ValueError(f"pair_sums: arrays[{a}] is not a C-contiguous float64 array")
+            base[a] = <const double*>cnp.PyArray_DATA(<cnp.ndarray>arr)
+            size[a] = cnp.PyArray_SIZE(<cnp.ndarray>arr)
+        with nogil:     # each entry checked as it is read (predicted): never a write outside
+            if signed:      # separate loops: a test of `signed` per entry costs a third of the time
+                for e in range(E):
+                    v = src[e]
+                    k = v >> SHIFT
+                    if v < 0 or k >= A or (v & LOCAL) >= size[k] or <size_t>tgt[e] >= <size_t>n:
+                        bad = e
+                        break
+                    x = SIGN[neg[e] != 0] * base[k][v & LOCAL]
+                    if e < n_first:
+                        out[tgt[e]] = x
+                    else:
+                        out[tgt[e]] += x
+            else:
+                for e in range(E):
+                    v = src[e]
+                    k = v >> SHIFT
+                    if v < 0 or k >= A or (v & LOCAL) >= size[k] or <size_t>tgt[e] >= <size_t>n:
+                        bad = e
+                        break
+                    if e < n_first:
+                        out[tgt[e]] = base[k][v & LOCAL]
+                    else:
+                        out[tgt[e]] += base[k][v & LOCAL]
+    finally:
+        free(base)
+        free(size)
     if bad >= 0:
-        raise ValueError(f"pair_sums: targets must lie in [0, {n}), got {tgt[bad]} at entry {bad}")
+        if <size_t>tgt[bad] >= <size_t>n:
+            raise ValueError(f"pair_sums: targets must lie in [0, {n}), got {tgt[bad]} at entry {bad}")
+        raise ValueError(f"pair_sums: source {src[bad]} at entry {bad} is outside the {A} arrays")
 
 def quaternion_terms(const double[:, :, ::1] Aq, const double[:, ::1] quat,
                      const double[:, ::1] omega, const long[::1] bcol, const long[::1] bj,
