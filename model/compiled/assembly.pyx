@@ -67,28 +67,35 @@ def pair_sums(list arrays, const int[::1] src, const signed char[::1] neg, const
             size[a] = cnp.PyArray_SIZE(<cnp.ndarray>arr)
         with nogil:     # each entry checked as it is read (predicted): never a write outside
             if signed:      # separate loops: a test of `signed` per entry costs a third of the time
-                for e in range(E):
+                for e in range(n_first):
                     v = src[e]
                     k = v >> SHIFT
                     if v < 0 or k >= A or (v & LOCAL) >= size[k] or <size_t>tgt[e] >= <size_t>n:
                         bad = e
                         break
-                    x = SIGN[neg[e] != 0] * base[k][v & LOCAL]
-                    if e < n_first:
-                        out[tgt[e]] = x
-                    else:
-                        out[tgt[e]] += x
+                    out[tgt[e]] = SIGN[neg[e] != 0] * base[k][v & LOCAL]
+                for e in range(n_first if bad < 0 else E, E):
+                    v = src[e]
+                    k = v >> SHIFT
+                    if v < 0 or k >= A or (v & LOCAL) >= size[k] or <size_t>tgt[e] >= <size_t>n:
+                        bad = e
+                        break
+                    out[tgt[e]] += SIGN[neg[e] != 0] * base[k][v & LOCAL]
             else:
-                for e in range(E):
+                for e in range(n_first):
                     v = src[e]
                     k = v >> SHIFT
                     if v < 0 or k >= A or (v & LOCAL) >= size[k] or <size_t>tgt[e] >= <size_t>n:
                         bad = e
                         break
-                    if e < n_first:
-                        out[tgt[e]] = base[k][v & LOCAL]
-                    else:
-                        out[tgt[e]] += base[k][v & LOCAL]
+                    out[tgt[e]] = base[k][v & LOCAL]
+                for e in range(n_first if bad < 0 else E, E):
+                    v = src[e]
+                    k = v >> SHIFT
+                    if v < 0 or k >= A or (v & LOCAL) >= size[k] or <size_t>tgt[e] >= <size_t>n:
+                        bad = e
+                        break
+                    out[tgt[e]] += base[k][v & LOCAL]
     finally:
         free(base)
         free(size)
