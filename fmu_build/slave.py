@@ -46,6 +46,7 @@ from __future__ import annotations
 
 import ctypes
 import importlib
+import operator
 import sys
 from fnmatch import fnmatchcase
 from pathlib import Path
@@ -154,6 +155,7 @@ class AquamoorSlave(Fmi2Slave):
         # value reference -> name of each Real output, for get_real's fast path
         self._real_outputs = {vr: v.name for vr, v in self.vars.items()
                               if isinstance(v, Real) and v.causality == Fmi2Causality.output}
+        self._get_real_plan: tuple | None = None     # (value references, their getter)
         start, stop, step = self.sim.default_experiment
         self.default_experiment = DefaultExperiment(start_time=start, stop_time=stop, step_size=step)
 
@@ -264,13 +266,22 @@ class AquamoorSlave(Fmi2Slave):
 
     def get_real(self, vrs):
         if self._initialized:
-            # outputs only (fmpy records every output every step: 1179 on Cascapedia): one dict
-            # read each instead of pythonfmu's getter chain (0.5 us a variable)
-            names, out = self._real_outputs, self.sim.output_view()
+            # outputs only (fmpy records every output every step: 1197 on Cascapedia): one C
+            # call reads them all (an itemgetter of their names, kept while a host asks for the
+            # same value references, as recorders do every step) instead of pythonfmu's getter
+            # chain (0.5 us a variable); the values are Python floats already (the outputs')
+            plan = self._get_real_plan
+            if plan is None or plan[0] != vrs:
+                names = self._real_outputs
+                if not vrs or any(vr not in names for vr in vrs):
+                    # a parameter or an input among them (or nothing asked): the general path
+                    return self._guarded("fmi2GetReal", super().get_real, vrs)
+                plan = self._get_real_plan = (list(vrs), operator.itemgetter(*(names[vr] for vr in vrs)))
             try:
-                return [float(out[names[vr]]) for vr in vrs]
-            except KeyError:        # a parameter or an input among them: the general path
-                pass
+                got = plan[1](self.sim.output_view())
+            except KeyError:        # an output this scene did not compute: the general path
+                return self._guarded("fmi2GetReal", super().get_real, vrs)
+            return list(got) if len(vrs) > 1 else [got]
         return self._guarded("fmi2GetReal", super().get_real, vrs)
 
     def set_integer(self, vrs, values):

@@ -69,6 +69,25 @@ def test_get_real_mixes_outputs_and_parameters(test_problem_fmu):
     assert alone == ref     # same code, same inputs: bitwise
 
 
+def test_get_real_follows_the_requests_and_the_steps(test_problem_fmu):
+    # the fast path keeps one getter per request: the same request after a step reads the new
+    # values, another request (one output, another order) gets its own, none at all is empty
+    inst = Instance(test_problem_fmu).init()
+    outs = inst.outputs()
+    ref = direct_run("test_problem", 2, outs)
+    first = inst.reals(outs)
+    inst.step()
+    after = inst.reals(outs)
+    one = inst.reals([outs[3]])
+    backwards = inst.reals(outs[::-1])
+    inst.step()
+    again = inst.reals(outs)
+    empty = inst.fmu.getReal([])
+    inst.free()
+    assert first == ref[0] and after == ref[1] and again == ref[2]    # bitwise
+    assert after != first and one == [ref[1][3]] and backwards == ref[1][::-1] and empty == []
+
+
 def test_parameters_reach_the_model(test_problem_fmu):
     ea = Instance(test_problem_fmu).var["mainline.EA"]
     new_ea = float(ea.start) * 0.5
