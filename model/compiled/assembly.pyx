@@ -24,6 +24,12 @@ cdef int LOCAL = (1 << 24) - 1
 MAX_ARRAYS = 127            # the array number fits the int32's 7 bits above the entry
 
 
+cdef inline bint outside(int v, int k, Py_ssize_t A, const Py_ssize_t* size, int t,
+                         Py_ssize_t n) noexcept nogil:
+    """Source v (array k) outside the arrays, or target t outside [0, n)."""
+    return v < 0 or k >= A or (v & LOCAL) >= size[k] or <size_t>t >= <size_t>n
+
+
 def pair_sums(list arrays, const int[::1] src, const signed char[::1] neg, const int[::1] tgt,
               Py_ssize_t n_first, double[::1] out) -> None:
     """``out[tgt[e]] = s[e] * value[src[e]]`` with s = -1 where ``neg[e]``, else +1, for the
@@ -40,10 +46,13 @@ def pair_sums(list arrays, const int[::1] src, const signed char[::1] neg, const
     between Jacobians), and these arrays are most of its traffic."""
     cdef Py_ssize_t e, E = tgt.shape[0], n = out.shape[0], bad = -1, A = len(arrays), a
     cdef bint signed = neg.shape[0] > 0
+    cdef signed char plus = 0
+    # no flags: every entry reads the one +1 flag (1.0 * value is the value, bit for bit)
+    cdef const signed char* flag = &neg[0] if signed else &plus
+    cdef Py_ssize_t step = 1 if signed else 0
     cdef int v, k
     cdef const double** base
     cdef Py_ssize_t* size
-    cdef double x
     if src.shape[0] != E or (signed and neg.shape[0] != E):
         raise ValueError(f"pair_sums: src ({src.shape[0]}) and neg ({neg.shape[0]}) must have "
                          f"one entry per target ({E})")
@@ -66,36 +75,20 @@ def pair_sums(list arrays, const int[::1] src, const signed char[::1] neg, const
             base[a] = <const double*>cnp.PyArray_DATA(<cnp.ndarray>arr)
             size[a] = cnp.PyArray_SIZE(<cnp.ndarray>arr)
         with nogil:     # each entry checked as it is read (predicted): never a write outside
-            if signed:      # separate loops: a test of `signed` per entry costs a third of the time
-                for e in range(n_first):
-                    v = src[e]
-                    k = v >> SHIFT
-                    if v < 0 or k >= A or (v & LOCAL) >= size[k] or <size_t>tgt[e] >= <size_t>n:
-                        bad = e
-                        break
-                    out[tgt[e]] = SIGN[neg[e] != 0] * base[k][v & LOCAL]
-                for e in range(n_first if bad < 0 else E, E):
-                    v = src[e]
-                    k = v >> SHIFT
-                    if v < 0 or k >= A or (v & LOCAL) >= size[k] or <size_t>tgt[e] >= <size_t>n:
-                        bad = e
-                        break
-                    out[tgt[e]] += SIGN[neg[e] != 0] * base[k][v & LOCAL]
-            else:
-                for e in range(n_first):
-                    v = src[e]
-                    k = v >> SHIFT
-                    if v < 0 or k >= A or (v & LOCAL) >= size[k] or <size_t>tgt[e] >= <size_t>n:
-                        bad = e
-                        break
-                    out[tgt[e]] = base[k][v & LOCAL]
-                for e in range(n_first if bad < 0 else E, E):
-                    v = src[e]
-                    k = v >> SHIFT
-                    if v < 0 or k >= A or (v & LOCAL) >= size[k] or <size_t>tgt[e] >= <size_t>n:
-                        bad = e
-                        break
-                    out[tgt[e]] += base[k][v & LOCAL]
+            for e in range(n_first):
+                v = src[e]
+                k = v >> SHIFT
+                if outside(v, k, A, size, tgt[e], n):
+                    bad = e
+                    break
+                out[tgt[e]] = SIGN[flag[e * step] != 0] * base[k][v & LOCAL]
+            for e in range(n_first if bad < 0 else E, E):
+                v = src[e]
+                k = v >> SHIFT
+                if outside(v, k, A, size, tgt[e], n):
+                    bad = e
+                    break
+                out[tgt[e]] += SIGN[flag[e * step] != 0] * base[k][v & LOCAL]
     finally:
         free(base)
         free(size)
