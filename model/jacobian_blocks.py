@@ -27,9 +27,9 @@ class Blocks:
     """Jacobian blocks of one evaluation. ``add(kind, ci, cj, M, sign, r0, c0)`` puts
     ``sign * M[s]`` (S, a, b) at rows r0.., columns c0.. of the w x w block of the component
     pair (ci[s], cj[s]); entries of a fixed point (component -1) or on a node's padding DOFs
-    3..5 (scenes with rigid bodies) are dropped. ``sign`` (+1 or -1) a tuple of n signs: M added n times,
-    the k-th time with sign[k] at the pairs ci[k S:(k+1) S], cj[...] (ci, cj of n S). An array
-    added several times (other signs or targets) is stored once."""
+    3..5 (scenes with rigid bodies) are dropped. ``sign`` (+1 or -1) or a tuple of n such signs:
+    M added n times, the k-th time with sign[k] at the pairs ci[k S:(k+1) S], cj[...] (ci, cj of
+    n S). An array added several times (other signs or targets) is stored once."""
 
     def __init__(self, discrete_key: bytes = b"") -> None:
         #: the System's discrete state the blocks were collected in (it selects the pattern)
@@ -47,7 +47,7 @@ class Blocks:
         if off is None:
             off = self._offset[id(M)] = self.size
             # C-contiguous float64 as stored (the compiled sums read the arrays themselves);
-            # ``values`` also keeps M alive, so its id stays unique
+            # ``_keep`` holds M itself, so its id stays unique while these blocks live
             self.values.append(np.ascontiguousarray(M, dtype=float))
             self._keep.append(M)
             self.size += M.size

@@ -24,9 +24,10 @@ class OdeProblem:
 
     ``n`` and ``fun`` are mandatory. ``jac(t, x)``: analytic Jacobian (sparse or dense) or
     None, a new matrix at each call or one the problem does not change afterwards (the implicit
-    solver keeps it across steps without a copy); ``jac_sparsity``: structural (n, n) pattern for a coloured finite-difference
-    Jacobian, or None (dense differences); ``project(x)``: called on every accepted state
-    (e.g. quaternion renormalisation); ``after_step(t, x) -> bool``: discrete-state update,
+    solver keeps it across steps without a copy); ``jac_sparsity``: structural (n, n) pattern
+    for a coloured finite-difference Jacobian, or None (dense differences); ``project(x)``:
+    called on every accepted state (e.g. quaternion renormalisation); ``after_step(t, x) ->
+    bool``: discrete-state update,
     True if it changed (the solver then drops FSAL values, Newton history and its Jacobian);
     ``component_name(i)``: names state index ``i`` in error messages; ``linear_layout()`` and
     ``second_order_layout()``: structures the implicit solver's linear algebra can use
