@@ -86,6 +86,8 @@ def test_line_rhs_is_the_systems_f(case):
         f_ref = ref.system.fun(t, x)
         tol = 1e-6 if (case.get("wave") or {}).get("theory") == "jonswap" else 1e-10
         assert np.abs(f - f_ref).max() <= tol * np.abs(f_ref).max()
+        if case.get("blocks") == "coulomb":     # the sliders move in these states: their law ran
+            assert np.count_nonzero(f[sim.system.layout.s_z]) > 0
 
 
 def test_line_rhs_follows_the_driven_inputs():
