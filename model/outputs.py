@@ -82,34 +82,16 @@ def support_half_weights(system: System, x: np.ndarray) -> np.ndarray:
     Zero where the neighbouring node rests on the seabed: that half segment then lies on the
     seabed, not on the support.
     """
-    nodes, w = _HALF.get(system) or _half_weights(system)
-    z = x[system.layout.s_pos][3 * nodes + 2]
-    return np.where(z <= -system.depth, 0.0, w)
-
-
-def _half_weights(system: System) -> tuple[np.ndarray, np.ndarray]:
-    """(the nodes next to the two supports, the half segments' submerged weights [N]): constants
-    of the system, kept."""
-    line = system.structure.builder
-    props, nodes, w = line.segment_props, np.array([0, line.n_main - 1]), np.zeros(2)
-    for i, seg in enumerate((0, line.n_mainline_segments - 1)):
-        p = props[seg]
-        w[i] = (p.mass_per_length - system.rho * p.volume_per_length(system.rho)) * system.g * 0.5 \
-            * line.seg.L0[seg]
-    _HALF[system] = (nodes, w)
-    return nodes, w
-
-
-_HALF: "weakref.WeakKeyDictionary[System, tuple]" = weakref.WeakKeyDictionary()
+    c = _constants(system)
+    z = x[system.layout.s_pos][3 * c.half_nodes + 2]
+    return np.where(z <= -system.depth, 0.0, c.half_weights)
 
 
 def compute_outputs(system: System, x: np.ndarray, t: float) -> dict[str, float | bool]:
     """All output variables (names as in ``model.variables.output_specs``)."""
     line = system.structure.builder
     ev = system.evaluation_at(t, x)       # the same values as a fresh evaluate(t, x)
-    names = _NAMES.get(system)
-    if names is None:
-        names = _NAMES[system] = _Names(system)
+    names = _constants(system)
     out: dict[str, float | bool] = {}
     half_w = support_half_weights(system, x)
     for i, (force, tension) in enumerate(names.anchors):
@@ -143,11 +125,12 @@ def compute_outputs(system: System, x: np.ndarray, t: float) -> dict[str, float 
     return out
 
 
-class _Names:
-    """The per-system names of the anchor and block outputs (its supports and blocks do not
-    change): per support its force names and tension name (None for a driven one), the
-    blocks' ``slipped`` names, (block, name) of the lift-rule blocks' ``lifted``, and the
-    Coulomb groups (their slider moves count as slipped)."""
+class _OutputConstants:
+    """The per-system constants of the anchor and block outputs (its supports and blocks do not
+    change): per support its force names and tension name (None for a driven one), the nodes
+    next to the two supports and the submerged weights [N] of their half segments, the blocks'
+    ``slipped`` names, (block, name) of the lift-rule blocks' ``lifted``, and the Coulomb groups
+    (their slider moves count as slipped)."""
 
     def __init__(self, system: System) -> None:
         line = system.structure.builder
@@ -159,6 +142,12 @@ class _Names:
                 i_anchor += 1
                 self.anchors.append(([f"anchor[{i_anchor}].force[{c + 1}]" for c in range(3)],
                                      f"anchor[{i_anchor}].tension"))
+        props = line.segment_props
+        self.half_nodes, self.half_weights = np.array([0, line.n_main - 1]), np.zeros(2)
+        for i, seg in enumerate((0, line.n_mainline_segments - 1)):
+            p = props[seg]
+            self.half_weights[i] = (p.mass_per_length - system.rho * p.volume_per_length(system.rho)) \
+                * system.g * 0.5 * line.seg.L0[seg]
         blk = line.blocks
         self.slipped = [f"block[{int(k) + 1}].slipped" for k in blk.node]
         self.lifted = [(j, f"block[{int(blk.node[j]) + 1}].lifted")
@@ -166,7 +155,14 @@ class _Names:
         self.coulomb = [g for g in system.groups if isinstance(g, CoulombBlocks)]
 
 
-_NAMES: "weakref.WeakKeyDictionary[System, _Names]" = weakref.WeakKeyDictionary()
+def _constants(system: System) -> _OutputConstants:
+    c = _CONSTANTS.get(system)
+    if c is None:
+        c = _CONSTANTS[system] = _OutputConstants(system)
+    return c
+
+
+_CONSTANTS: "weakref.WeakKeyDictionary[System, _OutputConstants]" = weakref.WeakKeyDictionary()
 
 
 def _output_layout(system: System, x: np.ndarray, ev: Evaluation):
