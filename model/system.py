@@ -433,5 +433,9 @@ class System(FluidEnvironment, OdeProblem):
         """Renormalise the quaternions (the only constraint of the state)."""
         return x if self.rigid is None or not self.rigid.B else self.rigid.project(x)
 
+    def quaternion_rows(self) -> slice:
+        """The rows ``project`` renormalises: the bodies' quaternions (empty without bodies)."""
+        return self.layout.s_quat if self.rigid is not None and self.rigid.B else slice(0, 0)
+
     def component_name(self, i: int) -> str:
         return self.structure.component_name(i)

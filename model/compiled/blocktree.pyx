@@ -24,6 +24,8 @@ for the fill).
 """
 from libc.math cimport fabs
 
+include "native.pxi"
+
 cdef enum:
     LOCAL = 64          # band_lu: lower bandwidths up to this use a stack copy of the multipliers
 
@@ -359,6 +361,10 @@ cdef class BlockTreeKernel:
         with nogil:
             self.solve_c(&rhs[0], &out[0])
 
+    def native(self) -> tuple:
+        """(capsule of ``native.pxi``'s solve, self): ``solve`` for a compiled step loop."""
+        return PyCapsule_New(<void*>block_tree_solve, NATIVE_SOLVE, NULL), self
+
     cdef void solve_c(self, const double* rhs, double* out) noexcept nogil:
         """``solve`` at C level (rhs and out of n entries)."""
         cdef long nc = self.nc, dc = self.dc, e, k, d, p, r, i, c, o
@@ -575,6 +581,17 @@ cdef class VelocityTreeKernel:
     def solve(self, const double[::1] rhs, double[::1] out) -> None:
         """``out = (I - a J)^-1 rhs`` (n,) with the last successful factorization:
         u = D^-1 r_q, dk = S^-1 (r_k + a J_kq u), dq = u + a P dk."""
+        if rhs.shape[0] != self.n or out.shape[0] != self.n:
+            raise ValueError(f"rhs and out must have {self.n} entries")
+        with nogil:
+            self.solve_c(&rhs[0], &out[0])
+
+    def native(self) -> tuple:
+        """(capsule of ``native.pxi``'s solve, self): ``solve`` for a compiled step loop."""
+        return PyCapsule_New(<void*>velocity_tree_solve, NATIVE_SOLVE, NULL), self
+
+    cdef void solve_c(self, const double* rhs, double* out) noexcept nogil:
+        """``solve`` at C level (rhs and out of n entries)."""
         cdef long c, e, dq, dk, dqj, q0, r, s, t, i, o
         cdef double acc, a = self.a
         cdef double* u = &self.u[0]
@@ -585,50 +602,57 @@ cdef class VelocityTreeKernel:
         cdef const long* row
         cdef const long* kc
         cdef const int* rng
-        if rhs.shape[0] != self.n or out.shape[0] != self.n:
-            raise ValueError(f"rhs and out must have {self.n} entries")
-        with nogil:
-            for i in range(self.qstates.shape[0]):
-                u[i] = rhs[self.qstates[i]]
-            for c in range(self.ncomp):
-                row = &self.comp[c, 0]
-                q0, o = row[C_Q0], row[C_Q]
-                if q0 + 4 == row[C_DQ]:       # a quaternion: literal size, unrolled
-                    leaf_solve1(&self.dlu[0] + row[C_LU], 4, &self.dpiv[o], u + o + q0)
-                elif q0 < row[C_DQ]:
-                    leaf_solve1(&self.dlu[0] + row[C_LU], <int>(row[C_DQ] - q0), &self.dpiv[o], u + o + q0)
-            for i in range(self.m):
-                rk[i] = rhs[self.kstates[i]]
-            for e in range(self.npair):       # r_k += a J_kq u
-                row = &self.pair[e, 0]
-                dk, dqj, o = row[P_DKI], row[P_DQJ], row[P_UJ]
-                B = &self.jbuf[0] + row[P_KQ]
-                kc = &self.kc[0] + row[P_KI]
-                if dk == 3 and dqj == 3:      # literal sizes (node, rigid body): unrolled
-                    kq_apply(a, 3, 3, B, u + o, rk, kc)
-                elif dk == 6 and dqj == 7:
-                    kq_apply(a, 6, 7, B, u + o, rk, kc)
-                elif dk == 3 and dqj == 7:
-                    kq_apply(a, 3, 7, B, u + o, rk, kc)
-                elif dk == 6 and dqj == 3:
-                    kq_apply(a, 6, 3, B, u + o, rk, kc)
-                else:
-                    kq_apply(a, <int>dk, <int>dqj, B, u + o, rk, kc)
-            self.tree.solve_c(rk, x)
-            for i in range(self.m):
-                out[self.kstates[i]] = x[i]
-            for c in range(self.ncomp):       # dq = u + a P dk
-                row = &self.comp[c, 0]
-                dq, dk, o = row[C_DQ], row[C_DK], row[C_Q]
-                P = &self.pw[0] + row[C_P]
-                kc = &self.kc[0] + row[C_K]
-                rng = &self.prange[2 * row[C_K]]
-                for s in range(dk):
-                    acc = a * x[kc[s]]
-                    for t in range(rng[2 * s], rng[2 * s + 1]):
-                        u[o + t] += P[s * dq + t] * acc
-                for t in range(dq):
-                    out[self.qstates[o + t]] = u[o + t]
+        for i in range(self.qstates.shape[0]):
+            u[i] = rhs[self.qstates[i]]
+        for c in range(self.ncomp):
+            row = &self.comp[c, 0]
+            q0, o = row[C_Q0], row[C_Q]
+            if q0 + 4 == row[C_DQ]:       # a quaternion: literal size, unrolled
+                leaf_solve1(&self.dlu[0] + row[C_LU], 4, &self.dpiv[o], u + o + q0)
+            elif q0 < row[C_DQ]:
+                leaf_solve1(&self.dlu[0] + row[C_LU], <int>(row[C_DQ] - q0), &self.dpiv[o], u + o + q0)
+        for i in range(self.m):
+            rk[i] = rhs[self.kstates[i]]
+        for e in range(self.npair):       # r_k += a J_kq u
+            row = &self.pair[e, 0]
+            dk, dqj, o = row[P_DKI], row[P_DQJ], row[P_UJ]
+            B = &self.jbuf[0] + row[P_KQ]
+            kc = &self.kc[0] + row[P_KI]
+            if dk == 3 and dqj == 3:      # literal sizes (node, rigid body): unrolled
+                kq_apply(a, 3, 3, B, u + o, rk, kc)
+            elif dk == 6 and dqj == 7:
+                kq_apply(a, 6, 7, B, u + o, rk, kc)
+            elif dk == 3 and dqj == 7:
+                kq_apply(a, 3, 7, B, u + o, rk, kc)
+            elif dk == 6 and dqj == 3:
+                kq_apply(a, 6, 3, B, u + o, rk, kc)
+            else:
+                kq_apply(a, <int>dk, <int>dqj, B, u + o, rk, kc)
+        self.tree.solve_c(rk, x)
+        for i in range(self.m):
+            out[self.kstates[i]] = x[i]
+        for c in range(self.ncomp):       # dq = u + a P dk
+            row = &self.comp[c, 0]
+            dq, dk, o = row[C_DQ], row[C_DK], row[C_Q]
+            P = &self.pw[0] + row[C_P]
+            kc = &self.kc[0] + row[C_K]
+            rng = &self.prange[2 * row[C_K]]
+            for s in range(dk):
+                acc = a * x[kc[s]]
+                for t in range(rng[2 * s], rng[2 * s + 1]):
+                    u[o + t] += P[s * dq + t] * acc
+            for t in range(dq):
+                out[self.qstates[o + t]] = u[o + t]
+
+
+cdef void block_tree_solve(void* obj, const double* rhs, double* out) noexcept:
+    """``native_solve_t`` of a BlockTreeKernel (``BlockTreeKernel.native``)."""
+    (<BlockTreeKernel>obj).solve_c(rhs, out)
+
+
+cdef void velocity_tree_solve(void* obj, const double* rhs, double* out) noexcept:
+    """``native_solve_t`` of a VelocityTreeKernel (``VelocityTreeKernel.native``)."""
+    (<VelocityTreeKernel>obj).solve_c(rhs, out)
 
 
 # ---- fill pattern of a fixed-pattern sparse LU (``model.solvers.second_order``'s block LU) ------

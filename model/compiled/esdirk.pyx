@@ -17,14 +17,17 @@ value handed to f lives in one of two buffers, and a buffer f has seen is not wr
 the next f call (an Evaluation of ``model.system`` views the state it was made at, and a
 Jacobian refreshed at that iterate reuses it).
 """
-from libc.math cimport pow, INFINITY
+from libc.math cimport pow, ceil, INFINITY, NAN
+from libc.string cimport memcpy
+from scipy.linalg.cython_blas cimport dgemv
 
 import numpy as np
 
 cdef double EPS = np.finfo(float).eps
-
+LinAlgError = np.linalg.LinAlgError
 
 include "step_core.pxi"
+include "native.pxi"
 
 
 cdef class StageLoop:
@@ -45,6 +48,17 @@ cdef class StageLoop:
     cdef int n, stages, max_newton
     cdef double rtol, tol
     cdef bint slope
+    # C-level f and solve (``set_native``; NULL: the solver's Python ``fun`` / ``lu.solve``)
+    cdef native_f_t f_fn
+    cdef void* f_obj
+    cdef object f_keep
+    cdef native_solve_t s_fn
+    cdef void* s_obj
+    cdef object s_keep
+    cdef double[::1] Fw, Dw, Ew
+    cdef object Dw_arr
+    #: f evaluations made through the C-level f (the caller adds them to ``nfev``)
+    cdef public long nfev
 
     def __init__(self, int n, A, c, atol, double rtol, double tol, int max_newton, bint slope):
         self.n, self.stages = n, len(c)
@@ -59,6 +73,31 @@ cdef class StageLoop:
         self.Ya, self.Yb = np.empty(n), np.empty(n)
         self.Yav, self.Ybv = self.Ya, self.Yb
         self.x_stage, self.eta, self.worst, self.why = None, 1.0, 0, ""
+        self.Fw, self.Ew = np.empty(n), np.empty(n)
+        self.Dw_arr = np.empty(n)
+        self.Dw = self.Dw_arr
+        self.f_fn, self.f_obj, self.f_keep = NULL, NULL, None
+        self.s_fn, self.s_obj, self.s_keep = NULL, NULL, None
+        self.nfev = 0
+
+    def set_native(self, f, solve) -> None:
+        """Use C-level f and solve from now on: ``f`` a kernel's ``native()`` (capsule, object)
+        or None (the solver's ``fun``), ``solve`` likewise or None (``solver.lu.solve``)."""
+        if f is None:
+            self.f_fn, self.f_obj, self.f_keep = NULL, NULL, None
+        else:
+            self.f_fn = <native_f_t>PyCapsule_GetPointer(f[0], NATIVE_F)
+            self.f_keep = f[1]
+            self.f_obj = <void*>self.f_keep
+        self.set_solve(solve)
+
+    cdef set_solve(self, solve):
+        if solve is None:
+            self.s_fn, self.s_obj, self.s_keep = NULL, NULL, None
+        else:
+            self.s_fn = <native_solve_t>PyCapsule_GetPointer(solve[0], NATIVE_SOLVE)
+            self.s_keep = solve[1]
+            self.s_obj = <void*>self.s_keep
 
     def run(self, solver, double t, x_in, double h, f_in, double eta_memory, int refreshes):
         """The implicit stages from (t [s], x) with step h [s], FSAL slope f, the solver's eta
@@ -95,13 +134,22 @@ cdef class StageLoop:
                     Y[j] = base[j] + hg * K[i - 1, j]
             dn_old, converged, k = INFINITY, False, 0
             while k < max_newton:
-                F = solver.fun(ti, Yarr)
-                if F.shape[0] != n:
-                    raise ValueError(f"f returned {F.shape[0]} entries, expected {n}")
+                if self.f_fn != NULL:
+                    self.f_fn(self.f_obj, ti, &Y[0], &self.Fw[0])
+                    self.nfev += 1
+                    F = self.Fw
+                else:
+                    F = solver.fun(ti, Yarr)
+                    if F.shape[0] != n:
+                        raise ValueError(f"f returned {F.shape[0]} entries, expected {n}")
                 for j in range(n):
                     rhs[j] = base[j] + hg * F[j] - Y[j]
-                dY_obj = solver.lu.solve(self.rhs_arr)
-                dY = dY_obj
+                if self.s_fn != NULL:
+                    self.s_fn(self.s_obj, &rhs[0], &self.Dw[0])
+                    dY = self.Dw
+                else:
+                    dY_obj = solver.lu.solve(self.rhs_arr)
+                    dY = dY_obj
                 bad = first_nonfinite(&dY[0], n)
                 if bad >= 0:
                     self.worst, self.why = bad, "non-finite Newton iterate"
@@ -131,6 +179,8 @@ cdef class StageLoop:
                             self.worst = 0
                             self.why = "Jacobian singular or not finite at an iterate"
                             return False, rate_max
+                        if self.s_fn != NULL:       # the refactored solve's entry point
+                            self.set_solve(solver.native_solve())
                         dn_old, k, eta, rate_max = INFINITY, 0, 1.0, 0.0
                         continue
                     self.worst = argmax_ratio(&dY[0], &scale[0], n)
@@ -154,3 +204,192 @@ cdef class StageLoop:
         self.Yav, self.Ybv, self.Ya, self.Yb = Y, Yn, Yarr, Ynarr
         self.x_stage, self.eta = np.array(Yarr), eta
         return True, rate_max
+
+    def advance(self, solver, problem, double t_end, e_in, Py_ssize_t q_start, Py_ssize_t n_quat):
+        """``Solver.advance(t_end)`` of ``model.solvers.sdirk.SDIRK`` with every step here: its
+        ``_step_impl`` (equal steps, clipping, the Jacobian and LU reuse rules, the stages, the
+        M^-1-filtered error estimate with the tableau's error weights ``e``, step control and
+        the bound after a Newton failure), then ``Solver.step``'s quaternion renormalisation
+        (``n_quat`` unit quaternions from state ``q_start``, as ``RigidBodies.project``), the
+        problem's ``after_step`` and the FSAL f at a changed state, in the same operations and
+        order (tests/test_compiled_esdirk.py: bitwise against the Python step). Python is called
+        for ``after_step`` and for the Jacobian and its factorization (``_update_jacobian``,
+        ``_factor``, ``refresh_jacobian``); f and the solve are the ones ``set_native`` gave.
+        The solver's attributes hold the step state throughout (get_state/set_state unchanged).
+        Returns (code, h [s]): 0 at t_end; 1 the step fell below the minimum at h (the worst
+        component and the reason in the solver's ``_worst``, ``_why``); 2 f not finite at an
+        accepted state (``_worst``: the component)."""
+        cdef int n = self.n, inc = 1, st = self.stages
+        cdef double one = 1.0, zero = 0.0
+        cdef char trans = b'N'
+        cdef const double[::1] e = np.ascontiguousarray(e_in, dtype=float)
+        cdef double[::1] err = self.Ew, Fw = self.Fw, ratio = self.w
+        cdef const double[::1] x, xn, atol = self.atol
+        cdef double[::1] xp, dk
+        cdef double t, h, t_new, h_abs, h_proposed, h_next, err_norm = 0.0, rate, factor
+        cdef double remaining, hmin, h_newton, qn
+        cdef double fixed_h = 0.0
+        cdef double max_step = solver.max_step, safety = solver.SAFETY
+        cdef double min_factor = solver.MIN_FACTOR, max_factor = solver.MAX_FACTOR
+        cdef double nonfinite = solver.NONFINITE_FACTOR, h_min_rel = solver.H_MIN_REL
+        cdef double keep0 = solver.KEEP_H[0], keep1 = solver.KEEP_H[1]
+        cdef double growth = solver.newton_growth, jac_rate = solver.jac_rate
+        cdef double jac_lo = 1 / solver.jac_h_ratio, jac_hi = solver.jac_h_ratio
+        cdef double third = -1.0 / 3.0
+        cdef bint fixed = solver.fixed_step is not None, clipped, rejected, ok, fresh, changed
+        cdef long refreshed
+        cdef Py_ssize_t j, b, i, bad
+        if e.shape[0] != st:
+            raise ValueError(f"e must have {st} entries")
+        if not (0 <= q_start and q_start + 4 * n_quat <= n):
+            raise ValueError("quaternion rows outside the state")
+        if fixed:
+            fixed_h = solver.fixed_step
+        while solver.t < t_end:
+            # ---- SDIRK._step_impl(t_end)
+            t, x_obj = solver.t, solver.x
+            x = x_obj
+            h_proposed = fixed_h if fixed else (max_step if max_step < solver.h_abs else solver.h_abs)
+            rejected = False
+            if t_end == INFINITY:       # _equal_h
+                h_abs = h_proposed
+            else:
+                remaining = t_end - t
+                factor = ceil(remaining / h_proposed * (1 - 1e-9))
+                h_abs = remaining / (factor if factor > 1.0 else 1.0)
+            while True:
+                if t_end == INFINITY:   # Solver.clip
+                    h, t_new, clipped = h_abs, t + h_abs, False
+                else:
+                    remaining = t_end - t
+                    hmin = h_min_rel * (fabs(t_end) if fabs(t_end) > 1.0 else 1.0)
+                    if h_abs >= remaining or remaining - h_abs < hmin:
+                        h, t_new, clipped = remaining, t_end, True
+                    else:
+                        h, t_new, clipped = h_abs, t + h_abs, False
+                if h < h_min_rel * (fabs(t) if fabs(t) > 1.0 else 1.0):
+                    return 1, h
+                if solver._need_jac:
+                    solver._update_jacobian()
+                    solver._h_jac = h
+                if solver.lu is None or not fabs(solver._h_lu - h) <= 1e-12 * h:
+                    try:
+                        solver._factor(h)
+                    except (RuntimeError, LinAlgError):     # I - h gamma J singular
+                        solver.lu, solver._h_lu = None, NAN
+                        solver.nrejected += 1
+                        solver._worst, solver._why = 0, "singular iteration matrix"
+                        h_abs, rejected = 0.5 * h, True
+                        continue
+                    self.set_solve(solver.native_solve())
+                fresh = solver._jac_current
+                refreshed = solver.nrefresh
+                ok, rate = self.run(solver, t, x_obj, h, solver.f, solver._eta, solver.newton_refresh)
+                if not ok:
+                    solver._worst, solver._why = self.worst, self.why
+                    solver.nrejected += 1
+                    solver.nnewton_fail += 1
+                    if solver.nrefresh > refreshed:
+                        solver._need_jac = True
+                    if not fresh and solver.nrefresh == refreshed:
+                        solver._need_jac = True
+                    else:
+                        h_abs, rejected = 0.5 * h, True
+                        if isfinite(growth) and not fixed:
+                            solver._h_newton = h_abs
+                    continue
+                solver._eta, solver._x_stage = self.eta, self.x_stage
+                xn = self.x_stage
+                # err = lu.solve(h * (e @ K)): e @ K by dgemv as numpy's matmul
+                dgemv(&trans, &n, &st, &one, &self.Kv[0, 0], &n, &e[0], &inc, &zero, &self.rhs[0], &inc)
+                for j in range(n):
+                    self.rhs[j] = h * self.rhs[j]
+                if self.s_fn != NULL:
+                    self.s_fn(self.s_obj, &self.rhs[0], &err[0])
+                else:
+                    dk = np.ascontiguousarray(solver.lu.solve(self.rhs_arr), dtype=float)
+                    for j in range(n):
+                        err[j] = dk[j]
+                for j in range(n):
+                    ratio[j] = err[j] / (atol[j] + self.rtol * (
+                        fabs(x[j]) if fabs(x[j]) > fabs(xn[j]) or isnan(x[j]) else fabs(xn[j])))
+                err_norm = rms(&ratio[0], n)
+                if not isfinite(err_norm):
+                    bad = first_nonfinite(&ratio[0], n)
+                    solver._worst, solver._why = bad if bad > 0 else 0, "non-finite error"
+                    h_abs, rejected = h * nonfinite, True
+                    solver.nrejected += 1
+                    continue
+                solver.err_norm = err_norm
+                if fixed or err_norm < 1.0:
+                    break
+                solver.nrejected += 1
+                solver._worst = argmax_ratio(&ratio[0], NULL, n)
+                solver._why = f"error estimate {err_norm:.3g} x tolerance"
+                factor = safety * pow(err_norm, third)
+                h_abs = h * (factor if factor > min_factor else min_factor)
+                rejected = True
+            # ---- SDIRK._next_h
+            if fixed:
+                h_next = fixed_h
+            else:
+                if err_norm == 0:
+                    factor = max_factor
+                else:
+                    factor = safety * pow(err_norm, third)
+                    factor = factor if factor < max_factor else max_factor
+                if rejected:
+                    factor = factor if factor < 1.0 else 1.0
+                if keep0 <= factor <= keep1:
+                    factor = 1.0
+                h_next = h * factor
+                if clipped and h_proposed > h_next:
+                    h_next = h_proposed
+            h_newton = solver._h_newton
+            if isfinite(h_newton):
+                # the bound grows only after a step Newton took easily
+                h_newton = (h if h > h_newton else h_newton) * (
+                    growth if solver.nrefresh == refreshed and rate <= jac_rate else 1.0)
+                solver._h_newton = h_newton
+                if h_next > h_newton:
+                    h_next = h if h < h_newton <= keep1 * h else h_newton
+            if rate > jac_rate or not (jac_lo <= h_next / solver._h_jac <= jac_hi):
+                solver._need_jac = True
+            f_new = np.array(self.K[st - 1])
+            solver.t, solver.x, solver.f, solver.h_abs = t_new, self.x_stage, f_new, h_next
+            solver._jac_current = False
+            # ---- Solver.step: projection, discrete updates, FSAL f at a changed state
+            solver.naccepted += 1
+            changed = False
+            if n_quat:
+                xp_obj = np.array(self.x_stage)
+                xp = xp_obj
+                for b in range(n_quat):
+                    i = q_start + 4 * b
+                    qn = sqrt(((xp[i] * xp[i] + xp[i + 1] * xp[i + 1]) + xp[i + 2] * xp[i + 2])
+                              + xp[i + 3] * xp[i + 3])
+                    for j in range(i, i + 4):
+                        xp[j] = xp[j] / qn
+                        changed = changed or xp[j] != xn[j]
+                if changed:
+                    solver.x = xp_obj
+            changed_d = bool(problem.after_step(solver.t, solver.x))
+            if changed or changed_d:
+                x = solver.x
+                f_new = np.empty(n)
+                dk = f_new
+                if self.f_fn != NULL:
+                    self.f_fn(self.f_obj, solver.t, &x[0], &dk[0])
+                    self.nfev += 1
+                else:
+                    f_new = solver.fun(solver.t, solver.x)
+                    dk = f_new
+                bad = first_nonfinite(&dk[0], n)
+                if bad >= 0:
+                    solver._worst = bad
+                    return 2, 0.0
+                solver.f = f_new
+                if changed_d:           # SDIRK._invalidate
+                    solver._need_jac, solver._eta = True, 1.0
+                    self.set_native(solver.native_f(), None if self.s_fn == NULL else solver.native_solve())
+        return 0, 0.0

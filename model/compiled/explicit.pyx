@@ -30,6 +30,7 @@ include "nodes_core.pxi"
 include "waves_core.pxi"
 include "step_core.pxi"
 include "bodies_core.pxi"
+include "native.pxi"
 
 # support motions (``model.components.supports.MOTIONS`` without "table") and force groups
 MOTION_CODES = {"fixed": 0, "harmonic": 1, "driven": 2}
@@ -483,6 +484,11 @@ cdef class LineRhs:
         next)."""
         self.evaluated = False
 
+    def native(self) -> tuple:
+        """(capsule of ``native.pxi``'s f, self): this f for a compiled step loop, called
+        without Python frames (the same evaluation as ``fun``, recorded alike)."""
+        return PyCapsule_New(<void*>line_rhs_f, NATIVE_F, NULL), self
+
     def fun(self, double t, x):
         """f(t, x) (n,), new (the compiled loop's f, for tests)."""
         cdef const double* xs = rd(x, self.n, 0, "x")
@@ -490,6 +496,11 @@ cdef class LineRhs:
         with nogil:
             self.eval(t, xs, <double*>cnp.PyArray_DATA(dx))
         return dx
+
+
+cdef void line_rhs_f(void* obj, double t, const double* x, double* dx) noexcept:
+    """``native_f_t`` of a LineRhs (``LineRhs.native``)."""
+    (<LineRhs>obj).eval(t, x, dx)
 
 
 cdef class ExplicitLoop:

@@ -66,6 +66,12 @@ class OdeProblem:
     def compiled_rhs(self) -> Any:
         return None
 
+    def quaternion_rows(self) -> slice | None:
+        """The rows of the unit quaternions (4 per body) when renormalising them is all
+        ``project`` does, so that a compiled step loop can do it (sdirk's ``step_loop``); None
+        (the default) when ``project`` may do anything else."""
+        return None
+
 
 class SparsityMemo:
     """The sparsity pattern of the matrix last ``remember``-ed: ``same(J)`` is True when J's

@@ -207,6 +207,11 @@ class BlockTreeLU:
         self._ab, self._piv = lu, piv
         return self
 
+    def native_solve(self) -> tuple | None:
+        """``solve`` at C level for a compiled step loop (``model/compiled/native.pxi``), valid
+        until the next ``set_jacobian``; None on the numpy path."""
+        return self.kernel.native() if self.compiled and self.kernel is not None else None
+
     def solve(self, rhs: np.ndarray) -> np.ndarray:
         """``(I - a J)^-1 rhs`` with the last factorization."""
         if self.compiled:

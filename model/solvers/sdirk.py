@@ -76,7 +76,7 @@ import scipy.sparse as sps
 from scipy.sparse.linalg import splu
 
 from model import compiled as kernels
-from model.errors import SceneError
+from model.errors import SceneError, StepFailure
 from model.solvers.base import EPS, Solver, as_csr, first_nonfinite, rms_norm
 from model.solvers.blocktree import BlockTreeLU, NotStructured
 from model.solvers.jacobian import ColoredJacobian
@@ -121,14 +121,21 @@ class SDIRK(Solver):
     problem has a ``linear_layout``, else "slope"), ``stage_loop`` (the Newton stage loop:
     "python" the reference :meth:`python_stages`, "compiled" ``model.compiled.esdirk`` (same
     decisions and iterates), "auto", the default: "compiled" when the problem's backend is
-    compiled).
+    compiled), ``step_loop`` (who takes the steps of an ``advance``: "python" ``Solver.advance``
+    with :meth:`_step_impl`, the reference; "compiled" ``StageLoop.advance`` of
+    ``model.compiled.esdirk``, every step of the ``advance`` in one call with the problem's
+    compiled f and the block tree's solve called at C level, Python only for the Jacobian, its
+    factorization and the problem's ``after_step`` (the same steps, bit for bit); it needs the
+    compiled stage loop, and an ``advance`` at which the problem has no compiled f
+    (``compiled_rhs``) or no ``quaternion_rows`` runs the Python steps; "auto", the default:
+    "compiled" with the compiled stage loop).
     """
 
     name = "sdirk"
     tableau = ESDIRK32
     error_order = 2
     options = ("fixed_step", "newton_tol", "max_newton", "jac_rate", "jac_h_ratio", "linear_solver",
-               "newton_refresh", "newton_growth", "predictor", "stage_loop")
+               "newton_refresh", "newton_growth", "predictor", "stage_loop", "step_loop")
     SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 5.0
     KEEP_H = (1.0, 1.2)     # growth inside this band is skipped: the LU stays valid
     NONFINITE_FACTOR = 0.25
@@ -137,7 +144,7 @@ class SDIRK(Solver):
                  newton_tol: float | None = None, max_newton: int = 7, jac_rate: float = 0.5,
                  jac_h_ratio: float = 10.0, linear_solver: str = "auto", newton_refresh: int = 6,
                  newton_growth: float = 1.1, predictor: str = "auto", stage_loop: str = "auto",
-                 **kw: Any) -> None:
+                 step_loop: str = "auto", **kw: Any) -> None:
         if fixed_step is not None and not (np.isfinite(fixed_step) and fixed_step > 0):
             raise SceneError("solver.fixed_step", fixed_step, "None or a finite float > 0 [s]")
         if fixed_step is not None:
@@ -173,6 +180,13 @@ class SDIRK(Solver):
         if stage_loop == "compiled" and kernels.esdirk is None:
             kernels.require()
         self.stage_loop = stage_loop
+        if step_loop not in ("auto", "compiled", "python"):
+            raise SceneError("solver.step_loop", step_loop, "one of 'auto', 'compiled', 'python'")
+        if step_loop == "compiled" and stage_loop != "compiled":
+            raise SceneError("solver.step_loop", step_loop,
+                             "'auto' or 'python' with stage_loop 'python' (the compiled steps "
+                             "run the compiled stage loop)")
+        self.step_loop = "compiled" if stage_loop == "compiled" and step_loop != "python" else "python"
         self.nrefresh = 0           # Jacobians re-evaluated inside Newton (diagnostic)
         self.gamma = float(self.tableau.A[-1, -1])
         self.err_norm = 0.0         # last filtered error norm (diagnostic in fixed-step mode)
@@ -275,6 +289,43 @@ class SDIRK(Solver):
                 break                   # singular block or band at this matrix: SuperLU this once
         M = sps.identity(self.n, format="csc") - (h * self.gamma) * self._J.tocsc()
         self.lu = splu(sps.csc_matrix(M))
+
+    # ---- the compiled steps -----------------------------------------------------------------
+    def native_f(self) -> tuple | None:
+        """The problem's compiled f at C level (``model/compiled/native.pxi``), or None."""
+        rhs = self.problem.compiled_rhs()
+        return None if rhs is None else rhs.native()
+
+    def native_solve(self) -> tuple | None:
+        """The solve of the last factorization at C level, or None (SuperLU, numpy path)."""
+        lu = self.lu
+        return lu.native_solve() if lu is not None and lu is self._tree else None
+
+    def advance(self, t_end: float) -> None:
+        """As ``Solver.advance``; with ``step_loop`` "compiled", every step in one call."""
+        f = self.native_f() if self.step_loop == "compiled" else None
+        rows = self.problem.quaternion_rows() if f is not None else None
+        if rows is None:
+            super().advance(t_end)
+            return
+        t_end = float(t_end)
+        if not t_end >= self.t:
+            raise SceneError("solver.t_end", t_end, f"a time >= the current time {self.t!r} s")
+        loop = self._loop
+        start, stop = rows.indices(self.n)[:2]
+        loop.set_native(f, self.native_solve())
+        self._t_limit = t_end
+        try:
+            code, h = loop.advance(self, self.problem, t_end, self.tableau.e, start, (stop - start) // 4)
+        finally:
+            self._t_limit = np.inf
+            self.nfev += loop.nfev
+            loop.nfev = 0
+            loop.set_native(None, None)
+        if code == 1:
+            raise self.fail(h, self._worst, self._why)
+        if code == 2:
+            raise StepFailure(self.t, self.component(self._worst), "time derivative is not finite")
 
     # ---- one step -------------------------------------------------------------------------
     def _equal_h(self, h: float, t_limit: float) -> float:

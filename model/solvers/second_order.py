@@ -162,6 +162,10 @@ class SecondOrderLU:
         self._lu = splu(S, permc_spec="MMD_AT_PLUS_A")
         return self
 
+    def native_solve(self) -> None:
+        """No C-level solve (``model/compiled/native.pxi``): a compiled step loop calls ``solve``."""
+        return None
+
     def solve(self, rhs: np.ndarray) -> np.ndarray:
         if self._lu is None and self._block:      # compiled block LU: one fused kernel
             out = np.empty(self.n)

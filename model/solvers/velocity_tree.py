@@ -258,6 +258,11 @@ class VelocityTreeLU:
         self._a = a
         return self
 
+    def native_solve(self) -> tuple | None:
+        """``solve`` at C level for a compiled step loop (``model/compiled/native.pxi``), valid
+        until the next ``set_jacobian``; None on the numpy path."""
+        return self._kernel.native() if self.compiled and self._kernel is not None else None
+
     def solve(self, rhs: np.ndarray) -> np.ndarray:
         """``(I - a J)^-1 rhs`` with the last factorization."""
         rhs = np.ascontiguousarray(rhs, dtype=float)

@@ -1,0 +1,13 @@
+# C-level entry points that the compiled step loop (esdirk.pyx) calls without Python frames: a
+# kernel hands out (capsule of one of these functions, itself); the loop keeps the object alive
+# while it holds the pointer. Called with the GIL held (the step loop calls Python between them).
+
+from cpython.pycapsule cimport PyCapsule_New, PyCapsule_GetPointer
+
+# f(obj, t [s], x (n,), dx (n,) out): a LineRhs's f
+ctypedef void (*native_f_t)(void* obj, double t, const double* x, double* dx) noexcept
+# solve(obj, rhs (n,), out (n,)): (I - a J)^-1 rhs with the kernel's last factorization
+ctypedef void (*native_solve_t)(void* obj, const double* rhs, double* out) noexcept
+
+cdef const char* NATIVE_F = b"aquasim.native_f"
+cdef const char* NATIVE_SOLVE = b"aquasim.native_solve"
