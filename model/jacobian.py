@@ -150,8 +150,7 @@ class Jacobian:
         w = self.w
         if self.compiled:
             KC = pat.work[:pat.nsum]
-            compiled.assembly.pair_sums(blk.values, pat.sums_src, pat.sums_neg, pat.sums_tgt,
-                                        pat.n_first, KC)
+            pat.sums(blk.values, KC)
         else:
             v = blk.vector()[pat.vsrc]
             if pat.sign is not None:

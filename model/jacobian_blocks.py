@@ -132,11 +132,13 @@ class Pattern:
         first = np.r_[True, tgt[1:] != tgt[:-1]] if len(tgt) else np.zeros(0, bool)
         rank = np.arange(len(tgt)) - np.flatnonzero(first)[np.cumsum(first) - 1]
         split = np.lexsort((tgt, rank))
-        self.n_first = int(first.sum())
-        self.sums_tgt, self.sums_src = index32(tgt[split]), array_sources(blocks.meta, vsrc[split])
         if self.sign is not None and not np.all(np.abs(sign) == 1.0):
             raise ValueError("Blocks.add: signs are +1 or -1 (the compiled sums take a flag)")
-        self.sums_neg = np.zeros(0, np.int8) if self.sign is None else (sign[split] < 0).astype(np.int8)
+        src = array_sources(blocks.meta, vsrc[split])
+        #: the compiled sums (``model.compiled.assembly.PairSums``, checked once), None without
+        self.sums = None if src is None else compiled.assembly.PairSums(
+            src, np.zeros(0, np.int8) if self.sign is None else (sign[split] < 0).astype(np.int8),
+            index32(tgt[split]), int(first.sum()))
         self.ci, self.cj = keys // Nc, keys % Nc
         self.brow = np.flatnonzero(self.ci >= Nn); self.bi = self.ci[self.brow] - Nn
         self.bcol = np.flatnonzero(self.cj >= Nn); self.bj = self.cj[self.bcol] - Nn
@@ -193,7 +195,7 @@ class Pattern:
 
 
 def array_sources(meta: list[tuple], vsrc: np.ndarray) -> np.ndarray:
-    """The compiled sums' sources (``model.compiled.assembly.pair_sums``): each offset of
+    """The compiled sums' sources (``model.compiled.assembly.PairSums``): each offset of
     ``vsrc`` in the stored arrays concatenated, as the array's number << 24 | its entry there
     (int32); ValueError where the arrays are too many or one too large for that; None without
     the compiled kernels (the numpy sums take ``vsrc``)."""

@@ -26,7 +26,7 @@ def _sums_reference(values, vsrc, sign, tgt, n):
     return np.bincount(tgt, v, n)
 
 
-NO_NEG = np.zeros(0, np.int8)         # pair_sums' sign flags: none (all +1)
+NO_NEG = np.zeros(0, np.int8)         # PairSums' sign flags: none (all +1)
 
 
 def i32(a) -> np.ndarray:
@@ -40,6 +40,10 @@ def _first_split(tgt):
     return np.r_[np.flatnonzero(first), np.flatnonzero(~first)], int(first.sum())
 
 
+def sums(arrays, src, neg, tgt, n_first, out) -> None:
+    asm.PairSums(src, neg, tgt, n_first)(arrays, out)
+
+
 @pytest.mark.parametrize("signed", [True, False])
 def test_pair_sums_equal_bincount_bit_for_bit(signed):
     rng = np.random.default_rng(3)
@@ -51,28 +55,37 @@ def test_pair_sums_equal_bincount_bit_for_bit(signed):
     order, n_first = _first_split(tgt)
     out = np.full(n, np.nan)          # stale content of a hit slot must be overwritten
     neg = NO_NEG if sign is None else (sign[order] < 0).astype(np.int8)
-    asm.pair_sums([values], vsrc[order], neg, tgt[order], n_first, out)
+    plan = asm.PairSums(vsrc[order], neg, tgt[order], n_first)
+    plan([values], out)
     ref = _sums_reference(values, vsrc, sign, tgt, n)
     hit = np.zeros(n, bool)
     hit[tgt] = True
     # same entry order per target, same products: the same floating-point sums
     assert np.array_equal(out[hit], ref[hit])
     assert np.isnan(out[~hit]).all() and (~hit).any()      # slots no entry targets: untouched
+    # the plan keeps its own read-only indices: changing the caller's arrays changes nothing
+    again = np.full(n, np.nan)
+    vsrc[:] = 0
+    plan([values], again)
+    assert np.array_equal(again, out, equal_nan=True) and not plan.src.flags.writeable
     # a target out of range is refused, never written past the end
     with pytest.raises(ValueError, match=r"\[0, 300\), got 300"):
-        asm.pair_sums([values], vsrc, NO_NEG, tgt + 2, 0, out)
-    with pytest.raises(ValueError, match=r"\[0, 300\)"):
-        asm.pair_sums([values], vsrc, NO_NEG, tgt - 2, 0, out)
+        sums([values], vsrc, NO_NEG, tgt + 2, 0, out)
+    assert plan.t_max == tgt.max()
+    with pytest.raises(ValueError, match=rf"\[0, {plan.t_max}\), got {plan.t_max}"):
+        plan([values], out[:plan.t_max])
+    with pytest.raises(ValueError, match="targets must be >= 0, got -2"):
+        sums([values], vsrc, NO_NEG, tgt - 2, 0, out)
 
 
 def test_pair_sums_empty_and_cancelling_entries():
     out = np.full(5, 7.0)
-    asm.pair_sums([np.zeros(0)], i32([]), NO_NEG, i32([]), 0, out)
+    sums([np.zeros(0)], i32([]), NO_NEG, i32([]), 0, out)
     assert np.array_equal(out, np.full(5, 7.0))
-    asm.pair_sums([], i32([]), NO_NEG, i32([]), 0, np.zeros(0))
+    sums([], i32([]), NO_NEG, i32([]), 0, np.zeros(0))
     # a slot hit by +v and -v is exactly zero, the others keep their content
     out = np.full(4, 7.0)
-    asm.pair_sums([np.array([2.5])], i32([0, 0]), np.array([0, 1], np.int8), i32([2, 2]), 1, out)
+    sums([np.array([2.5])], i32([0, 0]), np.array([0, 1], np.int8), i32([2, 2]), 1, out)
     assert np.array_equal(out, [7.0, 7.0, 0.0, 7.0])
 
 
@@ -93,29 +106,37 @@ def test_pair_sums_read_the_block_arrays_as_their_concatenation(signed):
     src = i32((k << asm.SRC_SHIFT) | (vsrc - offs[k]))
     out = np.zeros(n)
     neg = NO_NEG if sign is None else (sign[order] < 0).astype(np.int8)
-    asm.pair_sums(arrays, src[order], neg, tgt[order], n_first, out)
+    plan = asm.PairSums(src[order], neg, tgt[order], n_first)
+    plan(arrays, out)
     hit = np.zeros(n, bool)
     hit[tgt] = True
     assert np.array_equal(out[hit], _sums_reference(values, vsrc, sign, tgt, n)[hit])
-    # a source past its array, or an array number past the list, is refused
+    # each array must hold the entries its sources name; the arrays must all be there
+    assert list(plan.need) == [max(int(s) & 0xFFFFFF for s in src if s >> asm.SRC_SHIFT == a) + 1
+                               for a in range(4)]
+    short = list(arrays)
+    short[1] = arrays[1][:int(plan.need[1]) - 1].copy()
+    with pytest.raises(ValueError, match=r"outside the 4 arrays \(entry"):
+        plan(short, out)
+    with pytest.raises(ValueError, match="outside the 3 arrays"):
+        plan(arrays[:3], out)
     bad = src.copy()
-    bad[0] = (1 << asm.SRC_SHIFT) | 40
-    with pytest.raises(ValueError, match="outside the 4 arrays"):
-        asm.pair_sums(arrays, bad, NO_NEG, tgt, 0, out)
-    bad[0] = 4 << asm.SRC_SHIFT
-    with pytest.raises(ValueError, match="outside the 4 arrays"):
-        asm.pair_sums(arrays, bad, NO_NEG, tgt, 0, out)
+    bad[0] = asm.MAX_ARRAYS << asm.SRC_SHIFT        # array 127: one past the 127 allowed
+    with pytest.raises(ValueError, match="at most 127 arrays"):
+        sums(arrays, bad, NO_NEG, tgt, 0, out)
+    with pytest.raises(ValueError, match="is negative"):
+        sums(arrays, i32([-1]), NO_NEG, i32([0]), 1, out)
     with pytest.raises(ValueError, match="C-contiguous float64"):
-        asm.pair_sums([arrays[0], arrays[1][::2]], i32([0]), NO_NEG, i32([0]), 1, out)
+        sums([arrays[0], arrays[1][::2]], i32([1 << asm.SRC_SHIFT]), NO_NEG, i32([0]), 1, out)
 
 
 def test_pair_sums_refuse_mismatched_lengths():
     with pytest.raises(ValueError, match="one entry per target"):
-        asm.pair_sums([np.ones(3)], i32([0, 1]), NO_NEG, i32([0, 1, 2]), 0, np.zeros(3))
+        sums([np.ones(3)], i32([0, 1]), NO_NEG, i32([0, 1, 2]), 0, np.zeros(3))
     with pytest.raises(ValueError, match="one entry per target"):
-        asm.pair_sums([np.ones(3)], i32([0, 1, 2]), np.ones(2, np.int8), i32([0, 1, 2]), 0, np.zeros(3))
+        sums([np.ones(3)], i32([0, 1, 2]), np.ones(2, np.int8), i32([0, 1, 2]), 0, np.zeros(3))
     with pytest.raises(ValueError, match=r"n_first must lie in \[0, 3\], got 4"):
-        asm.pair_sums([np.ones(3)], i32([0, 1, 2]), NO_NEG, i32([0, 1, 2]), 4, np.zeros(3))
+        sums([np.ones(3)], i32([0, 1, 2]), NO_NEG, i32([0, 1, 2]), 4, np.zeros(3))
 
 
 @pytest.mark.parametrize("U,K,B", [(40, 12, 5), (1, 1, 1), (7, 0, 3), (0, 0, 0)])

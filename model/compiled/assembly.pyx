@@ -12,6 +12,7 @@ df/dx gathered from that buffer with one scale per row (the nodes' 1/m).
 from libc.stdlib cimport malloc, free
 
 cimport numpy as cnp
+import numpy as np
 
 cnp.import_array()
 
@@ -24,78 +25,102 @@ cdef int LOCAL = (1 << 24) - 1
 MAX_ARRAYS = 127            # the array number fits the int32's 7 bits above the entry
 
 
-cdef inline bint outside(int v, int k, Py_ssize_t A, const Py_ssize_t* size, int t,
-                         Py_ssize_t n) noexcept nogil:
-    """Source v (array k) outside the arrays, or target t outside [0, n)."""
-    return v < 0 or k >= A or (v & LOCAL) >= size[k] or <size_t>t >= <size_t>n
+cdef class PairSums:
+    """The block sums of one Jacobian pattern: ``plan(arrays, out)`` sets ``out[tgt[e]] = s[e] *
+    value[src[e]]`` with s = -1 where ``neg[e]``, else +1, for the first ``n_first`` entries
+    (one per target hit), ``+=`` for the others, in entry order (``neg`` empty: all +1); a value
+    is entry ``src & (2^24 - 1)`` of the C-contiguous float64 array number ``src >> 24`` of
+    ``arrays`` (the groups' block arrays as they made them: not concatenated first); slots no
+    entry targets are left as they are. With every target's first entry among the first
+    ``n_first`` and its others after them in their order, this is ``np.bincount(tgt,
+    values[vsrc] * sign)`` at the targets hit (values the arrays concatenated), bit for bit
+    (the same products summed in the same order; bincount's 0.0 + v is v).
 
+    The sources and targets are checked once, here (a pattern's are fixed; the plan keeps its
+    own read-only copies): per array the size its sources need, and the largest target; a call
+    checks only that each array is that large and ``out`` longer than that target, so the loop
+    over the entries has no test in it (half the cost of a per-entry check: the sums are most
+    of a Jacobian's traffic). 32-bit sources, 8-bit signs; no memset of the slots no entry
+    targets (a w = 6 pattern's node pairs are 3/4 padding)."""
+    cdef readonly object src, neg, tgt
+    cdef const int[::1] s, t
+    cdef const signed char[::1] f
+    cdef readonly Py_ssize_t n_first, n_arrays, t_max
+    cdef readonly object need          # (n_arrays,) int64: entries each array must have
 
-def pair_sums(list arrays, const int[::1] src, const signed char[::1] neg, const int[::1] tgt,
-              Py_ssize_t n_first, double[::1] out) -> None:
-    """``out[tgt[e]] = s[e] * value[src[e]]`` with s = -1 where ``neg[e]``, else +1, for the
-    first ``n_first`` entries (one per target hit), ``+=`` for the others, in entry order
-    (``neg`` empty: all +1); a value is entry ``src & (2^24 - 1)`` of the C-contiguous float64
-    array number ``src >> 24`` of ``arrays`` (the groups' block arrays as they made them: not
-    concatenated first); targets in [0, len(out)); slots no entry targets are left as they
-    are. With every target's first entry among the first ``n_first`` and its others after them
-    in their order, this is ``np.bincount(tgt, values[vsrc] * sign)`` at the targets hit (values
-    the arrays concatenated), bit for bit (the same products summed in the same order;
-    bincount's 0.0 + v is v). No memset of the slots no entry targets (a w = 6 pattern's node
-    pairs are 3/4 padding), no branch per entry. 32-bit sources, 8-bit signs, no concatenated
-    copy: the Jacobian is memory-bound in a run (a run's caches hold f's and the solve's data
-    between Jacobians), and these arrays are most of its traffic."""
-    cdef Py_ssize_t e, E = tgt.shape[0], n = out.shape[0], bad = -1, A = len(arrays), a
-    cdef bint signed = neg.shape[0] > 0
-    cdef signed char plus = 0
-    # no flags: every entry reads the one +1 flag (1.0 * value is the value, bit for bit)
-    cdef const signed char* flag = &neg[0] if signed else &plus
-    cdef Py_ssize_t step = 1 if signed else 0
-    cdef int v, k
-    cdef const double** base
-    cdef Py_ssize_t* size
-    if src.shape[0] != E or (signed and neg.shape[0] != E):
-        raise ValueError(f"pair_sums: src ({src.shape[0]}) and neg ({neg.shape[0]}) must have "
-                         f"one entry per target ({E})")
-    if not 0 <= n_first <= E:
-        raise ValueError(f"pair_sums: n_first must lie in [0, {E}], got {n_first}")
-    if A > MAX_ARRAYS:
-        raise ValueError(f"pair_sums: at most {MAX_ARRAYS} arrays, got {A}")
-    base = <const double**>malloc((A + 1) * sizeof(double*))
-    size = <Py_ssize_t*>malloc((A + 1) * sizeof(Py_ssize_t))
-    if base == NULL or size == NULL:
-        free(base)
-        free(size)
-        raise MemoryError()
-    try:
-        for a in range(A):
-            arr = arrays[a]
-            if not cnp.PyArray_Check(arr) or cnp.PyArray_TYPE(<cnp.ndarray>arr) != cnp.NPY_DOUBLE \
-                    or not cnp.PyArray_IS_C_CONTIGUOUS(<cnp.ndarray>arr):
-                raise ValueError(f"pair_sums: arrays[{a}] is not a C-contiguous float64 array")
-            base[a] = <const double*>cnp.PyArray_DATA(<cnp.ndarray>arr)
-            size[a] = cnp.PyArray_SIZE(<cnp.ndarray>arr)
-        with nogil:     # each entry checked as it is read (predicted): never a write outside
-            for e in range(n_first):
-                v = src[e]
-                k = v >> SHIFT
-                if outside(v, k, A, size, tgt[e], n):
-                    bad = e
-                    break
-                out[tgt[e]] = SIGN[flag[e * step] != 0] * base[k][v & LOCAL]
-            for e in range(n_first if bad < 0 else E, E):
-                v = src[e]
-                k = v >> SHIFT
-                if outside(v, k, A, size, tgt[e], n):
-                    bad = e
-                    break
-                out[tgt[e]] += SIGN[flag[e * step] != 0] * base[k][v & LOCAL]
-    finally:
-        free(base)
-        free(size)
-    if bad >= 0:
-        if <size_t>tgt[bad] >= <size_t>n:
-            raise ValueError(f"pair_sums: targets must lie in [0, {n}), got {tgt[bad]} at entry {bad}")
-        raise ValueError(f"pair_sums: source {src[bad]} at entry {bad} is outside the {A} arrays")
+    def __init__(self, src, neg, tgt, Py_ssize_t n_first):
+        self.src = np.array(src, dtype=np.int32)
+        self.neg = np.array(neg, dtype=np.int8)
+        self.tgt = np.array(tgt, dtype=np.int32)
+        for a in (self.src, self.neg, self.tgt):
+            a.flags.writeable = False
+        cdef Py_ssize_t E = self.tgt.shape[0], e
+        if self.src.shape[0] != E or (self.neg.shape[0] and self.neg.shape[0] != E):
+            raise ValueError(f"PairSums: src ({self.src.shape[0]}) and neg ({self.neg.shape[0]}) must "
+                             f"have one entry per target ({E})")
+        if not 0 <= n_first <= E:
+            raise ValueError(f"PairSums: n_first must lie in [0, {E}], got {n_first}")
+        if E and self.tgt.min() < 0:
+            raise ValueError(f"PairSums: targets must be >= 0, got {self.tgt.min()}")
+        if E and self.src.min() < 0:
+            raise ValueError(f"PairSums: source {self.src.min()} is negative")
+        k = self.src >> SHIFT
+        self.n_arrays = int(k.max()) + 1 if E else 0
+        if self.n_arrays > MAX_ARRAYS:
+            raise ValueError(f"PairSums: at most {MAX_ARRAYS} arrays, got a source in array {self.n_arrays - 1}")
+        need = np.zeros(self.n_arrays, np.int64)
+        np.maximum.at(need, k, (self.src & LOCAL).astype(np.int64) + 1)
+        self.need = need
+        self.t_max = int(self.tgt.max()) if E else -1
+        self.s, self.t, self.f = self.src, self.tgt, self.neg
+        self.n_first = n_first
+
+    def __call__(self, list arrays, double[::1] out) -> None:
+        """The sums into ``out`` from the block ``arrays`` (ValueError, before any write, for
+        an array shorter than its sources need or not C-contiguous float64, too few arrays, or
+        ``out`` not longer than the largest target)."""
+        cdef Py_ssize_t e, E = self.t.shape[0], A = len(arrays), a
+        cdef bint signed = self.f.shape[0] > 0
+        cdef signed char plus = 0
+        cdef const signed char* flag = &self.f[0] if signed else &plus
+        cdef Py_ssize_t step = 1 if signed else 0
+        cdef const int* src = &self.s[0] if E else NULL
+        cdef const int* tgt = &self.t[0] if E else NULL
+        cdef int v
+        cdef const double** base
+        cdef const long[::1] need = self.need
+        cdef double* o
+        cdef Py_ssize_t n1 = self.n_first
+        if self.t_max >= out.shape[0]:
+            raise ValueError(f"PairSums: targets must lie in [0, {out.shape[0]}), got {self.t_max}")
+        if A < self.n_arrays:
+            raise ValueError(f"PairSums: a source is outside the {A} arrays (it names array "
+                             f"{self.n_arrays - 1})")
+        base = <const double**>malloc((A + 1) * sizeof(double*))
+        if base == NULL:
+            raise MemoryError()
+        try:
+            for a in range(A):
+                arr = arrays[a]
+                if not cnp.PyArray_Check(arr) or cnp.PyArray_TYPE(<cnp.ndarray>arr) != cnp.NPY_DOUBLE \
+                        or not cnp.PyArray_IS_C_CONTIGUOUS(<cnp.ndarray>arr):
+                    raise ValueError(f"PairSums: arrays[{a}] is not a C-contiguous float64 array")
+                if a < self.n_arrays and cnp.PyArray_SIZE(<cnp.ndarray>arr) < need[a]:
+                    raise ValueError(f"PairSums: a source is outside the {A} arrays (entry "
+                                     f"{need[a] - 1} of arrays[{a}], which has "
+                                     f"{cnp.PyArray_SIZE(<cnp.ndarray>arr)})")
+                base[a] = <const double*>cnp.PyArray_DATA(<cnp.ndarray>arr)
+            o = &out[0] if out.shape[0] else NULL
+            with nogil:
+                for e in range(n1):
+                    v = src[e]
+                    o[tgt[e]] = SIGN[flag[e * step] != 0] * base[v >> 24][v & 0xFFFFFF]
+                for e in range(n1, E):
+                    v = src[e]
+                    o[tgt[e]] += SIGN[flag[e * step] != 0] * base[v >> 24][v & 0xFFFFFF]
+        finally:
+            free(base)
+
 
 def quaternion_terms(const double[:, :, ::1] Aq, const double[:, ::1] quat,
                      const double[:, ::1] omega, const long[::1] bcol, const long[::1] bj,
