@@ -164,6 +164,9 @@ def test_the_compiled_steps_run_by_default_without_python_steps_or_f():
     nfev = s.nfev
     s.advance(1.0)
     assert calls == {"step": 0, "fun": 0} and s.naccepted >= 10 and s.nfev > nfev + 30
+    with pytest.raises(SceneError, match="solver.t_end"):     # backwards: refused, not run
+        s.advance(0.5)
+    assert s.t == 1.0
 
 
 def test_the_step_loop_option():

@@ -253,11 +253,16 @@ class Solver(ABC):
             self.f = self._checked_fun(self.t, self.x)
             self._invalidate(changed_d)
 
-    def advance(self, t_end: float) -> None:
-        """Integrate to exactly ``t_end`` [s] (the last step is clipped, no overshoot)."""
+    def target(self, t_end: float) -> float:
+        """``t_end`` [s] as a float, checked: an ``advance`` goes forward (or stays)."""
         t_end = float(t_end)
         if not t_end >= self.t:
             raise SceneError("solver.t_end", t_end, f"a time >= the current time {self.t!r} s")
+        return t_end
+
+    def advance(self, t_end: float) -> None:
+        """Integrate to exactly ``t_end`` [s] (the last step is clipped, no overshoot)."""
+        t_end = self.target(t_end)
         try:
             self._t_limit = t_end
             while self.t < t_end:

@@ -107,9 +107,7 @@ class RK45(Solver):
         if rhs is None or not rhs.node_only:
             super().advance(t_end)
             return
-        t_end = float(t_end)
-        if not t_end >= self.t:
-            raise SceneError("solver.t_end", t_end, f"a time >= the current time {self.t!r} s")
+        t_end = self.target(t_end)
         lp = self._loop
         before = lp.nfev, lp.naccepted, lp.nrejected
         failed, t, x, f, h_abs, h = lp.advance(rhs, self.t, self.x, self.f, self.h_abs, t_end,

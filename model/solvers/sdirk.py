@@ -308,9 +308,7 @@ class SDIRK(Solver):
         if rows is None:
             super().advance(t_end)
             return
-        t_end = float(t_end)
-        if not t_end >= self.t:
-            raise SceneError("solver.t_end", t_end, f"a time >= the current time {self.t!r} s")
+        t_end = self.target(t_end)
         loop = self._loop
         start, stop = rows.indices(self.n)[:2]
         loop.set_native(f, self.native_solve())
