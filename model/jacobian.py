@@ -27,8 +27,8 @@ bodies' M^-1 (``RigidBodies.body_rows``, in place) and the CSR data of df/dx run
 row in the final gather; the CSR matrix is built from the pattern's checked template, sharing
 its read-only structure); the numpy code is their reference. The evaluation a Jacobian
 needs is the System's latest one when that was made at the same state
-(:meth:`model.system.System.evaluation_at`): sdirk refreshes J at the Newton iterate it has just
-evaluated.
+(:meth:`model.system.System.jacobian_evaluation`: read-only views of the one-kernel f's buffers,
+not copies): sdirk refreshes J at the Newton iterate it has just evaluated.
 """
 from __future__ import annotations
 
@@ -122,7 +122,7 @@ class Jacobian:
         """(Blocks of dQ/dq and dQ/du in reduced coordinates, evaluation). ``general``: every
         point through its G maps, no shortcut for plain nodes (reference for the tests)."""
         if ev is None:      # the solver's latest f is often at this very state
-            ev = self.sys.evaluation_at(t, x)
+            ev = self.sys.jacobian_evaluation(t, x)
         jc = self._point_maps(ev, self.sys.discrete_key())
         if general:
             jc.plain = np.zeros_like(jc.plain)

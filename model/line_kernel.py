@@ -111,11 +111,12 @@ def line_rhs(layout: Layout, springs: AxialSprings, supports: Supports, groups: 
 
 
 def kernel_evaluation(rhs: Any, t: float, x: np.ndarray, layout: Layout,
-                      node_mass: np.ndarray) -> Evaluation | None:
+                      node_mass: np.ndarray, copy: bool = True) -> Evaluation | None:
     """The kernel's latest evaluation as the System's ``Evaluation`` if it was made at exactly
     (t [s], x), else None (the same values as ``System.evaluate(t, x)``: the same kernels).
-    ``node_mass`` (N,) [kg]: the effective node masses."""
-    got = rhs.last_evaluation(t, x)
+    ``node_mass`` (N,) [kg]: the effective node masses. ``copy`` False: its arrays are read-only
+    views of the kernel's buffers, valid until the kernel's next evaluation."""
+    got = rhs.last_evaluation(t, x, copy)
     if got is None:
         return None
     x_, dx, P, V, length, tangent, taut, tension, rel_vel, pf, Fn, U, A, hydro, R, Fb, Tb, contact, capped = got

@@ -270,6 +270,27 @@ class System(FluidEnvironment, OdeProblem):
         self._last = (ev, ev.x, self.current, self._has_waves)
         return ev
 
+    def jacobian_evaluation(self, t: float, x: np.ndarray) -> Evaluation:
+        """The evaluation at (t [s], x) for a Jacobian made right away: ``evaluation_at``'s, but
+        on a scene with the one-kernel f, when it is not the latest evaluation already, read-only
+        views of the kernel's buffers (no copies, valid until the next f; not kept as the
+        latest evaluation). A solver refreshes J at the Newton iterate it has just evaluated."""
+        last = self._last
+        if last is not None:
+            ev, x_then, current, waves = last
+            if ev.t == t and current is self.current and waves == self._has_waves \
+                    and np.array_equal(x_then, x):
+                return ev
+        rhs = self.compiled_rhs()
+        if rhs is None:
+            return self.evaluation_at(t, x)
+        x = np.ascontiguousarray(x, dtype=float)
+        ev = kernel_evaluation(rhs, t, x, self.layout, self.node_mass_eff, copy=False)
+        if ev is None:
+            rhs.fun(t, x)
+            ev = kernel_evaluation(rhs, t, x, self.layout, self.node_mass_eff, copy=False)
+        return ev
+
     def forget_evaluation(self) -> None:
         """Drop the latest evaluation (an input or the discrete state changed, or a caller
         wants a fresh one)."""

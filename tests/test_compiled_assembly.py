@@ -289,6 +289,34 @@ def test_jacobian_from_a_reused_evaluation_equals_a_fresh_one():
     assert np.array_equal(J_reused.indices, J_fresh.indices)
 
 
+def test_jacobian_on_the_kernels_views_equals_one_on_copies():
+    """A Jacobian at the state the one-kernel f has just evaluated reads that evaluation as
+    read-only views of the kernel's buffers (``System.jacobian_evaluation``), not kept as the
+    System's latest evaluation: the same Jacobian, bit for bit, as one from the copied
+    evaluation (``evaluation_at``), in waves with rigid bodies."""
+    s = _jacobian("compiled", waves=True)
+    x = s.initial_state()
+    x[s.layout.s_vel] += 0.2
+    rhs = s.compiled_rhs()
+    assert rhs is not None
+    s.forget_evaluation()
+    rhs.fun(0.3, x)                     # as the solver's f at a Newton iterate
+    ev = s.jacobian_evaluation(0.3, x)
+    assert not ev.dx.flags.writeable and not ev.springs.tension.flags.writeable
+    assert np.shares_memory(ev.dx, rhs.last_evaluation(0.3, x, False)[1])
+    J_views = s.jac(0.3, x)
+    copied = s.evaluation_at(0.3, x)     # a new, copied evaluation: the views were not kept
+    assert copied is not ev and copied.dx.flags.writeable and not np.shares_memory(copied.dx, ev.dx)
+    J_copies = s.jac(0.3, x)            # from the kept, copied evaluation
+    assert np.array_equal(J_views.data, J_copies.data)
+    assert s.jacobian_evaluation(0.3, x) is copied
+    # the views follow the kernel's next evaluation: they are for a Jacobian made right away
+    x2 = x.copy()
+    x2[s.layout.s_vel] += 0.1
+    rhs.fun(0.3, x2)
+    assert not np.array_equal(ev.dx, copied.dx)
+
+
 def test_outputs_after_advance_equal_a_fresh_evaluation_bitwise():
     import tomllib
     raw = tomllib.loads(load_scene("cascapedia").source)

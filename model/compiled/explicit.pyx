@@ -450,8 +450,9 @@ cdef class LineRhs:
                 self.capped[sg] = 1
                 self.any_capped = True
 
-    def last_evaluation(self, double t, x) -> tuple | None:
-        """The latest evaluation as new arrays if it was made at exactly (t [s], x) (and not
+    def last_evaluation(self, double t, x, bint copy=True) -> tuple | None:
+        """The latest evaluation as new arrays (``copy`` False: read-only views of the kernel's
+        buffers, valid until its next evaluation) if it was made at exactly (t [s], x) (and not
         forgotten since), else None: (x, dx, P and V (points,3) [m], [m/s], the segments'
         length [m], tangent (S,3), taut (bool), tension [N] and relative velocity (S,3) [m/s],
         their forces on the points (points,3) [N], the node forces (N,3) [N], the fluid
@@ -469,15 +470,23 @@ cdef class LineRhs:
         for j in range(self.n):
             if xs[j] != self.x_last[j]:
                 return None
-        r = lambda a, w: np.array(a).reshape(-1, w)
-        return (np.array(self.x_last), np.array(self.dx_last), r(self.P, 3), r(self.V, 3),
-                np.array(self.length), r(self.tangent, 3), np.array(self.taut).astype(bool),
-                np.array(self.tension), r(self.rel_vel, 3), r(self.pf, 3), r(self.Fn, 3), r(self.U, 3),
+        if copy:
+            a = np.array
+        else:
+            def a(m):
+                v = np.asarray(m)
+                v.flags.writeable = False
+                return v
+        r = lambda m, w: a(m).reshape(-1, w)
+        flags = (lambda m: np.array(m).astype(bool)) if copy else (lambda m: a(m).view(bool))  # 0 / 1
+        return (a(self.x_last), a(self.dx_last), r(self.P, 3), r(self.V, 3),
+                a(self.length), r(self.tangent, 3), flags(self.taut),
+                a(self.tension), r(self.rel_vel, 3), r(self.pf, 3), r(self.Fn, 3), r(self.U, 3),
                 r(self.A, 3) if self.waves else None, r(self.hydro, 3) if self.record else None,
-                np.array(self.R).reshape(-1, 3, 3) if self.B else None,
+                a(self.R).reshape(-1, 3, 3) if self.B else None,
                 r(self.body_force, 3) if self.B else None, r(self.body_torque, 3) if self.B else None,
-                np.array(self.contact) if self.B and self.t_bottom != NULL else None,
-                np.array(self.capped).astype(bool) if self.any_capped else None)
+                a(self.contact) if self.B and self.t_bottom != NULL else None,
+                flags(self.capped) if self.any_capped else None)
 
     def forget(self) -> None:
         """Drop the record of the latest evaluation (``last_evaluation`` gives None until the
