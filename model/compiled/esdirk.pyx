@@ -1,5 +1,6 @@
 """The Newton stage loop of ``model.solvers.sdirk.SDIRK`` (its ``python_stages`` is the
-reference) and the step's filtered error norm, in C.
+reference), and every step of an ``advance`` (``StageLoop.advance``; ``SDIRK._step_impl`` and
+``Solver.step`` are the reference), in C.
 
 Same decisions in the same order as the Python loop (predictor "stage" or "slope", the
 round-off floor, the failing/slow test, the Jacobian refreshes at iterates, the eta memory, the
@@ -10,9 +11,12 @@ the stages in order (as numpy's matmul does it for these shapes) and the norms b
 the iterates agree with the Python loop bit for bit where both BLAS sum alike
 (tests/test_compiled_esdirk.py).
 
-Python is called back only for f (``solver.fun``, which counts ``nfev``), the linear solve
+Python is called back for f (``solver.fun``, which counts ``nfev``), the linear solve
 (``solver.lu.solve``: whatever object the solver factored last, looked up at each call since a
-refresh replaces it) and ``solver.refresh_jacobian``. Work arrays are allocated once. The stage
+refresh replaces it) and ``solver.refresh_jacobian``; after ``set_native`` f and the solve are
+the kernels' C entry points (``native.pxi``) instead, the solve's fetched again after every
+factorization (a refresh or a new pattern can replace the kernel). Work arrays are allocated
+once. The stage
 value handed to f lives in one of two buffers, and a buffer f has seen is not written before
 the next f call (an Evaluation of ``model.system`` views the state it was made at, and a
 Jacobian refreshed at that iterate reuses it).
@@ -56,7 +60,6 @@ cdef class StageLoop:
     cdef void* s_obj
     cdef object s_keep
     cdef double[::1] Fw, Dw, Ew
-    cdef object Dw_arr
     #: f evaluations made through the C-level f (the caller adds them to ``nfev``)
     cdef public long nfev
 
@@ -73,9 +76,7 @@ cdef class StageLoop:
         self.Ya, self.Yb = np.empty(n), np.empty(n)
         self.Yav, self.Ybv = self.Ya, self.Yb
         self.x_stage, self.eta, self.worst, self.why = None, 1.0, 0, ""
-        self.Fw, self.Ew = np.empty(n), np.empty(n)
-        self.Dw_arr = np.empty(n)
-        self.Dw = self.Dw_arr
+        self.Fw, self.Dw, self.Ew = np.empty(n), np.empty(n), np.empty(n)
         self.f_fn, self.f_obj, self.f_keep = NULL, NULL, None
         self.s_fn, self.s_obj, self.s_keep = NULL, NULL, None
         self.nfev = 0
@@ -223,7 +224,7 @@ cdef class StageLoop:
         cdef double one = 1.0, zero = 0.0
         cdef char trans = b'N'
         cdef const double[::1] e = np.ascontiguousarray(e_in, dtype=float)
-        cdef double[::1] err = self.Ew, Fw = self.Fw, ratio = self.w
+        cdef double[::1] err = self.Ew, ratio = self.w
         cdef const double[::1] x, xn, atol = self.atol
         cdef double[::1] xp, dk
         cdef double t, h, t_new, h_abs, h_proposed, h_next, err_norm = 0.0, rate, factor
