@@ -4,8 +4,8 @@ with the compiled f and the block tree's solve called at C level) against the Py
 stage loop in both:
 
 - Cascapedia in Stokes-2 waves with each block law (the paper's rule, lift-off, Coulomb), the
-  20 x 20 net in waves (its second-order solve has no C entry: the compiled steps call its
-  Python solve) and a fixed-step run: the same counters, the same states at every
+  20 x 20 net in waves (its block LU's solve at C level), Cascapedia on SuperLU (no C entry:
+  the compiled steps call its Python solve) and a fixed-step run: the same counters, the same states at every
   communication step, FSAL slope, next step and Newton memory, bit for bit;
 - a block that slips during the run (the problem's ``after_step`` changes the discrete state):
   the same slip, states and outputs;
@@ -88,11 +88,28 @@ def test_long_communication_steps_and_fixed_steps_bit_for_bit():
     assert_bitwise(run(raw, "python", 1.0, fixed_step=0.05), run(raw, "compiled", 1.0, fixed_step=0.05))
 
 
-def test_net_in_waves_calls_its_python_solve_alike():
+def test_net_in_waves_same_steps_bit_for_bit():
+    """The 20 x 20 net in waves: its block LU's solve at C level (``ReducedSolve``)."""
     raw = tomllib.loads(load_scene("net_20x20").source)
     raw["wave"] = {"theory": "airy", "height": 2.0, "period": 6.0}
     py, c = run(raw, "python", 2.0), run(raw, "compiled", 2.0)
-    assert c[0].linear_solver == "second-order" and c[0].native_solve() is None
+    s = c[0]
+    assert s.linear_solver == "second-order" and s.native_f() is not None
+    assert s.native_solve() is not None
+    assert_bitwise(py, c)
+    # the C entry solves as the Python method does, bit for bit
+    rhs = np.random.default_rng(2).normal(size=s.n)
+    out = np.empty(s.n)
+    s.native_solve()[1].solve(rhs, out)
+    assert np.array_equal(out, s.lu.solve(rhs))
+
+
+def test_the_python_solve_fallback_takes_the_same_steps():
+    """A linear solver without a C entry (SuperLU here): the compiled steps call its Python
+    ``solve``, the same steps bit for bit."""
+    raw = cascapedia()
+    py, c = run(raw, "python", 1.0, linear_solver="superlu"), run(raw, "compiled", 1.0, linear_solver="superlu")
+    assert c[0].linear_solver == "superlu" and c[0].native_solve() is None
     assert c[0].native_f() is not None
     assert_bitwise(py, c)
 

@@ -16,6 +16,8 @@ U's diagonal blocks; ``W`` (mb, 3, 3) work.
 """
 from libc.math cimport fabs, sqrt
 
+include "native.pxi"
+
 
 cdef inline void _mul_sub(double* c, const double* a, const double* b) noexcept nogil:
     """c -= a b (3 x 3, row-major)."""
@@ -103,43 +105,93 @@ def reduced_solve(const double[::1] rhs, double[::1] out, const long[::1] q, con
     ``Ap``, ``Ai``, ``Ax`` over the m position unknowns), dv = S^-1 r (block rows in the order
     ``perm``: block p is unknowns 3 perm[p] .. 3 perm[p] + 2), out[v] = dv and
     out[q] = rhs[q] + a dv; ``x`` (m,) is work."""
+    with nogil:
+        reduced_solve_c(&rhs[0], &out[0], q, v, Ap, Ai, Ax, a, perm, Bp, Bi, bdpos, Bv, Dinv, x)
+
+
+cdef class ReducedSolve:
+    """``reduced_solve`` with its arguments but rhs and out taken once (the factors' arrays,
+    which ``block_lu`` refills in place, and ``a``), for a compiled step loop: ``native()``."""
+    cdef const long[::1] q, v, Ap, Ai, perm, Bp, Bi, bdpos
+    cdef const double[::1] Ax
+    cdef const double[:, :, ::1] Bv, Dinv
+    cdef double[::1] x
+    cdef double a
+    cdef readonly Py_ssize_t n
+
+    def __init__(self, Py_ssize_t n, const long[::1] q, const long[::1] v, const long[::1] Ap,
+                 const long[::1] Ai, const double[::1] Ax, double a, const long[::1] perm,
+                 const long[::1] Bp, const long[::1] Bi, const long[::1] bdpos,
+                 const double[:, :, ::1] Bv, const double[:, :, ::1] Dinv, double[::1] x):
+        if q.shape[0] != v.shape[0] or q.shape[0] + v.shape[0] != n or x.shape[0] != q.shape[0] \
+                or 3 * bdpos.shape[0] != q.shape[0] or Ap.shape[0] != q.shape[0] + 1:
+            raise ValueError("ReducedSolve: arrays do not match the layout")
+        self.n, self.q, self.v, self.Ap, self.Ai, self.Ax, self.a = n, q, v, Ap, Ai, Ax, a
+        self.perm, self.Bp, self.Bi, self.bdpos, self.Bv, self.Dinv, self.x = perm, Bp, Bi, bdpos, Bv, Dinv, x
+
+    def native(self) -> tuple:
+        """(capsule of ``native.pxi``'s solve, self)."""
+        return PyCapsule_New(<void*>reduced_solve_native, NATIVE_SOLVE, NULL), self
+
+    def solve(self, const double[::1] rhs, double[::1] out) -> None:
+        """``out = (I - a J)^-1 rhs`` (n,): the C entry's solve, called from Python (tests)."""
+        if rhs.shape[0] != self.n or out.shape[0] != self.n:
+            raise ValueError(f"rhs and out must have {self.n} entries")
+        with nogil:
+            self.solve_c(&rhs[0], &out[0])
+
+    cdef void solve_c(self, const double* rhs, double* out) noexcept nogil:
+        reduced_solve_c(rhs, out, self.q, self.v, self.Ap, self.Ai, self.Ax, self.a, self.perm,
+                        self.Bp, self.Bi, self.bdpos, self.Bv, self.Dinv, self.x)
+
+
+cdef void reduced_solve_native(void* obj, const double* rhs, double* out) noexcept:
+    """``native_solve_t`` of a ReducedSolve."""
+    (<ReducedSolve>obj).solve_c(rhs, out)
+
+
+cdef inline void reduced_solve_c(const double* rhs, double* out, const long[::1] q, const long[::1] v,
+                                 const long[::1] Ap, const long[::1] Ai, const double[::1] Ax, double a,
+                                 const long[::1] perm, const long[::1] Bp, const long[::1] Bi,
+                                 const long[::1] bdpos, const double[:, :, ::1] Bv,
+                                 const double[:, :, ::1] Dinv, double[::1] x) noexcept nogil:
+    """The body of ``reduced_solve`` (rhs and out of n entries)."""
     cdef long m = q.shape[0], mb = bdpos.shape[0], i, t, p, j
     cdef double acc, y0, y1, y2
     cdef const double* b
-    with nogil:
-        for p in range(mb):                   # permuted right-hand side
-            for j in range(3):
-                i = 3 * perm[p] + j
-                acc = rhs[v[i]]
-                for t in range(Ap[i], Ap[i + 1]):
-                    acc = acc + a * Ax[t] * rhs[q[Ai[t]]]
-                x[3 * p + j] = acc
-        for p in range(mb):                   # unit block lower triangle
-            y0, y1, y2 = x[3 * p], x[3 * p + 1], x[3 * p + 2]
-            for t in range(Bp[p], bdpos[p]):
-                b = &Bv[t, 0, 0]
-                j = 3 * Bi[t]
-                y0 = y0 - (b[0] * x[j] + b[1] * x[j + 1] + b[2] * x[j + 2])
-                y1 = y1 - (b[3] * x[j] + b[4] * x[j + 1] + b[5] * x[j + 2])
-                y2 = y2 - (b[6] * x[j] + b[7] * x[j + 1] + b[8] * x[j + 2])
-            x[3 * p], x[3 * p + 1], x[3 * p + 2] = y0, y1, y2
-        for p in range(mb - 1, -1, -1):       # block upper triangle
-            y0, y1, y2 = x[3 * p], x[3 * p + 1], x[3 * p + 2]
-            for t in range(bdpos[p] + 1, Bp[p + 1]):
-                b = &Bv[t, 0, 0]
-                j = 3 * Bi[t]
-                y0 = y0 - (b[0] * x[j] + b[1] * x[j + 1] + b[2] * x[j + 2])
-                y1 = y1 - (b[3] * x[j] + b[4] * x[j + 1] + b[5] * x[j + 2])
-                y2 = y2 - (b[6] * x[j] + b[7] * x[j + 1] + b[8] * x[j + 2])
-            b = &Dinv[p, 0, 0]
-            x[3 * p] = b[0] * y0 + b[1] * y1 + b[2] * y2
-            x[3 * p + 1] = b[3] * y0 + b[4] * y1 + b[5] * y2
-            x[3 * p + 2] = b[6] * y0 + b[7] * y1 + b[8] * y2
-        for p in range(mb):
-            for j in range(3):
-                i = 3 * perm[p] + j
-                out[v[i]] = x[3 * p + j]
-                out[q[i]] = rhs[q[i]] + a * x[3 * p + j]
+    for p in range(mb):                   # permuted right-hand side
+        for j in range(3):
+            i = 3 * perm[p] + j
+            acc = rhs[v[i]]
+            for t in range(Ap[i], Ap[i + 1]):
+                acc = acc + a * Ax[t] * rhs[q[Ai[t]]]
+            x[3 * p + j] = acc
+    for p in range(mb):                   # unit block lower triangle
+        y0, y1, y2 = x[3 * p], x[3 * p + 1], x[3 * p + 2]
+        for t in range(Bp[p], bdpos[p]):
+            b = &Bv[t, 0, 0]
+            j = 3 * Bi[t]
+            y0 = y0 - (b[0] * x[j] + b[1] * x[j + 1] + b[2] * x[j + 2])
+            y1 = y1 - (b[3] * x[j] + b[4] * x[j + 1] + b[5] * x[j + 2])
+            y2 = y2 - (b[6] * x[j] + b[7] * x[j + 1] + b[8] * x[j + 2])
+        x[3 * p], x[3 * p + 1], x[3 * p + 2] = y0, y1, y2
+    for p in range(mb - 1, -1, -1):       # block upper triangle
+        y0, y1, y2 = x[3 * p], x[3 * p + 1], x[3 * p + 2]
+        for t in range(bdpos[p] + 1, Bp[p + 1]):
+            b = &Bv[t, 0, 0]
+            j = 3 * Bi[t]
+            y0 = y0 - (b[0] * x[j] + b[1] * x[j + 1] + b[2] * x[j + 2])
+            y1 = y1 - (b[3] * x[j] + b[4] * x[j + 1] + b[5] * x[j + 2])
+            y2 = y2 - (b[6] * x[j] + b[7] * x[j + 1] + b[8] * x[j + 2])
+        b = &Dinv[p, 0, 0]
+        x[3 * p] = b[0] * y0 + b[1] * y1 + b[2] * y2
+        x[3 * p + 1] = b[3] * y0 + b[4] * y1 + b[5] * y2
+        x[3 * p + 2] = b[6] * y0 + b[7] * y1 + b[8] * y2
+    for p in range(mb):
+        for j in range(3):
+            i = 3 * perm[p] + j
+            out[v[i]] = x[3 * p + j]
+            out[q[i]] = rhs[q[i]] + a * x[3 * p + j]
 
 
 def reduced_blocks(double[::1] Bv, const long[::1] diag_slot, const long[::1] av_slot,

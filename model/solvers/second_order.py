@@ -162,9 +162,15 @@ class SecondOrderLU:
         self._lu = splu(S, permc_spec="MMD_AT_PLUS_A")
         return self
 
-    def native_solve(self) -> None:
-        """No C-level solve (``model/compiled/native.pxi``): a compiled step loop calls ``solve``."""
-        return None
+    def native_solve(self) -> tuple | None:
+        """``solve`` at C level for a compiled step loop (``model/compiled/native.pxi``) when the
+        last factorization is the compiled block LU, valid until the next ``factor``; None when
+        it is SuperLU's (the loop then calls ``solve``)."""
+        if not (self._lu is None and self._block):
+            return None
+        return kernels.net.ReducedSolve(self.n, self.q, self.v, *self._aq_csr, self._Aq.data, self._a,
+                                        self._perm, *self._bfill, self._Bv, self._Dinv,
+                                        self._x).native()
 
     def solve(self, rhs: np.ndarray) -> np.ndarray:
         if self._lu is None and self._block:      # compiled block LU: one fused kernel
