@@ -253,6 +253,16 @@ class System(FluidEnvironment, OdeProblem):
         scene with the one-kernel f (``compiled_rhs``) a missing evaluation is the kernel's,
         read back (the same values as ``evaluate``'s, bit for bit, tests/test_compiled_explicit.py).
         Callers read an evaluation, never change it: the next caller may get the same one."""
+        return self._evaluation(t, x, copy=True)
+
+    def jacobian_evaluation(self, t: float, x: np.ndarray) -> Evaluation:
+        """The evaluation at (t [s], x) for a Jacobian made right away: ``evaluation_at``'s, but
+        on a scene with the one-kernel f, when it is not the latest evaluation already, read-only
+        views of the kernel's buffers (no copies, valid until the next f; not kept as the
+        latest evaluation). A solver refreshes J at the Newton iterate it has just evaluated."""
+        return self._evaluation(t, x, copy=False)
+
+    def _evaluation(self, t: float, x: np.ndarray, copy: bool) -> Evaluation:
         last = self._last
         if last is not None:
             ev, x_then, current, waves = last
@@ -261,34 +271,14 @@ class System(FluidEnvironment, OdeProblem):
                 return ev
         rhs = self.compiled_rhs()     # the one-kernel f: its evaluation there, else a new one
         if rhs is None:
-            return self.evaluate(t, x)
+            return self.evaluate(t, x)    # (evaluate keeps it as the latest itself)
         x = np.ascontiguousarray(x, dtype=float)
-        ev = kernel_evaluation(rhs, t, x, self.layout, self.node_mass_eff)
+        ev = kernel_evaluation(rhs, t, x, self.layout, self.node_mass_eff, copy)
         if ev is None:
             rhs.fun(t, x)
-            ev = kernel_evaluation(rhs, t, x, self.layout, self.node_mass_eff)
-        self._last = (ev, ev.x, self.current, self._has_waves)
-        return ev
-
-    def jacobian_evaluation(self, t: float, x: np.ndarray) -> Evaluation:
-        """The evaluation at (t [s], x) for a Jacobian made right away: ``evaluation_at``'s, but
-        on a scene with the one-kernel f, when it is not the latest evaluation already, read-only
-        views of the kernel's buffers (no copies, valid until the next f; not kept as the
-        latest evaluation). A solver refreshes J at the Newton iterate it has just evaluated."""
-        last = self._last
-        if last is not None:
-            ev, x_then, current, waves = last
-            if ev.t == t and current is self.current and waves == self._has_waves \
-                    and np.array_equal(x_then, x):
-                return ev
-        rhs = self.compiled_rhs()
-        if rhs is None:
-            return self.evaluation_at(t, x)
-        x = np.ascontiguousarray(x, dtype=float)
-        ev = kernel_evaluation(rhs, t, x, self.layout, self.node_mass_eff, copy=False)
-        if ev is None:
-            rhs.fun(t, x)
-            ev = kernel_evaluation(rhs, t, x, self.layout, self.node_mass_eff, copy=False)
+            ev = kernel_evaluation(rhs, t, x, self.layout, self.node_mass_eff, copy)
+        if copy:                        # views follow the kernel's next f: never kept
+            self._last = (ev, ev.x, self.current, self._has_waves)
         return ev
 
     def forget_evaluation(self) -> None:
