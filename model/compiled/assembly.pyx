@@ -19,9 +19,10 @@ cnp.import_array()
 cdef double SIGN[2]
 SIGN[0], SIGN[1] = 1.0, -1.0
 # a value's source: the block array's number in the high bits, its entry in the low 24
-SRC_SHIFT = 24
-cdef int SHIFT = 24
-cdef int LOCAL = (1 << 24) - 1
+cdef enum:
+    SHIFT = 24                  # compile-time constants: the entry loop's shift and mask
+    LOCAL = (1 << 24) - 1
+SRC_SHIFT = SHIFT
 MAX_ARRAYS = 127            # the array number fits the int32's 7 bits above the entry
 
 
@@ -114,10 +115,10 @@ cdef class PairSums:
             with nogil:
                 for e in range(n1):
                     v = src[e]
-                    o[tgt[e]] = SIGN[flag[e * step] != 0] * base[v >> 24][v & 0xFFFFFF]
+                    o[tgt[e]] = SIGN[flag[e * step] != 0] * base[v >> SHIFT][v & LOCAL]
                 for e in range(n1, E):
                     v = src[e]
-                    o[tgt[e]] += SIGN[flag[e * step] != 0] * base[v >> 24][v & 0xFFFFFF]
+                    o[tgt[e]] += SIGN[flag[e * step] != 0] * base[v >> SHIFT][v & LOCAL]
         finally:
             free(base)
 

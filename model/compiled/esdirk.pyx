@@ -22,7 +22,6 @@ the next f call (an Evaluation of ``model.system`` views the state it was made a
 Jacobian refreshed at that iterate reuses it).
 """
 from libc.math cimport pow, ceil, INFINITY, NAN
-from libc.string cimport memcpy
 from scipy.linalg.cython_blas cimport dgemv
 
 import numpy as np
@@ -59,7 +58,7 @@ cdef class StageLoop:
     cdef native_solve_t s_fn
     cdef void* s_obj
     cdef object s_keep
-    cdef double[::1] Fw, Dw, Ew
+    cdef double[::1] Fv, Dv         # the C-level f's and solve's outputs
     #: f evaluations made through the C-level f (the caller adds them to ``nfev``)
     cdef public long nfev
 
@@ -76,7 +75,7 @@ cdef class StageLoop:
         self.Ya, self.Yb = np.empty(n), np.empty(n)
         self.Yav, self.Ybv = self.Ya, self.Yb
         self.x_stage, self.eta, self.worst, self.why = None, 1.0, 0, ""
-        self.Fw, self.Dw, self.Ew = np.empty(n), np.empty(n), np.empty(n)
+        self.Fv, self.Dv = np.empty(n), np.empty(n)
         self.f_fn, self.f_obj, self.f_keep = NULL, NULL, None
         self.s_fn, self.s_obj, self.s_keep = NULL, NULL, None
         self.nfev = 0
@@ -100,6 +99,26 @@ cdef class StageLoop:
             self.s_keep = solve[1]
             self.s_obj = <void*>self.s_keep
 
+    cdef const double[::1] f_at(self, solver, double t, x_arr, const double* x):
+        """f(t, x) (n,), x given as the array and its data: the C entry (into a work buffer,
+        valid until the next call; counted in ``nfev`` here), else the solver's ``fun``."""
+        if self.f_fn == NULL:
+            F = solver.fun(t, x_arr)
+            if F.shape[0] != self.n:
+                raise ValueError(f"f returned {F.shape[0]} entries, expected {self.n}")
+            return np.ascontiguousarray(F)      # (the array itself where it is contiguous)
+        self.f_fn(self.f_obj, t, x, &self.Fv[0])
+        self.nfev += 1
+        return self.Fv
+
+    cdef const double[::1] solve_at(self, solver):
+        """(I - a J)^-1 of the buffer ``rhs``: the C entry (into a work buffer, valid until the
+        next call), else the solver's ``lu.solve``."""
+        if self.s_fn == NULL:
+            return solver.lu.solve(self.rhs_arr)
+        self.s_fn(self.s_obj, &self.rhs[0], &self.Dv[0])
+        return self.Dv
+
     def run(self, solver, double t, x_in, double h, f_in, double eta_memory, int refreshes):
         """The implicit stages from (t [s], x) with step h [s], FSAL slope f, the solver's eta
         memory and its ``newton_refresh``: (converged, max Newton rate)."""
@@ -110,7 +129,7 @@ cdef class StageLoop:
         cdef double[:, ::1] K = self.Kv
         cdef double[::1] base = self.base, rhs = self.rhs, w = self.w, scale = self.scale
         cdef double[::1] Y = self.Yav, Yn = self.Ybv, tmpv
-        cdef object Yarr = self.Ya, Ynarr = self.Yb, tmpa, dY_obj
+        cdef object Yarr = self.Ya, Ynarr = self.Yb, tmpa
         cdef int n = self.n, i, l, k, max_newton = self.max_newton
         cdef Py_ssize_t j, bad
         cdef double hg = h * self.A[self.stages - 1, self.stages - 1], tol = self.tol
@@ -135,22 +154,10 @@ cdef class StageLoop:
                     Y[j] = base[j] + hg * K[i - 1, j]
             dn_old, converged, k = INFINITY, False, 0
             while k < max_newton:
-                if self.f_fn != NULL:
-                    self.f_fn(self.f_obj, ti, &Y[0], &self.Fw[0])
-                    self.nfev += 1
-                    F = self.Fw
-                else:
-                    F = solver.fun(ti, Yarr)
-                    if F.shape[0] != n:
-                        raise ValueError(f"f returned {F.shape[0]} entries, expected {n}")
+                F = self.f_at(solver, ti, Yarr, &Y[0])
                 for j in range(n):
                     rhs[j] = base[j] + hg * F[j] - Y[j]
-                if self.s_fn != NULL:
-                    self.s_fn(self.s_obj, &rhs[0], &self.Dw[0])
-                    dY = self.Dw
-                else:
-                    dY_obj = solver.lu.solve(self.rhs_arr)
-                    dY = dY_obj
+                dY = self.solve_at(solver)
                 bad = first_nonfinite(&dY[0], n)
                 if bad >= 0:
                     self.worst, self.why = bad, "non-finite Newton iterate"
@@ -213,7 +220,7 @@ cdef class StageLoop:
         the bound after a Newton failure), then ``Solver.step``'s quaternion renormalisation
         (``n_quat`` unit quaternions from state ``q_start``, as ``RigidBodies.project``), the
         problem's ``after_step`` and the FSAL f at a changed state, in the same operations and
-        order (tests/test_compiled_esdirk.py: bitwise against the Python step). Python is called
+        order (tests/test_compiled_steps.py: bitwise against the Python steps). Python is called
         for ``after_step`` and for the Jacobian and its factorization (``_update_jacobian``,
         ``_factor``, ``refresh_jacobian``); f and the solve are the ones ``set_native`` gave.
         The solver's attributes hold the step state throughout (get_state/set_state unchanged).
@@ -224,9 +231,11 @@ cdef class StageLoop:
         cdef double one = 1.0, zero = 0.0
         cdef char trans = b'N'
         cdef const double[::1] e = np.ascontiguousarray(e_in, dtype=float)
-        cdef double[::1] err = self.Ew, ratio = self.w
+        cdef double[::1] ratio = self.w
+        cdef const double[::1] err
         cdef const double[::1] x, xn, atol = self.atol
-        cdef double[::1] xp, dk
+        cdef double[::1] xp
+        cdef const double[::1] fv
         cdef double t, h, t_new, h_abs, h_proposed, h_next, err_norm = 0.0, rate, factor
         cdef double remaining, hmin, h_newton, qn
         cdef double fixed_h = 0.0
@@ -305,12 +314,7 @@ cdef class StageLoop:
                 dgemv(&trans, &n, &st, &one, &self.Kv[0, 0], &n, &e[0], &inc, &zero, &self.rhs[0], &inc)
                 for j in range(n):
                     self.rhs[j] = h * self.rhs[j]
-                if self.s_fn != NULL:
-                    self.s_fn(self.s_obj, &self.rhs[0], &err[0])
-                else:
-                    dk = np.ascontiguousarray(solver.lu.solve(self.rhs_arr), dtype=float)
-                    for j in range(n):
-                        err[j] = dk[j]
+                err = self.solve_at(solver)
                 for j in range(n):
                     ratio[j] = err[j] / (atol[j] + self.rtol * (
                         fabs(x[j]) if fabs(x[j]) > fabs(xn[j]) or isnan(x[j]) else fabs(xn[j])))
@@ -377,20 +381,13 @@ cdef class StageLoop:
             changed_d = bool(problem.after_step(solver.t, solver.x))
             if changed or changed_d:
                 x = solver.x
-                f_new = np.empty(n)
-                dk = f_new
-                if self.f_fn != NULL:
-                    self.f_fn(self.f_obj, solver.t, &x[0], &dk[0])
-                    self.nfev += 1
-                else:
-                    f_new = solver.fun(solver.t, solver.x)
-                    dk = f_new
-                bad = first_nonfinite(&dk[0], n)
+                fv = self.f_at(solver, solver.t, solver.x, &x[0])
+                bad = first_nonfinite(&fv[0], n)
                 if bad >= 0:
                     solver._worst = bad
                     return 2, 0.0
-                solver.f = f_new
-                if changed_d:           # SDIRK._invalidate
-                    solver._need_jac, solver._eta = True, 1.0
+                solver.f = np.array(fv)
+                solver._invalidate(changed_d)
+                if changed_d:           # the discrete state's f and solve
                     self.set_native(solver.native_f(), None if self.s_fn == NULL else solver.native_solve())
         return 0, 0.0
