@@ -195,7 +195,7 @@ def test_vector_sincos_and_exp_equal_libm():
     rng = np.random.default_rng(4)
     x = np.concatenate((rng.uniform(-10, 10, 4000), rng.uniform(-1e5, 1e5, 4000),
                         np.arange(-8, 9) * (math.pi / 4), [0.0, -0.0, 1e-300, math.pi / 2 * 3]))
-    x = x[: x.size // 2 * 2]
+    x = x[:-1]                  # an odd length: the last values in a padded lane group
     s, c = np.empty_like(x), np.empty_like(x)
     compiled.waves.vector_sincos(x, s, c)
     assert np.abs(s - np.sin(x)).max() < 4e-16 and np.abs(c - np.cos(x)).max() < 4e-16
@@ -213,7 +213,59 @@ def test_vector_sincos_and_exp_equal_libm():
     compiled.waves.vector_exp(np.array([np.nan, -1.0]), out[:2])
     assert np.isnan(out[0])
     with pytest.raises(ValueError):
-        compiled.waves.vector_exp(np.zeros(3), np.zeros(3))
+        compiled.waves.vector_exp(np.zeros(3), np.zeros(4))
+
+
+def cpu_has_avx2() -> bool:
+    """The CPU's own word (Linux ``/proc/cpuinfo``), not the kernel's check."""
+    try:
+        with open("/proc/cpuinfo") as f:
+            return any(line.startswith("flags") and " avx2" in line for line in f)
+    except OSError:
+        return False
+
+
+def test_vector_kernels_follow_the_cpu():
+    """The AVX2 kernels run where the CPU has AVX2 (the default), the SSE2 ones on request."""
+    assert compiled.waves.vector_isa() == ("avx2" if cpu_has_avx2() else "base")
+    try:
+        assert compiled.waves.vector_isa("base") == "base"
+        assert compiled.waves.vector_isa() == "base"
+    finally:
+        compiled.waves.vector_isa("avx2")
+    with pytest.raises(ValueError, match="vector_isa"):
+        compiled.waves.vector_isa("avx512")
+
+
+@pytest.mark.parametrize("stretching", ["wheeler", "clip"])
+@pytest.mark.parametrize("kind", ["airy", "stokes2", "long-crested", "spread", "deep"])
+def test_avx2_and_sse2_kernels_give_the_same_bits(kind, stretching):
+    """The two builds of wave_kernels.h (four lanes on AVX2, two on SSE2) on the same points and
+    times, bit for bit: velocity, acceleration and elevation, every point count mod 4 (the
+    regular wave's spare lanes)."""
+    if not cpu_has_avx2():
+        pytest.skip("the CPU has no AVX2: one build of the kernels runs here")
+    rng = np.random.default_rng(21)
+    if kind in SEAS:
+        w = make_wave("jonswap", 0.0, 0.0, 67.5, DEPTH, ramp_time=10.0, stretching=stretching,
+                      **SEAS[kind])
+    else:
+        w = make_wave(kind, H, T, 67.5, DEPTH, ramp_time=10.0, stretching=stretching)
+    w.use_compiled(True)
+    cur = np.array([0.2, 0.1, 0.0])
+    try:
+        for m in (1, 2, 3, 4, 5, 150):
+            p = random_points(rng, max(m, 6))[:m]
+            for t in (3.7, 456.7):
+                got = []
+                for isa in ("base", "avx2"):
+                    assert compiled.waves.vector_isa(isa) == isa
+                    v, a, e = w.fluid_kinematics(p, t, cur, True)
+                    got.append((v.copy(), a.copy(), e.copy(), w.elevation(p[:, 0], p[:, 1], t)))
+                for x0, x1 in zip(*got):
+                    assert x0.tobytes() == x1.tobytes(), (kind, m, t)
+    finally:
+        compiled.waves.vector_isa("avx2")
 
 
 def test_irregular_far_from_the_origin_uses_full_reduction():

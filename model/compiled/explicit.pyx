@@ -179,8 +179,8 @@ cdef class LineRhs:
                 self.wave[q] = wv[q]
         elif wave_kind == 2:
             if cnp.PyArray_NDIM(<cnp.ndarray>wave) != 2 or cnp.PyArray_DIM(<cnp.ndarray>wave, 0) != 17 \
-                    or cnp.PyArray_DIM(<cnp.ndarray>wave, 1) % 2:
-                raise ValueError("wave: the (17, N) components of an irregular sea, N even")
+                    or cnp.PyArray_DIM(<cnp.ndarray>wave, 1) % 4:
+                raise ValueError("wave: the (17, N) components of an irregular sea, N a multiple of 4")
             self.n_comp = cnp.PyArray_DIM(<cnp.ndarray>wave, 1)
             self.comp = rd(wave, 17, self.n_comp, "wave")
         elif wave_kind != 0:

@@ -167,18 +167,27 @@ def current_table(const double[:, ::1] P, const double[::1] zr, const double[::1
             vel[i, 2] = 0.0
 
 
+def vector_isa(want: str | None = None) -> str:
+    """The kernels the waves of this module run: "avx2" (x86-64 CPUs with AVX2) or "base" (any
+    x86-64); ``want`` "base" or "avx2" (where the CPU has it) selects them, for the tests that
+    hold the two to the same bits. The f kernel (``model.compiled.explicit``) decides alike."""
+    if want not in (None, "base", "avx2"):
+        raise ValueError(f"vector_isa: want None, 'base' or 'avx2', not {want!r}")
+    return "avx2" if wv_vector_isa(-1 if want is None else int(want == "avx2")) else "base"
+
+
 def vector_sincos(const double[::1] x, double[::1] s, double[::1] c) -> None:
-    """sin, cos of x (even length) by the irregular kernel's vector polynomials (for the tests)."""
-    if x.shape[0] % 2 or s.shape[0] != x.shape[0] or c.shape[0] != x.shape[0]:
-        raise ValueError("x, s, c: one even length")
+    """sin, cos of x by the irregular kernel's vector polynomials (for the tests)."""
+    if s.shape[0] != x.shape[0] or c.shape[0] != x.shape[0]:
+        raise ValueError("x, s, c: one length")
     if x.shape[0]:
         wv_sincos_array(&x[0], &s[0], &c[0], x.shape[0])
 
 
 def vector_exp(const double[::1] x, double[::1] e) -> None:
-    """e^x for x <= 0 (even length; clamped at -708) by the irregular kernel's polynomial."""
-    if x.shape[0] % 2 or e.shape[0] != x.shape[0]:
-        raise ValueError("x, e: one even length")
+    """e^x for x <= 0 (clamped at -708) by the irregular kernel's polynomial (for the tests)."""
+    if e.shape[0] != x.shape[0]:
+        raise ValueError("x, e: one length")
     if x.shape[0]:
         wv_exp_array(&x[0], &e[0], x.shape[0])
 
@@ -190,7 +199,7 @@ def irregular(const double[:, ::1] P, double t, const double[:, ::1] comp,
     P (M,3) [m] and time t [s] into ``vel``, ``acc`` (M,3), the ramped elevation [m] above each
     point into ``eta`` (M,); the current as in :func:`regular`. Double precision throughout.
 
-    ``comp`` (17, N), N even (zero-amplitude components pad it): per component j the rows kx, ky
+    ``comp`` (17, N), N a multiple of 4 (zero-amplitude components pad it): per component j the rows kx, ky
     [rad/m], φ, ω [rad/s], k [rad/m], a [m], a ω [m/s], e^{−2kh} (0 where k h is so large that
     e^{−k(z+2h)} is below round-off), then with A = a ω/(1 − e^{−2kh}) and the heading (dx, dy):
     A dx, A dy (cosh·cos), A (sinh·sin), A k dx, A k dy, −A ω (sinh·cos), A ω dx, A ω dy, A k
@@ -199,8 +208,8 @@ def irregular(const double[:, ::1] P, double t, const double[:, ::1] comp,
     cosh, sinh(k(z+h))/sinh(kh) from e^{kz} and e^{−2kh}/e^{kz}.
     """
     cdef Py_ssize_t M = P.shape[0], N = comp.shape[1]
-    if N % 2 or work.shape[1] != N or work.shape[0] < 3 or comp.shape[0] != 17:
-        raise ValueError("comp (17, N) with N even and work (3, N)")
+    if N % 4 or work.shape[1] != N or work.shape[0] < 3 or comp.shape[0] != 17:
+        raise ValueError("comp (17, N) with N a multiple of 4 and work (3, N)")
     if M == 0 or N == 0:
         return
     with nogil:
@@ -217,8 +226,8 @@ def irregular_surface(const double[:] x, const double[:] y, const double[:] t,
     cdef double r = 0.0, dr, t_last = 0.0, ti
     if y.shape[0] != M or eta.shape[0] != M or (it and t.shape[0] != M):
         raise ValueError("x, y, eta (M,) and t (M,) or (1,)")
-    if N % 2:
-        raise ValueError("comp (17, N) with N even")
+    if N % 4:
+        raise ValueError("comp (17, N) with N a multiple of 4")
     if M == 0 or N == 0:
         eta[:] = 0.0
         return

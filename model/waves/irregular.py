@@ -99,8 +99,8 @@ class IrregularWave(Wave):
         e2h = np.where(kh < DEEP_KH, np.exp(-2.0 * kh), 0.0)
         rows = np.vstack((self._kx, self._ky, self.phases, w, k, a, self._aw_surface, e2h,
                           self._coef_cc.T, self._coef_ss[None, :], self._coef_sc.T, self._coef_cs.T))
-        # an even count (the kernel takes two at a time): a zero component pads it
-        self._components = np.ascontiguousarray(np.pad(rows, ((0, 0), (0, rows.shape[1] % 2))))
+        # a count divisible by 4 (the kernel takes four at a time): zero components pad it
+        self._components = np.ascontiguousarray(np.pad(rows, ((0, 0), (0, -rows.shape[1] % 4))))
         self._cast = {name: {key: np.ascontiguousarray(v, dtype) for key, v in (
             ("cc", self._coef_cc), ("sc", self._coef_sc), ("cs", self._coef_cs), ("ss", self._coef_ss),
             ("a", a), ("aw", self._aw_surface), ("k", k))} for name, dtype in PRECISIONS.items()}

@@ -1,0 +1,258 @@
+/* The wave kernels of the f path (waves_core.pxi): included twice there, once on two-lane
+   vectors for any x86-64 (SSE2) and once on four-lane vectors compiled for AVX2. The includer
+   defines WV_V (the vector type), WV_VI (its integer mask type), WV_LANES (2 or 4), WV_(name)
+   (the names of this inclusion's functions) and WV_TARGET (its target attribute).
+
+   Both inclusions give the same bits: each lane does the same operations in the same order,
+   neither contracts to FMA (no "fma" target), and the sums over an irregular sea's components
+   run in groups of four components in both (two two-lane accumulators, or one four-lane), added
+   in one order. sin/cos and exp by polynomials on reduced arguments, as accurate as libm to a
+   few ulp. */
+
+#define WV_GROUPS (4 / WV_LANES)     /* vectors per group of four lanes */
+
+WV_INLINE WV_V WV_(ld)(const double *p) { WV_V v; memcpy(&v, p, sizeof v); return v; }
+WV_INLINE void WV_(st)(double *p, WV_V v) { memcpy(p, &v, sizeof v); }
+WV_INLINE WV_V WV_(set)(double a) {
+    WV_V v;
+    for (int l = 0; l < WV_LANES; l++) v[l] = a;
+    return v;
+}
+WV_INLINE WV_V WV_(sel)(WV_VI m, WV_V a, WV_V b) { return (WV_V)(((WV_VI)a & m) | ((WV_VI)b & ~m)); }
+/* round to nearest (ties to even) for |x| < 2^51, in the current rounding mode */
+WV_INLINE WV_V WV_(round)(WV_V x) { const WV_V big = WV_(set)(6755399441055744.0); return (x + big) - big; }
+WV_INLINE int WV_(any)(WV_V v) {
+    int a = 0;
+    for (int l = 0; l < WV_LANES; l++) a |= v[l] != 0.0;
+    return a;
+}
+/* a group of four lanes summed: lanes (0 + 2) + (1 + 3), from its vectors g[0..WV_GROUPS) */
+WV_INLINE double WV_(hsum)(const WV_V *g) {
+    WV_V t = g[0];
+    for (int m = 1; m < WV_GROUPS; m++) t += g[m];
+#if WV_LANES == 4
+    return (t[0] + t[2]) + (t[1] + t[3]);
+#else
+    return t[0] + t[1];
+#endif
+}
+
+/* sin and cos: x = q pi/2 + r, |r| <= pi/4 (Cody-Waite, exact for |q| < 2^20), fdlibm's
+   minimax polynomials of __kernel_sin/__kernel_cos, then the quadrant q mod 4. */
+WV_INLINE void WV_(sincos)(WV_V x, WV_V *s, WV_V *c) {
+    WV_V q = WV_(round)(x * 0.63661977236758134308);
+    WV_V r = ((x - q * 1.57079632673412561417e+00) - q * 6.07710050630396597660e-11)
+             - q * 2.02226624871116645580e-21;
+    /* Estrin's scheme (short dependency chains: the loop is latency-bound) */
+    WV_V z = r * r, z2 = z * z;
+    WV_V sa = -1.66666666666666324348e-01 + z * 8.33333333332248946124e-03;
+    WV_V sb = -1.98412698298579493134e-04 + z * 2.75573137070700676789e-06;
+    WV_V sc = -2.50507602534068634195e-08 + z * 1.58969099521155010221e-10;
+    WV_V sp = r + (r * z) * (sa + z2 * (sb + z2 * sc));
+    WV_V ca = 4.16666666666666019037e-02 + z * -1.38888888888741095749e-03;
+    WV_V cb = 2.48015872894767294178e-05 + z * -2.75573143513906633035e-07;
+    WV_V ccf = 2.08757232129817482790e-09 + z * -1.13596475577881948265e-11;
+    WV_V cp = (1.0 - 0.5 * z) + z2 * (ca + z2 * (cb + z2 * ccf));
+    WV_V q4 = q - 4.0 * WV_(round)(q * 0.25 - 0.375);          /* q mod 4 in {0, 1, 2, 3} */
+    WV_VI odd = (q4 == 1.0) | (q4 == 3.0);
+    WV_V ss = WV_(sel)(odd, cp, sp), cc = WV_(sel)(odd, sp, cp);
+    *s = WV_(sel)(q4 >= 2.0, -ss, ss);
+    *c = WV_(sel)((q4 == 1.0) | (q4 == 2.0), -cc, cc);
+}
+
+/* e^x for x <= 0, x clamped to >= -708 (e^-708 ~ 3e-308 stands for anything smaller):
+   x = n ln2 + r, |r| <= ln2/2, Taylor to r^13 (4e-18) by Estrin, times 2^n in the exponent bits. */
+WV_INLINE WV_V WV_(exp)(WV_V x) {
+    x = WV_(sel)(x < -708.0, WV_(set)(-708.0), x);
+    WV_V n = WV_(round)(x * 1.44269504088896338700);
+    WV_V r = (x - n * 6.93147180369123816490e-01) - n * 1.90821492927058770002e-10;
+    WV_V r2 = r * r, r4 = r2 * r2, r8 = r4 * r4;                /* Estrin's scheme */
+    WV_V q0 = (1.0 + r) + r2 * (1.0 / 2 + r * (1.0 / 6));
+    WV_V q1 = (1.0 / 24 + r * (1.0 / 120)) + r2 * (1.0 / 720 + r * (1.0 / 5040));
+    WV_V q2 = (1.0 / 40320 + r * (1.0 / 362880)) + r2 * (1.0 / 3628800 + r * (1.0 / 39916800));
+    WV_V q3 = 1.0 / 479001600 + r * (1.0 / 6227020800.0);
+    WV_V p = q0 + r4 * (q1 + r4 * q2) + r8 * (r4 * q3);
+    WV_V e = n + (4503599627370496.0 + 1023.0);              /* low mantissa bits: n + 1023 */
+    return p * (WV_V)((WV_VI)e << 52);
+}
+
+/* One point: comp rows (17, np) (np a multiple of 4, zero-padded), work (2, np); writes the
+   unramped eta0, eta0_t, then (after the caller's stretching) the field. */
+WV_TARGET
+static void WV_(irregular_surface_pass)(double x, double y, const double *comp, long np,
+                                        const double *b, double *cw, double *sw,
+                                        double *eta0, double *eta0t) {
+    const double *kx = comp, *ky = comp + np, *amp = comp + 5 * np, *aws = comp + 6 * np;
+    WV_V e[WV_GROUPS], et[WV_GROUPS], big = WV_(set)(0.0), s, c, th;
+    long j, i;
+    int m;
+    for (m = 0; m < WV_GROUPS; m++) e[m] = et[m] = WV_(set)(0.0);
+    for (j = 0; j < np; j += 4) {
+        for (m = 0; m < WV_GROUPS; m++) {
+            i = j + m * WV_LANES;
+            th = WV_(ld)(kx + i) * x + WV_(ld)(ky + i) * y + WV_(ld)(b + i);
+            big = WV_(sel)((th > 1e5) | (th < -1e5), WV_(set)(1.0), big);
+            WV_(sincos)(th, &s, &c);
+            WV_(st)(cw + i, c);
+            WV_(st)(sw + i, s);
+            e[m] += WV_(ld)(amp + i) * c;
+            et[m] += WV_(ld)(aws + i) * s;
+        }
+    }
+    if (WV_(any)(big)) {                        /* far from the origin: libm's full reduction */
+        double e1 = 0.0, e2 = 0.0;
+        for (j = 0; j < np; j++) {
+            double t1 = kx[j] * x + ky[j] * y + b[j];
+            cw[j] = cos(t1);
+            sw[j] = sin(t1);
+            e1 += amp[j] * cw[j];
+            e2 += aws[j] * sw[j];
+        }
+        *eta0 = e1;
+        *eta0t = e2;
+        return;
+    }
+    *eta0 = WV_(hsum)(e);
+    *eta0t = WV_(hsum)(et);
+}
+
+WV_TARGET
+static void WV_(irregular_field_pass)(double zs, const double *comp, long np, const double *cw,
+                                      const double *sw, double *out9) {
+    const double *kk = comp + 4 * np, *e2h = comp + 7 * np;
+    const double *row[9];
+    WV_V acc[9][WV_GROUPS];
+    long j, i;
+    int m, g;
+    for (m = 0; m < 9; m++) {
+        row[m] = comp + (8 + m) * np;
+        for (g = 0; g < WV_GROUPS; g++) acc[m][g] = WV_(set)(0.0);
+    }
+    for (j = 0; j < np; j += 4) {
+        for (g = 0; g < WV_GROUPS; g++) {
+            i = j + g * WV_LANES;
+            WV_V e1 = WV_(exp)(WV_(ld)(kk + i) * zs);
+            WV_V e2 = WV_(ld)(e2h + i) / e1;             /* e^{-k(z+2h)}; 0 for the deep ones */
+            WV_V ch = e1 + e2, sh = e1 - e2, c = WV_(ld)(cw + i), s = WV_(ld)(sw + i);
+            WV_V chc = ch * c, shs = sh * s, shc = sh * c, chs = ch * s;
+            acc[0][g] += WV_(ld)(row[0] + i) * chc;
+            acc[1][g] += WV_(ld)(row[1] + i) * chc;
+            acc[2][g] += WV_(ld)(row[2] + i) * shs;
+            acc[3][g] += WV_(ld)(row[3] + i) * shc;
+            acc[4][g] += WV_(ld)(row[4] + i) * shc;
+            acc[5][g] += WV_(ld)(row[5] + i) * shc;
+            acc[6][g] += WV_(ld)(row[6] + i) * chs;
+            acc[7][g] += WV_(ld)(row[7] + i) * chs;
+            acc[8][g] += WV_(ld)(row[8] + i) * chs;
+        }
+    }
+    for (m = 0; m < 9; m++) out9[m] = WV_(hsum)(acc[m]);
+}
+
+/* Unramped elevation sum_j a_j cos(theta_j) at (x, y), time t: comp rows as above. */
+WV_TARGET
+static double WV_(irregular_eta)(double x, double y, double t, const double *comp, long np) {
+    const double *kx = comp, *ky = comp + np, *phi = comp + 2 * np, *om = comp + 3 * np;
+    const double *amp = comp + 5 * np;
+    WV_V e[WV_GROUPS], big = WV_(set)(0.0), s, c, th;
+    long j, i;
+    int m;
+    for (m = 0; m < WV_GROUPS; m++) e[m] = WV_(set)(0.0);
+    for (j = 0; j < np; j += 4) {
+        for (m = 0; m < WV_GROUPS; m++) {
+            i = j + m * WV_LANES;
+            th = WV_(ld)(kx + i) * x + WV_(ld)(ky + i) * y - WV_(ld)(om + i) * t + WV_(ld)(phi + i);
+            big = WV_(sel)((th > 1e5) | (th < -1e5), WV_(set)(1.0), big);
+            WV_(sincos)(th, &s, &c);
+            e[m] += WV_(ld)(amp + i) * c;
+        }
+    }
+    if (WV_(any)(big)) {                        /* far from the origin or late: libm */
+        double e1 = 0.0;
+        for (j = 0; j < np; j++)
+            e1 += amp[j] * cos(kx[j] * x + ky[j] * y - om[j] * t + phi[j]);
+        return e1;
+    }
+    return WV_(hsum)(e);
+}
+
+/* Regular wave, WV_LANES points at a time: prm = k, omega, dx, dy, phase, h, r, dr, e1, e1t, e2,
+   e2t, a1, a2, inv1 = 1/(1 - e^{-2kh}), inv2 = f2/(1 - e^{-4kh}), e^{-2kh}, cx, cy; P, vel, acc
+   (WV_LANES, 3). */
+WV_INLINE void WV_(regular_lanes)(const double *P, double t, const double *prm, int wheeler,
+                                  int add, double *vel, double *acc, double *eta) {
+    const double k = prm[0], om = prm[1], dx = prm[2], dy = prm[3], ph = prm[4], h = prm[5];
+    const double r = prm[6], dr = prm[7], e1 = prm[8], e1t = prm[9], e2 = prm[10], e2t = prm[11];
+    const double a1 = prm[12], a2 = prm[13], inv1 = prm[14], inv2 = prm[15], e2kh = prm[16];
+    const double kh = k * h;
+    WV_V x, y, z, s, c, zs, dzs;
+    for (int l = 0; l < WV_LANES; l++) {
+        x[l] = P[3 * l];
+        y[l] = P[3 * l + 1];
+        z[l] = P[3 * l + 2];
+    }
+    WV_V th = k * (dx * x + dy * y) - om * t + ph;
+    WV_(sincos)(th, &s, &c);
+    WV_V c2 = c * c - s * s, s2 = 2.0 * s * c;
+    WV_V eta0 = e1 * c + e2 * c2, eta0t = e1t * s + e2t * s2;    /* Airy: e2 = e2t = 0 */
+    WV_V et = r * eta0;
+    z = WV_(sel)(z < -h, WV_(set)(-h), z);                          /* NaN stays NaN */
+    if (wheeler) {
+        WV_V ett = dr * eta0 + r * eta0t, inv_he = 1.0 / (h + et);
+        zs = h * (z + h) * inv_he - h;
+        zs = WV_(sel)(zs > 0.0, WV_(set)(0.0), zs);
+        dzs = WV_(sel)((z < et) & (z > -h), -(zs + h) * inv_he * ett, WV_(set)(0.0));
+    } else {
+        zs = WV_(sel)(z > 0.0, WV_(set)(0.0), z);
+        dzs = WV_(set)(0.0);
+    }
+    WV_V q = k * (zs + h);
+    WV_V ep = WV_(exp)(q - kh);                                      /* e^{kζ-kh} */
+    WV_V em = WV_(sel)(q - kh < -708.0, WV_(set)(0.0), e2kh / ep);   /* e^{-kζ-kh} */
+    WV_V C1 = (ep + em) * inv1, S1 = (ep - em) * inv1;
+    WV_V ep2 = ep * ep, em2 = em * em;
+    WV_V C2 = (ep2 + em2) * inv2, S2 = (ep2 - em2) * inv2;
+    WV_V u = a1 * C1 * c + a2 * C2 * c2, w = a1 * S1 * s + a2 * S2 * s2;
+    WV_V ut = om * (a1 * C1 * s + 2.0 * a2 * C2 * s2), wt = -om * (a1 * S1 * c + 2.0 * a2 * S2 * c2);
+    WV_V uz = k * (a1 * S1 * c + 2.0 * a2 * S2 * c2), wz = k * (a1 * C1 * s + 2.0 * a2 * C2 * s2);
+    WV_V du = r * (ut + uz * dzs) + dr * u, dw = r * (wt + wz * dzs) + dr * w;
+    WV_V vx = r * u * dx, vy = r * u * dy, vz = r * w;
+    for (int l = 0; l < WV_LANES; l++) {
+        eta[l] = et[l];
+        if (add) {
+            vel[3 * l] += vx[l]; vel[3 * l + 1] += vy[l]; vel[3 * l + 2] += vz[l];
+        } else {
+            vel[3 * l] = prm[17] + vx[l]; vel[3 * l + 1] = prm[18] + vy[l]; vel[3 * l + 2] = vz[l];
+        }
+        acc[3 * l] = du[l] * dx; acc[3 * l + 1] = du[l] * dy; acc[3 * l + 2] = dw[l];
+    }
+}
+
+WV_TARGET
+static void WV_(regular)(const double *P, long M, double t, const double *prm, int wheeler,
+                         int add, double *vel, double *acc, double *eta) {
+    long i;
+    for (i = 0; i + WV_LANES <= M; i += WV_LANES)
+        WV_(regular_lanes)(P + 3 * i, t, prm, wheeler, add, vel + 3 * i, acc + 3 * i, eta + i);
+    if (i < M) {            /* the last points, the last one repeated in the spare lanes */
+        double pl[3 * WV_LANES], vl[3 * WV_LANES], al[3 * WV_LANES], el[WV_LANES];
+        long n = M - i;
+        for (long l = 0; l < WV_LANES; l++) {
+            long src = i + (l < n ? l : n - 1);
+            for (int m = 0; m < 3; m++) {
+                pl[3 * l + m] = P[3 * src + m];
+                vl[3 * l + m] = vel[3 * src + m];
+            }
+        }
+        WV_(regular_lanes)(pl, t, prm, wheeler, add, vl, al, el);
+        for (long l = 0; l < n && l < WV_LANES; l++) {
+            for (int m = 0; m < 3; m++) {
+                vel[3 * (i + l) + m] = vl[3 * l + m];
+                acc[3 * (i + l) + m] = al[3 * l + m];
+            }
+            eta[i + l] = el[l];
+        }
+    }
+}
+
+#undef WV_GROUPS
