@@ -217,16 +217,17 @@ def test_vector_sincos_and_exp_equal_libm():
 
 
 def cpu_has_avx2() -> bool:
-    """The CPU's own word (Linux ``/proc/cpuinfo``), not the kernel's check."""
+    """AVX2 and FMA by the CPU's own word (Linux ``/proc/cpuinfo``), not the kernel's check."""
     try:
         with open("/proc/cpuinfo") as f:
-            return any(line.startswith("flags") and " avx2" in line for line in f)
+            flags = next((line.split() for line in f if line.startswith("flags")), [])
     except OSError:
         return False
+    return "avx2" in flags and "fma" in flags
 
 
 def test_vector_kernels_follow_the_cpu():
-    """The AVX2 kernels run where the CPU has AVX2 (the default), the SSE2 ones on request."""
+    """The AVX2 + FMA kernels run where the CPU has both (the default), the SSE2 ones on request."""
     assert compiled.waves.vector_isa() == ("avx2" if cpu_has_avx2() else "base")
     try:
         assert compiled.waves.vector_isa("base") == "base"
@@ -239,10 +240,12 @@ def test_vector_kernels_follow_the_cpu():
 
 @pytest.mark.parametrize("stretching", ["wheeler", "clip"])
 @pytest.mark.parametrize("kind", ["airy", "stokes2", "long-crested", "spread", "deep"])
-def test_avx2_and_sse2_kernels_give_the_same_bits(kind, stretching):
-    """The two builds of wave_kernels.h (four lanes on AVX2, two on SSE2) on the same points and
-    times, bit for bit: velocity, acceleration and elevation, every point count mod 4 (the
-    regular wave's spare lanes)."""
+def test_avx2_and_sse2_kernels_agree(kind, stretching):
+    """The two builds of wave_kernels.h (four lanes with FMA on AVX2, two on SSE2) on the same
+    points and times: velocity, acceleration and elevation to round-off (FMA's single rounding),
+    as each is held to numpy (a regular wave 1e-13 of the largest value, a sea's sum of 200
+    terms 1e-12), every point count mod 4 (the regular wave's spare lanes), NaN in the same
+    lanes."""
     if not cpu_has_avx2():
         pytest.skip("the CPU has no AVX2: one build of the kernels runs here")
     rng = np.random.default_rng(21)
@@ -253,6 +256,7 @@ def test_avx2_and_sse2_kernels_give_the_same_bits(kind, stretching):
         w = make_wave(kind, H, T, 67.5, DEPTH, ramp_time=10.0, stretching=stretching)
     w.use_compiled(True)
     cur = np.array([0.2, 0.1, 0.0])
+    tol = 1e-12 if kind in SEAS else TOL
     try:
         for m in (1, 2, 3, 4, 5, 150):
             p = random_points(rng, max(m, 6))[:m]
@@ -263,9 +267,41 @@ def test_avx2_and_sse2_kernels_give_the_same_bits(kind, stretching):
                     v, a, e = w.fluid_kinematics(p, t, cur, True)
                     got.append((v.copy(), a.copy(), e.copy(), w.elevation(p[:, 0], p[:, 1], t)))
                 for x0, x1 in zip(*got):
-                    assert x0.tobytes() == x1.tobytes(), (kind, m, t)
+                    assert np.array_equal(np.isnan(x0), np.isnan(x1))
+                    ok = ~np.isnan(x0)
+                    assert close(x1[ok], x0[ok], tol), (kind, m, t)
     finally:
         compiled.waves.vector_isa("avx2")
+
+
+@pytest.mark.parametrize("wave", [{"theory": "stokes2", "height": 2.0, "period": 7.0, "direction": 30.0},
+                                  {"theory": "jonswap", "Hs": 2.0, "Tp": 7.0, "direction": 30.0,
+                                   "spreading": 10.0, "ramp_time": 5.0}])
+def test_the_one_kernel_f_agrees_on_both_kernels(wave):
+    """The f kernel's own copy of the wave kernels (``model.compiled.explicit``), AVX2 + FMA
+    against SSE2, on the single line in waves: the accelerations to round-off (1e-12 of the
+    largest: the drag's quadratic relative velocity and the line's stiff springs around the
+    kinematics), the kinematic rows (the velocities) bit for bit."""
+    if not cpu_has_avx2():
+        pytest.skip("the CPU has no AVX2: one build of the kernels runs here")
+    raw = tomllib.loads(load_scene("single_line").source)
+    raw["wave"] = wave
+    sim = Simulator(scene_from_dict(raw))
+    sim.initialize(0.0)
+    s, x = sim.system, sim.solver.x.copy()
+    x[s.layout.s_vel] += np.random.default_rng(5).normal(0.0, 0.3, s.layout.s_vel.stop - s.layout.s_vel.start)
+    assert s.compiled_rhs() is not None
+    try:
+        got = []
+        for isa in ("base", "avx2"):
+            assert compiled.explicit.vector_isa(isa) == isa
+            got.append(np.array(s.fun(7.3, x)))
+        vel = s.layout.s_vel
+        assert close(got[1][vel], got[0][vel], 1e-12)
+        pos = s.layout.s_pos
+        assert got[0][pos].tobytes() == got[1][pos].tobytes()
+    finally:
+        compiled.explicit.vector_isa("avx2")
 
 
 def test_irregular_far_from_the_origin_uses_full_reduction():

@@ -11,23 +11,30 @@
 
 #define WV_GROUPS (4 / WV_LANES)     /* vectors per group of four lanes */
 
-WV_INLINE WV_V WV_(ld)(const double *p) { WV_V v; memcpy(&v, p, sizeof v); return v; }
-WV_INLINE void WV_(st)(double *p, WV_V v) { memcpy(p, &v, sizeof v); }
-WV_INLINE WV_V WV_(set)(double a) {
+/* unaligned loads and stores: AVX2's own (a memcpy of a vector in a function of another target
+   than the file's went through the stack), a memcpy in the build for any CPU */
+#if WV_LANES == 4
+WV_INLINE WV_TARGET WV_V WV_(ld)(const double *p) { return (WV_V)_mm256_loadu_pd(p); }
+WV_INLINE WV_TARGET void WV_(st)(double *p, WV_V v) { _mm256_storeu_pd(p, (__m256d)v); }
+#else
+WV_INLINE WV_TARGET WV_V WV_(ld)(const double *p) { WV_V v; memcpy(&v, p, sizeof v); return v; }
+WV_INLINE WV_TARGET void WV_(st)(double *p, WV_V v) { memcpy(p, &v, sizeof v); }
+#endif
+WV_INLINE WV_TARGET WV_V WV_(set)(double a) {
     WV_V v;
     for (int l = 0; l < WV_LANES; l++) v[l] = a;
     return v;
 }
-WV_INLINE WV_V WV_(sel)(WV_VI m, WV_V a, WV_V b) { return (WV_V)(((WV_VI)a & m) | ((WV_VI)b & ~m)); }
+WV_INLINE WV_TARGET WV_V WV_(sel)(WV_VI m, WV_V a, WV_V b) { return (WV_V)(((WV_VI)a & m) | ((WV_VI)b & ~m)); }
 /* round to nearest (ties to even) for |x| < 2^51, in the current rounding mode */
-WV_INLINE WV_V WV_(round)(WV_V x) { const WV_V big = WV_(set)(6755399441055744.0); return (x + big) - big; }
-WV_INLINE int WV_(any)(WV_V v) {
+WV_INLINE WV_TARGET WV_V WV_(round)(WV_V x) { const WV_V big = WV_(set)(6755399441055744.0); return (x + big) - big; }
+WV_INLINE WV_TARGET int WV_(any)(WV_V v) {
     int a = 0;
     for (int l = 0; l < WV_LANES; l++) a |= v[l] != 0.0;
     return a;
 }
 /* a group of four lanes summed: lanes (0 + 2) + (1 + 3), from its vectors g[0..WV_GROUPS) */
-WV_INLINE double WV_(hsum)(const WV_V *g) {
+WV_INLINE WV_TARGET double WV_(hsum)(const WV_V *g) {
     WV_V t = g[0];
     for (int m = 1; m < WV_GROUPS; m++) t += g[m];
 #if WV_LANES == 4
@@ -37,22 +44,35 @@ WV_INLINE double WV_(hsum)(const WV_V *g) {
 #endif
 }
 
+/* a * b + c: one FMA instruction (one rounding) in the AVX2 build, a product and a sum in the
+   SSE2 build. Only these are fused: the build contracts nothing by itself (-ffp-contract=off,
+   setup.py), so a kernel gives the same bits wherever it is inlined (the f kernel's copy and
+   ``model.compiled.waves``'s). */
+#if WV_LANES == 4
+WV_INLINE WV_TARGET WV_V WV_(ma)(WV_V a, WV_V b, WV_V c) {
+    return (WV_V)_mm256_fmadd_pd((__m256d)a, (__m256d)b, (__m256d)c);
+}
+#else
+WV_INLINE WV_TARGET WV_V WV_(ma)(WV_V a, WV_V b, WV_V c) { return a * b + c; }
+#endif
+#define WV_K(c) WV_(set)(c)
+
 /* sin and cos: x = q pi/2 + r, |r| <= pi/4 (Cody-Waite, exact for |q| < 2^20), fdlibm's
    minimax polynomials of __kernel_sin/__kernel_cos, then the quadrant q mod 4. */
-WV_INLINE void WV_(sincos)(WV_V x, WV_V *s, WV_V *c) {
+WV_INLINE WV_TARGET void WV_(sincos)(WV_V x, WV_V *s, WV_V *c) {
     WV_V q = WV_(round)(x * 0.63661977236758134308);
     WV_V r = ((x - q * 1.57079632673412561417e+00) - q * 6.07710050630396597660e-11)
              - q * 2.02226624871116645580e-21;
     /* Estrin's scheme (short dependency chains: the loop is latency-bound) */
     WV_V z = r * r, z2 = z * z;
-    WV_V sa = -1.66666666666666324348e-01 + z * 8.33333333332248946124e-03;
-    WV_V sb = -1.98412698298579493134e-04 + z * 2.75573137070700676789e-06;
-    WV_V sc = -2.50507602534068634195e-08 + z * 1.58969099521155010221e-10;
-    WV_V sp = r + (r * z) * (sa + z2 * (sb + z2 * sc));
-    WV_V ca = 4.16666666666666019037e-02 + z * -1.38888888888741095749e-03;
-    WV_V cb = 2.48015872894767294178e-05 + z * -2.75573143513906633035e-07;
-    WV_V ccf = 2.08757232129817482790e-09 + z * -1.13596475577881948265e-11;
-    WV_V cp = (1.0 - 0.5 * z) + z2 * (ca + z2 * (cb + z2 * ccf));
+    WV_V sa = WV_(ma)(z, WV_K(8.33333333332248946124e-03), WV_K(-1.66666666666666324348e-01));
+    WV_V sb = WV_(ma)(z, WV_K(2.75573137070700676789e-06), WV_K(-1.98412698298579493134e-04));
+    WV_V sc = WV_(ma)(z, WV_K(1.58969099521155010221e-10), WV_K(-2.50507602534068634195e-08));
+    WV_V sp = WV_(ma)(r * z, WV_(ma)(z2, WV_(ma)(z2, sc, sb), sa), r);
+    WV_V ca = WV_(ma)(z, WV_K(-1.38888888888741095749e-03), WV_K(4.16666666666666019037e-02));
+    WV_V cb = WV_(ma)(z, WV_K(-2.75573143513906633035e-07), WV_K(2.48015872894767294178e-05));
+    WV_V ccf = WV_(ma)(z, WV_K(-1.13596475577881948265e-11), WV_K(2.08757232129817482790e-09));
+    WV_V cp = WV_(ma)(z2, WV_(ma)(z2, WV_(ma)(z2, ccf, cb), ca), WV_(ma)(WV_K(-0.5), z, WV_K(1.0)));
     WV_V q4 = q - 4.0 * WV_(round)(q * 0.25 - 0.375);          /* q mod 4 in {0, 1, 2, 3} */
     WV_VI odd = (q4 == 1.0) | (q4 == 3.0);
     WV_V ss = WV_(sel)(odd, cp, sp), cc = WV_(sel)(odd, sp, cp);
@@ -62,16 +82,18 @@ WV_INLINE void WV_(sincos)(WV_V x, WV_V *s, WV_V *c) {
 
 /* e^x for x <= 0, x clamped to >= -708 (e^-708 ~ 3e-308 stands for anything smaller):
    x = n ln2 + r, |r| <= ln2/2, Taylor to r^13 (4e-18) by Estrin, times 2^n in the exponent bits. */
-WV_INLINE WV_V WV_(exp)(WV_V x) {
+WV_INLINE WV_TARGET WV_V WV_(exp)(WV_V x) {
     x = WV_(sel)(x < -708.0, WV_(set)(-708.0), x);
     WV_V n = WV_(round)(x * 1.44269504088896338700);
     WV_V r = (x - n * 6.93147180369123816490e-01) - n * 1.90821492927058770002e-10;
     WV_V r2 = r * r, r4 = r2 * r2, r8 = r4 * r4;                /* Estrin's scheme */
-    WV_V q0 = (1.0 + r) + r2 * (1.0 / 2 + r * (1.0 / 6));
-    WV_V q1 = (1.0 / 24 + r * (1.0 / 120)) + r2 * (1.0 / 720 + r * (1.0 / 5040));
-    WV_V q2 = (1.0 / 40320 + r * (1.0 / 362880)) + r2 * (1.0 / 3628800 + r * (1.0 / 39916800));
-    WV_V q3 = 1.0 / 479001600 + r * (1.0 / 6227020800.0);
-    WV_V p = q0 + r4 * (q1 + r4 * q2) + r8 * (r4 * q3);
+    WV_V q0 = WV_(ma)(r2, WV_(ma)(r, WV_K(1.0 / 6), WV_K(1.0 / 2)), 1.0 + r);
+    WV_V q1 = WV_(ma)(r2, WV_(ma)(r, WV_K(1.0 / 5040), WV_K(1.0 / 720)),
+                      WV_(ma)(r, WV_K(1.0 / 120), WV_K(1.0 / 24)));
+    WV_V q2 = WV_(ma)(r2, WV_(ma)(r, WV_K(1.0 / 39916800), WV_K(1.0 / 3628800)),
+                      WV_(ma)(r, WV_K(1.0 / 362880), WV_K(1.0 / 40320)));
+    WV_V q3 = WV_(ma)(r, WV_K(1.0 / 6227020800.0), WV_K(1.0 / 479001600));
+    WV_V p = WV_(ma)(r8, r4 * q3, WV_(ma)(r4, WV_(ma)(r4, q2, q1), q0));
     WV_V e = n + (4503599627370496.0 + 1023.0);              /* low mantissa bits: n + 1023 */
     return p * (WV_V)((WV_VI)e << 52);
 }
@@ -90,13 +112,13 @@ static void WV_(irregular_surface_pass)(double x, double y, const double *comp, 
     for (j = 0; j < np; j += 4) {
         for (m = 0; m < WV_GROUPS; m++) {
             i = j + m * WV_LANES;
-            th = WV_(ld)(kx + i) * x + WV_(ld)(ky + i) * y + WV_(ld)(b + i);
+            th = WV_(ma)(WV_(ld)(kx + i), WV_K(x), WV_(ma)(WV_(ld)(ky + i), WV_K(y), WV_(ld)(b + i)));
             big = WV_(sel)((th > 1e5) | (th < -1e5), WV_(set)(1.0), big);
             WV_(sincos)(th, &s, &c);
             WV_(st)(cw + i, c);
             WV_(st)(sw + i, s);
-            e[m] += WV_(ld)(amp + i) * c;
-            et[m] += WV_(ld)(aws + i) * s;
+            e[m] = WV_(ma)(WV_(ld)(amp + i), c, e[m]);
+            et[m] = WV_(ma)(WV_(ld)(aws + i), s, et[m]);
         }
     }
     if (WV_(any)(big)) {                        /* far from the origin: libm's full reduction */
@@ -135,15 +157,15 @@ static void WV_(irregular_field_pass)(double zs, const double *comp, long np, co
             WV_V e2 = WV_(ld)(e2h + i) / e1;             /* e^{-k(z+2h)}; 0 for the deep ones */
             WV_V ch = e1 + e2, sh = e1 - e2, c = WV_(ld)(cw + i), s = WV_(ld)(sw + i);
             WV_V chc = ch * c, shs = sh * s, shc = sh * c, chs = ch * s;
-            acc[0][g] += WV_(ld)(row[0] + i) * chc;
-            acc[1][g] += WV_(ld)(row[1] + i) * chc;
-            acc[2][g] += WV_(ld)(row[2] + i) * shs;
-            acc[3][g] += WV_(ld)(row[3] + i) * shc;
-            acc[4][g] += WV_(ld)(row[4] + i) * shc;
-            acc[5][g] += WV_(ld)(row[5] + i) * shc;
-            acc[6][g] += WV_(ld)(row[6] + i) * chs;
-            acc[7][g] += WV_(ld)(row[7] + i) * chs;
-            acc[8][g] += WV_(ld)(row[8] + i) * chs;
+            acc[0][g] = WV_(ma)(WV_(ld)(row[0] + i), chc, acc[0][g]);
+            acc[1][g] = WV_(ma)(WV_(ld)(row[1] + i), chc, acc[1][g]);
+            acc[2][g] = WV_(ma)(WV_(ld)(row[2] + i), shs, acc[2][g]);
+            acc[3][g] = WV_(ma)(WV_(ld)(row[3] + i), shc, acc[3][g]);
+            acc[4][g] = WV_(ma)(WV_(ld)(row[4] + i), shc, acc[4][g]);
+            acc[5][g] = WV_(ma)(WV_(ld)(row[5] + i), shc, acc[5][g]);
+            acc[6][g] = WV_(ma)(WV_(ld)(row[6] + i), chs, acc[6][g]);
+            acc[7][g] = WV_(ma)(WV_(ld)(row[7] + i), chs, acc[7][g]);
+            acc[8][g] = WV_(ma)(WV_(ld)(row[8] + i), chs, acc[8][g]);
         }
     }
     for (m = 0; m < 9; m++) out9[m] = WV_(hsum)(acc[m]);
@@ -164,7 +186,7 @@ static double WV_(irregular_eta)(double x, double y, double t, const double *com
             th = WV_(ld)(kx + i) * x + WV_(ld)(ky + i) * y - WV_(ld)(om + i) * t + WV_(ld)(phi + i);
             big = WV_(sel)((th > 1e5) | (th < -1e5), WV_(set)(1.0), big);
             WV_(sincos)(th, &s, &c);
-            e[m] += WV_(ld)(amp + i) * c;
+            e[m] = WV_(ma)(WV_(ld)(amp + i), c, e[m]);
         }
     }
     if (WV_(any)(big)) {                        /* far from the origin or late: libm */
@@ -179,7 +201,7 @@ static double WV_(irregular_eta)(double x, double y, double t, const double *com
 /* Regular wave, WV_LANES points at a time: prm = k, omega, dx, dy, phase, h, r, dr, e1, e1t, e2,
    e2t, a1, a2, inv1 = 1/(1 - e^{-2kh}), inv2 = f2/(1 - e^{-4kh}), e^{-2kh}, cx, cy; P, vel, acc
    (WV_LANES, 3). */
-WV_INLINE void WV_(regular_lanes)(const double *P, double t, const double *prm, int wheeler,
+WV_INLINE WV_TARGET void WV_(regular_lanes)(const double *P, double t, const double *prm, int wheeler,
                                   int add, double *vel, double *acc, double *eta) {
     const double k = prm[0], om = prm[1], dx = prm[2], dy = prm[3], ph = prm[4], h = prm[5];
     const double r = prm[6], dr = prm[7], e1 = prm[8], e1t = prm[9], e2 = prm[10], e2t = prm[11];

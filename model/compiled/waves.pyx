@@ -167,15 +167,6 @@ def current_table(const double[:, ::1] P, const double[::1] zr, const double[::1
             vel[i, 2] = 0.0
 
 
-def vector_isa(want: str | None = None) -> str:
-    """The kernels the waves of this module run: "avx2" (x86-64 CPUs with AVX2) or "base" (any
-    x86-64); ``want`` "base" or "avx2" (where the CPU has it) selects them, for the tests that
-    hold the two to the same bits. The f kernel (``model.compiled.explicit``) decides alike."""
-    if want not in (None, "base", "avx2"):
-        raise ValueError(f"vector_isa: want None, 'base' or 'avx2', not {want!r}")
-    return "avx2" if wv_vector_isa(-1 if want is None else int(want == "avx2")) else "base"
-
-
 def vector_sincos(const double[::1] x, double[::1] s, double[::1] c) -> None:
     """sin, cos of x by the irregular kernel's vector polynomials (for the tests)."""
     if s.shape[0] != x.shape[0] or c.shape[0] != x.shape[0]:

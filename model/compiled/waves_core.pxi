@@ -26,10 +26,14 @@ cdef inline double ramp_value(double t, double T, double *dr) noexcept nogil:
 cdef extern from *:
     """
     /* The kernels in wave_kernels.h, on two-lane vectors for any x86-64 (SSE2; GCC's vector
-       extensions, so the build needs no -march) and on four-lane vectors compiled for AVX2; the
-       first call asks the CPU which to run (``wv_vector_isa``). The two give the same bits. */
+       extensions, so the build needs no -march) and on four-lane vectors compiled for AVX2 with
+       FMA; the first call asks the CPU which to run (``wv_vector_isa``). They agree to round-off
+       (FMA rounds a product and a sum once), not bit for bit. */
     #include <math.h>
     #include <string.h>
+    #if defined(__GNUC__) && defined(__x86_64__)
+    #include <immintrin.h>
+    #endif
     typedef double v2d __attribute__((vector_size(16), aligned(8)));
     typedef long long v2i __attribute__((vector_size(16), aligned(8)));
     typedef double v4d __attribute__((vector_size(32), aligned(8)));
@@ -60,7 +64,7 @@ cdef extern from *:
     #define WV_VI v4i
     #define WV_LANES 4
     #define WV_(name) wv4_##name
-    #define WV_TARGET __attribute__((target("avx2")))
+    #define WV_TARGET __attribute__((target("avx2,fma")))
     #include "wave_kernels.h"
     #undef WV_V
     #undef WV_VI
@@ -69,14 +73,14 @@ cdef extern from *:
     #undef WV_TARGET
     #endif
 
-    /* which kernels run: 1 the AVX2 ones, 0 the others; -1 until first asked (the CPU decides) */
+    /* which kernels run: 1 the AVX2 + FMA ones, 0 the others; -1 until first asked (the CPU decides) */
     static int wv_avx2 = -1;
     static int wv_vector_isa(int want) {
-        /* want: -1 ask, 0 the SSE2 kernels, 1 AVX2 where the CPU has it; returns the one in use */
+        /* want: -1 ask, 0 the SSE2 kernels, 1 AVX2 + FMA where the CPU has both; returns the one in use */
     #if WV_HAVE_AVX2
         if (wv_avx2 < 0 || want >= 0) {
             __builtin_cpu_init();
-            wv_avx2 = want != 0 && __builtin_cpu_supports("avx2");
+            wv_avx2 = want != 0 && __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
         }
     #else
         wv_avx2 = 0;
@@ -144,6 +148,16 @@ cdef extern from *:
     int wv_vector_isa(int want) nogil
     void wv_sincos_array(const double *x, double *s, double *c, long n) nogil
     void wv_exp_array(const double *x, double *e, long n) nogil
+
+
+def vector_isa(want: str | None = None) -> str:
+    """The wave kernels this module runs: "avx2" (x86-64 CPUs with AVX2 and FMA) or "base" (SSE2,
+    any x86-64); ``want`` "base" or "avx2" (where the CPU has it) selects them, for the tests that
+    hold the two to each other and the benchmarks that time both. Each module including this
+    file (``waves``, ``explicit``) has its own choice."""
+    if want not in (None, "base", "avx2"):
+        raise ValueError(f"vector_isa: want None, 'base' or 'avx2', not {want!r}")
+    return "avx2" if wv_vector_isa(-1 if want is None else int(want == "avx2")) else "base"
 
 
 cdef inline void regular_parameters(const double* wave, double t, double cx, double cy,
