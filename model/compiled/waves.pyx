@@ -1,12 +1,13 @@
 """Compiled kernels of ``model.waves`` and ``model.current`` (the numpy code there is the reference).
 
-Regular waves (Airy, second-order Stokes) in one pass over the points, two at a time: phase,
-ramp, surface, Wheeler stretching or clip, velocity and local acceleration, plus the current. Per
-point one sin/cos pair and one exponential: cosh and sinh of k(z+h) come from e^{k(z+h)-kh} and
-e^{-k(z+h)-kh} = e^{-2kh}/e^{k(z+h)-kh}, the second harmonic's from their squares, cos 2θ and
-sin 2θ from cos θ, sin θ. The irregular sea (a sum of Airy components) takes each component's
-sin/cos once per point, two components at a time. sin/cos and exp there are polynomials on
-reduced arguments (the C block below), as accurate as libm to a few ulp.
+Regular waves (Airy, second-order Stokes) in one pass over the points, four at a time on AVX2
+(two on any other x86-64: ``vector_isa``): phase, ramp, surface, Wheeler stretching or clip,
+velocity and local acceleration, plus the current. Per point one sin/cos pair and one
+exponential: cosh and sinh of k(z+h) come from e^{k(z+h)-kh} and e^{-k(z+h)-kh} =
+e^{-2kh}/e^{k(z+h)-kh}, the second harmonic's from their squares, cos 2θ and sin 2θ from cos θ,
+sin θ. The irregular sea (a sum of Airy components) takes each component's sin/cos once per
+point, four components at a time. sin/cos and exp there are polynomials on reduced arguments
+(``wave_kernels.h``), as accurate as libm to a few ulp.
 
 NaN in a point propagates to its outputs (the comparisons are written so that NaN fails them),
 as in the numpy reference, so the solver sees a non-finite state.
