@@ -23,6 +23,20 @@ def machine() -> str:
             f"Python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}")
 
 
+def per_call_us(fn, calls: int, repeats: int, warmup: int = 50) -> float:
+    """Best of ``repeats`` rounds of ``calls`` calls of fn() after ``warmup`` calls, process CPU
+    per call [us]."""
+    for _ in range(warmup):
+        fn()
+    best = float("inf")
+    for _ in range(repeats):
+        c0 = time.process_time()
+        for _ in range(calls):
+            fn()
+        best = min(best, (time.process_time() - c0) / calls)
+    return 1e6 * best
+
+
 def best_ms(f, repeats: int) -> float:
     """Best of ``repeats`` process-CPU timings of f() [ms], after one warm-up call."""
     f()

@@ -17,7 +17,6 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import time
 import tomllib
 from pathlib import Path
 
@@ -25,6 +24,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "benchmarks"))
 
+from common import per_call_us  # noqa: E402
 from model.scene import load_scene, scene_from_dict  # noqa: E402
 from model.simulator import Simulator  # noqa: E402
 
@@ -37,19 +37,6 @@ def scenes() -> dict[str, tuple[dict, float]]:
     net = tomllib.loads(load_scene("net_20x20").source)
     line = tomllib.loads(load_scene("single_line").source)
     return {"cascapedia_waves": (casc, 10.0), "net_20x20": (net, 2.0), "single_line": (line, 10.0)}
-
-
-def per_call(fn, calls: int, repeats: int) -> float:
-    """Best of ``repeats`` rounds of ``calls`` calls of fn(), process CPU per call [us]."""
-    for _ in range(50):
-        fn()
-    best = float("inf")
-    for _ in range(repeats):
-        c0 = time.process_time()
-        for _ in range(calls):
-            fn()
-        best = min(best, (time.process_time() - c0) / calls)
-    return 1e6 * best
 
 
 def main() -> None:
@@ -70,7 +57,7 @@ def main() -> None:
         sim.initialize(0.0)
         sim.advance(0.0, t_end)
         s, x = sim.system, sim.x.copy()
-        us = per_call(lambda: s.fun(t_end, x), a.calls, a.repeats)
+        us = per_call_us(lambda: s.fun(t_end, x), a.calls, a.repeats)
         print(f"{name:18s} n {s.n:6d}  f {us:7.1f} us/call   load {os.getloadavg()[0]:.2f}", flush=True)
 
 

@@ -28,7 +28,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from common import machine  # noqa: E402
+from common import machine, per_call_us  # noqa: E402
 from model import compiled  # noqa: E402
 from model.scene import scene_from_dict  # noqa: E402
 from model.scene.loader import SCENE_DIR  # noqa: E402
@@ -54,16 +54,6 @@ def use(isa: str) -> None:
             raise SystemExit(f"the CPU cannot run the {isa} kernels")
 
 
-def best_us(fn, calls: int, repeats: int) -> float:
-    best = np.inf
-    for _ in range(repeats):
-        c0 = time.process_time()
-        for _ in range(calls):
-            fn()
-        best = min(best, (time.process_time() - c0) / calls)
-    return 1e6 * best
-
-
 def per_call(repeats: int) -> list[str]:
     rows = []
     for label, wave in (("Stokes-2 H 3 m, T 8.5 s", STOKES), ("JONSWAP Hs 3 m, 200 components", STORM)):
@@ -79,8 +69,8 @@ def per_call(repeats: int) -> list[str]:
         for _ in range(2):                  # the two kernels alternating, best of both rounds
             for isa in ISAS:
                 use(isa)
-                k = best_us(lambda: w.fluid_kinematics(pts, t, cur, True), 200, repeats)
-                f = best_us(lambda: s.fun(t, x), 200, repeats)
+                k = per_call_us(lambda: w.fluid_kinematics(pts, t, cur, True), 200, repeats)
+                f = per_call_us(lambda: s.fun(t, x), 200, repeats)
                 out[isa] = min(out.get(isa, (np.inf, np.inf)), (k, f))
         (kb, fb), (ka, fa) = out["base"], out["avx2"]
         rows.append(f"| {label} | {len(pts)} | {kb:.1f} | {ka:.1f} | {kb / ka:.2f} | {fb:.1f} | {fa:.1f} "
