@@ -189,17 +189,30 @@ def test_irregular_kinematics_equal_numpy_double(sea, stretching, ramp_time):
         assert close(v1, v0, 2e-6) and close(a1, a0, 2e-6) and close(e1, e0, 1e-12)
 
 
-def test_vector_sincos_and_exp_equal_libm():
-    """The irregular kernel's own sin/cos and exp polynomials against numpy's libm to a few ulp:
-    quadrant boundaries, both signs, up to the 1e5 rad beyond which the kernel calls libm."""
+@pytest.mark.parametrize("isa", ["base", "avx2"])
+def test_vector_sincos_and_exp_equal_libm(isa):
+    """The wave kernels' own sin/cos and exp polynomials (the SSE2 build's and the AVX2 + FMA
+    build's) against numpy's libm to a few ulp: quadrant boundaries, both signs, up to the 1e5
+    rad beyond which the kernel calls libm."""
+    if isa == "avx2" and not cpu_has_avx2():
+        pytest.skip("the CPU has no AVX2: one build of the kernels runs here")
+    assert compiled.waves.vector_isa(isa) == isa
+    try:
+        check_vector_sincos_and_exp()
+    finally:
+        compiled.waves.vector_isa("avx2")
+
+
+def check_vector_sincos_and_exp() -> None:
     rng = np.random.default_rng(4)
     x = np.concatenate((rng.uniform(-10, 10, 4000), rng.uniform(-1e5, 1e5, 4000),
                         np.arange(-8, 9) * (math.pi / 4), [0.0, -0.0, 1e-300, math.pi / 2 * 3]))
-    x = x[:-1]                  # an odd length: the last values in a padded lane group
+    assert x.size % 4 == 1      # not a whole number of vectors: the last value in a padded one
     s, c = np.empty_like(x), np.empty_like(x)
     compiled.waves.vector_sincos(x, s, c)
     assert np.abs(s - np.sin(x)).max() < 4e-16 and np.abs(c - np.cos(x)).max() < 4e-16
-    e = np.concatenate((-rng.uniform(0, 700, 4000), [0.0, -1e-300, -0.5 * math.log(2), -708.0]))
+    e = np.concatenate((-rng.uniform(0, 700, 3999), [0.0, -1e-300, -0.5 * math.log(2), -708.0]))
+    assert e.size % 4 == 3
     out = np.empty_like(e)
     compiled.waves.vector_exp(e, out)
     ref = np.exp(e)

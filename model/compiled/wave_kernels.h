@@ -277,4 +277,38 @@ static void WV_(regular)(const double *P, long M, double t, const double *prm, i
     }
 }
 
+/* for the tests: sin/cos and exp on arrays of any length (the last values in a zero-padded
+   vector) */
+WV_TARGET
+static void WV_(sincos_array)(const double *x, double *s, double *c, long n) {
+    WV_V vs, vc;
+    long j;
+    for (j = 0; j + WV_LANES <= n; j += WV_LANES) {
+        WV_(sincos)(WV_(ld)(x + j), &vs, &vc);
+        WV_(st)(s + j, vs);
+        WV_(st)(c + j, vc);
+    }
+    if (j < n) {
+        double xp[WV_LANES] = {0.0}, sp[WV_LANES], cp[WV_LANES];
+        memcpy(xp, x + j, (n - j) * sizeof(double));
+        WV_(sincos)(WV_(ld)(xp), &vs, &vc);
+        WV_(st)(sp, vs);
+        WV_(st)(cp, vc);
+        memcpy(s + j, sp, (n - j) * sizeof(double));
+        memcpy(c + j, cp, (n - j) * sizeof(double));
+    }
+}
+
+WV_TARGET
+static void WV_(exp_array)(const double *x, double *e, long n) {
+    long j;
+    for (j = 0; j + WV_LANES <= n; j += WV_LANES) WV_(st)(e + j, WV_(exp)(WV_(ld)(x + j)));
+    if (j < n) {
+        double xp[WV_LANES] = {0.0}, ep[WV_LANES];
+        memcpy(xp, x + j, (n - j) * sizeof(double));
+        WV_(st)(ep, WV_(exp)(WV_(ld)(xp)));
+        memcpy(e + j, ep, (n - j) * sizeof(double));
+    }
+}
+
 #undef WV_GROUPS

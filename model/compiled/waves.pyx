@@ -169,7 +169,7 @@ def current_table(const double[:, ::1] P, const double[::1] zr, const double[::1
 
 
 def vector_sincos(const double[::1] x, double[::1] s, double[::1] c) -> None:
-    """sin, cos of x by the irregular kernel's vector polynomials (for the tests)."""
+    """sin, cos of x by the wave kernels' vector polynomials, those of ``vector_isa`` (for the tests)."""
     if s.shape[0] != x.shape[0] or c.shape[0] != x.shape[0]:
         raise ValueError("x, s, c: one length")
     if x.shape[0]:
@@ -177,7 +177,8 @@ def vector_sincos(const double[::1] x, double[::1] s, double[::1] c) -> None:
 
 
 def vector_exp(const double[::1] x, double[::1] e) -> None:
-    """e^x for x <= 0 (clamped at -708) by the irregular kernel's polynomial (for the tests)."""
+    """e^x for x <= 0 (clamped at -708) by the wave kernels' polynomial, that of ``vector_isa``
+    (for the tests)."""
     if e.shape[0] != x.shape[0]:
         raise ValueError("x, e: one length")
     if x.shape[0]:

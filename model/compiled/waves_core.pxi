@@ -109,33 +109,12 @@ cdef extern from *:
         WV_DISPATCH(regular, P, M, t, prm, wheeler, add, vel, acc, eta);
     }
 
-    /* for the tests: the vector sin/cos and exp (the SSE2 helpers) on arrays of any length (a
-       last odd value in a zero-padded pair) */
+    /* for the tests: the vector sin/cos and exp of the kernels in use, on arrays of any length */
     static void wv_sincos_array(const double *x, double *s, double *c, long n) {
-        v2d vs, vc;
-        long j;
-        for (j = 0; j + 1 < n; j += 2) {
-            wv2_sincos(wv2_ld(x + j), &vs, &vc);
-            wv2_st(s + j, vs);
-            wv2_st(c + j, vc);
-        }
-        if (j < n) {
-            double xp[2] = {x[j], 0.0}, sp[2], cp[2];
-            wv2_sincos(wv2_ld(xp), &vs, &vc);
-            wv2_st(sp, vs);
-            wv2_st(cp, vc);
-            s[j] = sp[0];
-            c[j] = cp[0];
-        }
+        WV_DISPATCH(sincos_array, x, s, c, n);
     }
     static void wv_exp_array(const double *x, double *e, long n) {
-        long j;
-        for (j = 0; j + 1 < n; j += 2) wv2_st(e + j, wv2_exp(wv2_ld(x + j)));
-        if (j < n) {
-            double xp[2] = {x[j], 0.0}, ep[2];
-            wv2_st(ep, wv2_exp(wv2_ld(xp)));
-            e[j] = ep[0];
-        }
+        WV_DISPATCH(exp_array, x, e, n);
     }
     """
     void wv_irregular_surface_pass(double x, double y, const double *comp, long n_pairs, const double *b,
