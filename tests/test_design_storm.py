@@ -30,3 +30,24 @@ def test_design_storm_example_prints_the_mpm_of_its_own_maxima(tmp_path):
         mu_h = 0.5 * (m[0] + m[1]) - 0.5772156649 * beta_h
         assert beta == pytest.approx(beta_h, abs=0.02) and mu == pytest.approx(mu_h, abs=0.02)
         assert mpm == pytest.approx(mu_h + beta_h * math.log(3 * 3600.0 / 10.0), abs=0.05)
+
+
+def test_design_storm_tolerances_reach_the_solver_and_bad_ones_are_refused():
+    """``--rtol`` / ``--atol`` go to the scene's solver; one the scene refuses stops the example
+    before any run with the scene's message (field, value, accepted range)."""
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("design_storm", REPO / "examples" / "design_storm.py")
+    example = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(example)
+    sim = example.simulator("test_problem", 1, {"rtol": 1e-2, "atol": 1e-3})
+    sim.initialize()
+    assert (sim.solver.rtol, sim.solver.atol) == (1e-2, 1e-3)
+    own = example.simulator("test_problem", 1)
+    own.initialize()
+    assert own.solver.rtol != 1e-2
+    r = subprocess.run([sys.executable, str(REPO / "examples" / "design_storm.py"), "--scenes", "test_problem",
+                        "--duration", "6", "--transient", "2", "--seeds", "2", "--rtol", "2", "--no-progress"],
+                       cwd=REPO, capture_output=True, text=True, timeout=300,
+                       env={**__import__("os").environ, "PYTHONPATH": str(REPO), "MPLBACKEND": "Agg"})
+    assert r.returncode == 2
+    assert "solver.rtol = 2.0 is refused: accepted a real number in [1e-12, 0.1]" in r.stderr
