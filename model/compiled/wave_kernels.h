@@ -1,13 +1,13 @@
 /* The wave kernels of the f path (waves_core.pxi): included twice there, once on two-lane
-   vectors for any x86-64 (SSE2) and once on four-lane vectors compiled for AVX2. The includer
-   defines WV_V (the vector type), WV_VI (its integer mask type), WV_LANES (2 or 4), WV_(name)
-   (the names of this inclusion's functions) and WV_TARGET (its target attribute).
+   vectors for any x86-64 (SSE2) and once on four-lane vectors compiled for AVX2 with FMA. The
+   includer defines WV_V (the vector type), WV_VI (its integer mask type), WV_LANES (2 or 4),
+   WV_(name) (the names of this inclusion's functions) and WV_TARGET (its target attribute).
 
-   Both inclusions give the same bits: each lane does the same operations in the same order,
-   neither contracts to FMA (no "fma" target), and the sums over an irregular sea's components
-   run in groups of four components in both (two two-lane accumulators, or one four-lane), added
-   in one order. sin/cos and exp by polynomials on reduced arguments, as accurate as libm to a
-   few ulp. */
+   Each lane does the same operations in the same order in both inclusions, and the sums over an
+   irregular sea's components run in groups of four components in both (two two-lane
+   accumulators, or one four-lane) added in one order; only the fused multiply-adds (``ma``: one
+   rounding where the SSE2 build rounds twice) tell the two apart, at round-off. sin/cos and exp
+   by polynomials on reduced arguments, as accurate as libm to a few ulp. */
 
 #define WV_GROUPS (4 / WV_LANES)     /* vectors per group of four lanes */
 

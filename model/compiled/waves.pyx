@@ -192,9 +192,10 @@ def irregular(const double[:, ::1] P, double t, const double[:, ::1] comp,
     P (M,3) [m] and time t [s] into ``vel``, ``acc`` (M,3), the ramped elevation [m] above each
     point into ``eta`` (M,); the current as in :func:`regular`. Double precision throughout.
 
-    ``comp`` (17, N), N a multiple of 4 (zero-amplitude components pad it): per component j the rows kx, ky
-    [rad/m], φ, ω [rad/s], k [rad/m], a [m], a ω [m/s], e^{−2kh} (0 where k h is so large that
-    e^{−k(z+2h)} is below round-off), then with A = a ω/(1 − e^{−2kh}) and the heading (dx, dy):
+    ``comp`` (17, N), N a multiple of 4 (zero-amplitude components pad it): per component j
+    the rows kx, ky [rad/m], φ, ω [rad/s], k [rad/m], a [m], a ω [m/s], e^{−2kh} (0 where k h
+    is so large that e^{−k(z+2h)} is below round-off), then with A = a ω/(1 − e^{−2kh}) and the
+    heading (dx, dy):
     A dx, A dy (cosh·cos), A (sinh·sin), A k dx, A k dy, −A ω (sinh·cos), A ω dx, A ω dy, A k
     (cosh·sin) — the columns of ``model.waves.irregular``'s products. Each component's sin/cos is
     taken once per point (kept in ``work`` (3, N)) for the surface (Wheeler) and the field;
