@@ -125,6 +125,16 @@ def _positive(option: str, value: float | None) -> None:
         raise CliError(f"{option} = {value!r} is refused: accepted a finite time > 0 s")
 
 
+def kernels_in_use(sim) -> str:
+    """Which code ran (speed differs by 3-8x between them): the solver's backend and, on the
+    compiled one, the wave kernels' build ("avx2" or "base")."""
+    backend = sim.system.backend
+    if backend != "compiled":
+        return f"{backend} backend"
+    from model import compiled
+    return f"compiled backend, {compiled.waves.vector_isa()} wave kernels"
+
+
 def run(a: argparse.Namespace) -> int:
     from model.scene import load_scene
     from model.simulator import Simulator
@@ -225,7 +235,7 @@ def run(a: argparse.Namespace) -> int:
         raise CliError(error + kept)
     simulated = sim.t - start
     print(f"{scene.name}: {simulated:g} s simulated in {wall:.1f} s wall "
-          f"(real-time factor {simulated / max(wall, 1e-9):.3g})")
+          f"(real-time factor {simulated / max(wall, 1e-9):.3g}; {kernels_in_use(sim)})")
     out = sim.outputs()
     for v in outputs:
         if v.name.endswith("tension") or v.name.endswith("tension_max"):

@@ -67,7 +67,11 @@ def test_run_to_csv_equals_the_in_process_run(tmp_path, reference, capsys):
     np.testing.assert_array_equal(data[:, 0], times)
     expected = np.array([[float(r[n]) for n in outputs] for r in rows])
     np.testing.assert_array_equal(data[:, 1:], expected)
-    assert f"wrote {out}" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert f"wrote {out}" in printed
+    # which code ran, by the kernels' own word
+    from model import compiled
+    assert f"; compiled backend, {compiled.waves.vector_isa()} wave kernels)" in printed
 
 
 def test_run_to_netcdf_has_values_units_scene_and_parameters(tmp_path, reference):
@@ -311,6 +315,11 @@ def test_outputs_patterns_select_the_columns(tmp_path, capsys):
     assert run_cli("-o", str(out), "--outputs", "sock[*].tlt") == 1
     err = capsys.readouterr().err
     assert "--outputs sock[*].tlt: matches no output" in err and "sock[1].tilt" in err
+
+
+def test_run_says_the_numpy_backend(capsys):
+    assert run_cli("--set", "solver.backend=numpy") == 0
+    assert "; numpy backend)" in capsys.readouterr().out
 
 
 def test_communication_points_end_at_stop():
