@@ -16,7 +16,6 @@ import argparse
 import os
 import sys
 import time
-import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -24,26 +23,20 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
+sys.path.insert(0, str(ROOT / "examples"))
 
 from common import machine  # noqa: E402
+from design_storm import SEA, simulator  # noqa: E402  (the example's own sea, one source)
 from model import compiled  # noqa: E402
-from model.scene import scene_from_dict  # noqa: E402
-from model.scene.loader import SCENE_DIR  # noqa: E402
-from model.simulator import Simulator  # noqa: E402
-
-SEA = {"theory": "jonswap", "Hs": 3.0, "Tp": 8.5, "gamma": 3.3, "direction": 67.5, "ramp_time": 30.0}
 COMM = 0.5
-RAMP = 30.0
+RAMP = SEA["ramp_time"]
 REFERENCE = {"rtol": 1e-5, "atol": 1e-7}
 SETTINGS = [("rtol 1e-3 (the scene's)", {}), ("rtol 1e-2", {"rtol": 1e-2, "atol": 1e-3}),
             ("rtol 0.1, max_step 0.1", {"rtol": 0.1, "atol": 1e-2, "max_step": 0.1})]
 
 
 def run(seed: int, duration: float, solver: dict) -> dict:
-    d = tomllib.loads((SCENE_DIR / "cascapedia.toml").read_text())
-    d["wave"] = {**SEA, "seed": seed}
-    d.setdefault("solver", {}).update(solver)
-    sim = Simulator(scene_from_dict(d))
+    sim = simulator("cascapedia", seed, solver)
     sim.initialize()
     n = int(round(duration / COMM))
     rows = np.empty((n + 1, 2))

@@ -27,16 +27,17 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
+sys.path.insert(0, str(ROOT / "examples"))
 
 from common import machine, per_call_us  # noqa: E402
+from design_storm import SEA  # noqa: E402
 from model import compiled  # noqa: E402
 from model.scene import scene_from_dict  # noqa: E402
 from model.scene.loader import SCENE_DIR  # noqa: E402
 from model.simulator import Simulator  # noqa: E402
 
 STOKES = {"theory": "stokes2", "height": 3.0, "period": 8.5, "direction": 67.5}
-STORM = {"theory": "jonswap", "Hs": 3.0, "Tp": 8.5, "gamma": 3.3, "direction": 67.5, "ramp_time": 30.0,
-         "seed": 1}
+STORM = {**SEA, "seed": 1}    # the sea of examples/design_storm.py, its first seed
 ISAS = ("base", "avx2")
 
 

@@ -33,16 +33,14 @@ cdef extern from *:
     #include <string.h>
     #if defined(__GNUC__) && defined(__x86_64__)
     #include <immintrin.h>
+    #define WV_HAVE_AVX2 1
+    #else
+    #define WV_HAVE_AVX2 0
     #endif
     typedef double v2d __attribute__((vector_size(16), aligned(8)));
     typedef long long v2i __attribute__((vector_size(16), aligned(8)));
     typedef double v4d __attribute__((vector_size(32), aligned(8)));
     typedef long long v4i __attribute__((vector_size(32), aligned(8)));
-    #if defined(__GNUC__) && defined(__x86_64__)
-    #define WV_HAVE_AVX2 1
-    #else
-    #define WV_HAVE_AVX2 0
-    #endif
     /* the helpers are always inlined, so the AVX2 kernels have them compiled for AVX2 and no
        v4d crosses a call (GCC's ABI notes on passing one with and without AVX, silenced by
        setup.py's -Wno-psabi, are moot) */
