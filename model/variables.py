@@ -101,6 +101,8 @@ def environment_specs(scene, period: bool = True) -> list[VariableSpec]:
            [("wave", "direction")]),
         _P("wave.ramp_time", _WAVE("ramp_time"), "smooth ramp-in time of the wave", wave.ramp_time,
            [("wave", "ramp_time")]),
+        _P("wave.precision", _WAVE("precision"), "arithmetic of an irregular sea's kinematics sums: "
+           "double or single", wave.precision, [("wave", "precision")]),
     ]
     if not cur.input and cur.profile != "table":
         out += [_P("current.speed", _CUR("speed"), "current speed", cur.speed, [("current", "speed")]),

@@ -68,6 +68,8 @@ def _states(sim: Simulator, k: int = 4, seed: int = 3) -> list[np.ndarray]:
     # longlines with rigid socks, point buoys, paper-rule blocks and sock touchdown
     dict(name="cascapedia", method="sdirk"), dict(name="cascapedia", method="sdirk", wave=STOKES),
     dict(name="cascapedia", method="sdirk", wave=JONSWAP), dict(name="test_problem", method="sdirk", wave=STOKES),
+    dict(name="cascapedia", method="sdirk", wave={**JONSWAP, "precision": "single"}),   # float sums
+    dict(heave=True, current=0.3, wave={**JONSWAP, "precision": "single", "stretching": "clip"}),
     dict(name="cascapedia", method="sdirk", wave=STOKES, blocks="lift"),        # lift-off blocks
     dict(name="cascapedia", method="sdirk", wave=STOKES, blocks="coulomb")])    # Coulomb sliders
 def test_line_rhs_is_the_systems_f(case):
@@ -81,11 +83,18 @@ def test_line_rhs_is_the_systems_f(case):
         # the same kernels in the same order: equal to the groups' f bit for bit ...
         assert np.array_equal(f, sim.system.evaluate(t, x).dx)
         assert np.array_equal(f, sim.system.fun(t, x))
-        # ... and to the numpy reference to round-off (an irregular sea's numpy kinematics are
-        # single precision by default, model.waves.irregular: to their 1e-6)
+        # ... and to the numpy reference to round-off; a sea summed in single precision
+        # (wave.precision) to float32's 1e-6, against the numpy kernel in double
+        if (case.get("wave") or {}).get("precision") == "single":
+            ref.system.wave.precision = "double"
+            tol = 1e-6
+        else:
+            tol = 1e-10
         f_ref = ref.system.fun(t, x)
-        tol = 1e-6 if (case.get("wave") or {}).get("theory") == "jonswap" else 1e-10
         assert np.abs(f - f_ref).max() <= tol * np.abs(f_ref).max()
+        if tol > 1e-10:          # the float sums ran, not the double ones: the fluid at the nodes
+            uf, uf_ref = sim.system.evaluate(t, x).uf, ref.system.evaluate(t, x).uf
+            assert 1e-12 < np.abs(uf - uf_ref).max() / np.abs(uf_ref).max() <= 1e-6
         if case.get("blocks") == "coulomb":     # the sliders move in these states: their law ran
             assert np.count_nonzero(f[sim.system.layout.s_z]) > 0
 

@@ -167,26 +167,34 @@ SEAS = {"long-crested": dict(Hs=3.0, Tp=8.5), "spread": dict(Hs=2.0, Tp=6.0, spr
 @pytest.mark.parametrize("stretching", ["wheeler", "clip"])
 @pytest.mark.parametrize("sea", list(SEAS))
 def test_irregular_kinematics_equal_numpy_double(sea, stretching, ramp_time):
-    """The compiled sum (double) against the numpy double kernel to round-off of 200 terms, and
-    against the float32 one to its 1e-6."""
+    """The compiled sum in double against the numpy double kernel to round-off of 200 terms;
+    in single precision (``wave.precision``), the compiled float lanes and the numpy float32
+    kernel each against that double reference to 1e-6 of the largest value (float32's 6e-8
+    per operation over a 200-term sum), and the elevation output in double either way."""
     rng = np.random.default_rng(13)
     w = make_wave("jonswap", 0.0, 0.0, 67.5, DEPTH, ramp_time=ramp_time, stretching=stretching,
                   **SEAS[sea])
     assert isinstance(w, IrregularWave)
     assert sea != "deep" or w.wavenumbers.size > 0 and (w.wavenumbers * DEPTH).max() > 36.0
     p = random_points(rng, 150)
+    cur = np.array([0.2, 0.1, 0.0])
     for t in (-1.0, 3.7, 456.7):
         w.precision = "double"
         (v0, a0), (v1, a1) = both(w, lambda: w.kinematics(p, t))
         assert close(v1, v0, 1e-12) and close(a1, a0, 1e-12), t
+        (_, _, e0), _ = both(w, lambda: w.fluid_kinematics(p, t, cur, True))
+        elev = w.elevation(p[:, 0], p[:, 1], t)
         w.precision = "single"
-        (v0, a0), (v1, a1) = both(w, lambda: w.kinematics(p, t))
-        assert close(v1, v0, 2e-6) and close(a1, a0, 2e-6), t
-        e0, e1 = both(w, lambda: w.elevation(p[:, 0], p[:, 1], t))
-        assert close(e1, e0, 1e-12)
-        cur = np.array([0.2, 0.1, 0.0])
-        (v0, a0, e0), (v1, a1, e1) = both(w, lambda: w.fluid_kinematics(p, t, cur, True))
-        assert close(v1, v0, 2e-6) and close(a1, a0, 2e-6) and close(e1, e0, 1e-12)
+        (vs, as_), (v1, a1) = both(w, lambda: w.kinematics(p, t))
+        for v, a in ((vs, as_), (v1, a1)):          # numpy float32, then the compiled lanes
+            assert close(v, v0, 1e-6) and close(a, a0, 1e-6), t
+            if np.abs(v0).max() > 0.0:              # (before a ramp: zero in both)
+                assert not close(v, v0, 1e-14), t   # the single sums ran, not the double ones
+        (_, _, es), (v2, a2, e1) = both(w, lambda: w.fluid_kinematics(p, t, cur, True))
+        assert close(e1, e0, 1e-6) and close(es, e0, 1e-6)     # the kinematics' own eta
+        assert close(v2 - cur, v0, 1e-6) and close(a2, a0, 1e-6)
+        e2, e3 = both(w, lambda: w.elevation(p[:, 0], p[:, 1], t))
+        assert close(e2, elev, 1e-12) and close(e3, elev, 1e-12)
 
 
 @pytest.mark.parametrize("isa", ["base", "avx2"])
@@ -227,6 +235,76 @@ def check_vector_sincos_and_exp() -> None:
     assert np.isnan(out[0])
     with pytest.raises(ValueError):
         compiled.waves.vector_exp(np.zeros(3), np.zeros(4))
+
+
+@pytest.mark.parametrize("isa", ["base", "avx2"])
+def test_single_precision_sincos_and_exp_equal_libm(isa):
+    """The single-precision sea's sin/cos (the phase reduced to a quadrant in double, then
+    float polynomials) and e^x against libm in double: within 1.5 float ulp of 1 (1.8e-7), the
+    relative error of e^x within 2 float ulp; e^x clamped at -87 (never 0: e^{-2kh}/e^{kz}
+    stays finite); NaN propagated; every length (the last values in a padded vector)."""
+    if isa == "avx2" and not cpu_has_avx2():
+        pytest.skip("the CPU has no AVX2: one build of the kernels runs here")
+    assert compiled.waves.vector_isa(isa) == isa
+    try:
+        rng = np.random.default_rng(5)
+        x = np.concatenate((rng.uniform(-10, 10, 4000), rng.uniform(-1e5, 1e5, 4000),
+                            np.arange(-8, 9) * (math.pi / 4), [0.0, -0.0, math.pi / 2 * 3, np.nan]))
+        assert x.size % 8 == 5
+        s, c = np.empty(x.size, np.float32), np.empty(x.size, np.float32)
+        compiled.waves.vector_sincos_single(x, s, c)
+        ok = ~np.isnan(x)
+        assert np.isnan(s[~ok]).all() and np.isnan(c[~ok]).all()
+        assert np.abs(s[ok] - np.sin(x[ok])).max() < 1.8e-7 and np.abs(c[ok] - np.cos(x[ok])).max() < 1.8e-7
+        assert np.abs(s[ok] - np.sin(x[ok])).max() > 1e-9       # float arithmetic, not double
+        e = np.concatenate((-rng.uniform(0, 87, 3999), [0.0, -0.5 * math.log(2), -86.9])).astype(np.float32)
+        out = np.empty_like(e)
+        compiled.waves.vector_exp_single(e, out)
+        ref = np.exp(e.astype(float))
+        assert np.abs(out / ref - 1.0).max() < 2 * 1.2e-7
+        deep = np.array([-88.0, -1e4, np.nan], np.float32)
+        compiled.waves.vector_exp_single(deep, out[:3])
+        assert 1e-38 < out[0] < 2e-38 and 1e-38 < out[1] < 2e-38 and np.isnan(out[2])
+        with pytest.raises(ValueError):
+            compiled.waves.vector_exp_single(np.zeros(3, np.float32), np.zeros(4, np.float32))
+    finally:
+        compiled.waves.vector_isa("avx2")
+
+
+@pytest.mark.parametrize("sea", list(SEAS))
+def test_single_precision_builds_agree(sea):
+    """The single-precision sums on eight float lanes (AVX2 + FMA) and on four (SSE2): the same
+    components in the same groups of eight, so they differ by FMA's rounding only, within
+    float32's 1e-6 of the largest value; NaN in the same lanes. A bad float table is refused."""
+    if not cpu_has_avx2():
+        pytest.skip("the CPU has no AVX2: one build of the kernels runs here")
+    rng = np.random.default_rng(22)
+    w = make_wave("jonswap", 0.0, 0.0, 67.5, DEPTH, ramp_time=10.0, precision="single", **SEAS[sea])
+    assert w.precision == "single"
+    w.use_compiled(True)
+    p = random_points(rng, 40)
+    p[7] = np.nan
+    try:
+        got = []
+        for isa in ("base", "avx2"):
+            assert compiled.waves.vector_isa(isa) == isa
+            got.append([a.copy() for a in w.fluid_kinematics(p, 456.7, np.zeros(3), True)])
+        for x0, x1 in zip(*got):
+            assert np.array_equal(np.isnan(x0), np.isnan(x1)) and np.isnan(x0[7]).all()
+            ok = ~np.isnan(x0)
+            assert close(x1[ok], x0[ok], 1e-6)
+        w.use_compiled(True)
+        kind, (comp, rows), wheeler = w.kernel_parameters()
+        assert kind == "irregular_single" and wheeler and rows.dtype == np.float32
+        assert rows.shape == (13, comp.shape[1]) and comp.shape[1] % 8 == 0
+        v, a, e = np.empty((2, 3)), np.empty((2, 3)), np.empty(2)
+        for bad in (rows[:12].copy(), rows[:, :-8].copy()):
+            with pytest.raises(ValueError, match="single"):
+                compiled.waves.irregular(p[:2].copy(), 1.0, comp, DEPTH, 0.0, True, False, 0.0, 0.0,
+                                         v, a, e, np.empty((3, comp.shape[1])), bad)
+    finally:
+        compiled.waves.vector_isa("avx2")
+        w.use_compiled(False)
 
 
 def cpu_has_avx2() -> bool:

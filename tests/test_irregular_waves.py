@@ -471,3 +471,40 @@ def test_seed_parameter_refuses_what_is_not_an_integer_in_range(value):
     assert exc.value.path == "wave.seed" and "integer" in str(exc.value)
     sim.set("wave.seed", 7.0)                  # an integral float is the integer
     assert sim.get("wave.seed") == 7
+
+
+# ------------------------------------------------------------------ wave.precision
+def test_precision_reaches_the_sea_and_bad_values_are_refused():
+    """``wave.precision`` selects the kinematics sums' arithmetic of the scene's sea (both
+    backends: numpy's float32 kernel, the compiled float lanes); the default is double; a bad
+    value names the key, the value and the accepted ones, from the scene, make_wave and the
+    attribute alike."""
+    import tomllib
+
+    from model.scene import scene_from_dict
+    raw = tomllib.loads(BASE)
+    raw["wave"] = {"theory": "jonswap", "Hs": 2.0, "Tp": 7.0, "seed": 2}
+    assert scene_from_dict(raw).wave.precision == "double"
+    for backend in ("compiled", "numpy"):
+        for prec in ("double", "single"):
+            raw["wave"]["precision"], raw["solver"]["backend"] = prec, backend
+            sim = Simulator(scene_from_dict(raw))
+            sim.initialize(0.0)
+            assert sim.system.wave.precision == prec
+            kernel = sim.system.wave.kernel_parameters()
+            assert (kernel is None) == (backend == "numpy")
+            assert kernel is None or kernel[0] == {"double": "irregular", "single": "irregular_single"}[prec]
+    raw["wave"]["precision"] = "half"
+    with pytest.raises(SceneError, match=r"wave\.precision = 'half' is refused: accepted .*'double'.*'single'"):
+        scene_from_dict(raw)
+    with pytest.raises(SceneError, match=r"wave\.precision = 'float32'"):
+        make_wave("jonswap", 0.0, 0.0, 0.0, 40.0, Hs=2.0, Tp=7.0, precision="float32")
+    w = make_wave("jonswap", 0.0, 0.0, 0.0, 40.0, Hs=2.0, Tp=7.0)
+    assert w.precision == "double"
+    with pytest.raises(SceneError, match=r"wave\.precision = 'f4'"):
+        w.precision = "f4"
+    assert w.precision == "double"
+    # a regular wave takes the key and is evaluated in double (one sin/cos a point: nothing to gain)
+    airy = make_wave("airy", 1.0, 6.0, 0.0, 40.0, precision="single")
+    assert np.array_equal(airy.kinematics(np.array([[3.0, 1.0, -2.0]]), 1.3)[0],
+                          make_wave("airy", 1.0, 6.0, 0.0, 40.0).kinematics(np.array([[3.0, 1.0, -2.0]]), 1.3)[0])

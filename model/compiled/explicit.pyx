@@ -35,7 +35,7 @@ include "native.pxi"
 # support motions (``model.components.supports.MOTIONS`` without "table") and force groups
 MOTION_CODES = {"fixed": 0, "harmonic": 1, "driven": 2}
 GROUP_CODES = {"segment_drag": 1, "seabed": 2, "knot_drag": 3, "rigid": 4, "point": 5, "touchdown": 6}
-WAVE_CODES = {"none": 0, "regular": 1, "irregular": 2}
+WAVE_CODES = {"none": 0, "regular": 1, "irregular": 2, "irregular_single": 3}
 DEF MAX_GROUPS = 8
 
 
@@ -49,7 +49,8 @@ cdef class LineRhs:
     [m]); the node rows (N,3) of net weight [N], mass [kg] and fluid inertia rho V + A [kg];
     the knots' drag constants (N,) [kg/m] (empty: none); the current (3,) [m/s]; the wave
     (``WAVE_CODES``; ``model.waves.base.Wave.kernel_parameters``): a regular wave's 14 kernel
-    parameters or an irregular sea's (17, N) components, its stretching, the water depth [m]
+    parameters, an irregular sea's (17, N) components or, in single precision, the pair of them
+    and its (13, N) float32 rows (``model.compiled.waves.irregular``), its stretching, the water depth [m]
     and ramp time [s] (an irregular sea's; a regular wave has them among its parameters);
     whether the drag is summed into a hydrodynamic force (a net's output); the force groups in
     evaluation order (``GROUP_CODES``). Arrays are held, not copied."""
@@ -83,6 +84,7 @@ cdef class LineRhs:
     cdef const double* knot_c
     cdef double wave[14]
     cdef const double* comp
+    cdef const float* comp_single        # NULL: the sea's sums in double
     cdef Py_ssize_t n_comp
     cdef double wave_depth, ramp_time
     cdef double cur[3]
@@ -171,8 +173,16 @@ cdef class LineRhs:
         self.cur[0], self.cur[1], self.cur[2] = cu[0], cu[1], cu[2]
         self.waves, self.wheeler, self.record = wave_kind, wheeler, record_hydro
         self.wave_depth, self.ramp_time, self.comp, self.n_comp = wave_depth, ramp_time, NULL, 0
+        self.comp_single = NULL
         cdef const double* wv
         cdef int q
+        single = None
+        if wave_kind == 3:          # the pair (components, float rows)
+            if not (isinstance(wave, tuple) and len(wave) == 2):
+                raise ValueError("wave: an irregular sea in single precision is the pair "
+                                 "((17, N) components, (13, N) float32 rows)")
+            wave, single = wave
+            wave_kind = self.waves = 2
         if wave_kind == 1:
             wv = rd(wave, 14, 0, "wave (the 14 kernel parameters)")
             for q in range(14):
@@ -183,11 +193,20 @@ cdef class LineRhs:
                 raise ValueError("wave: the (17, N) components of an irregular sea, N a multiple of 4")
             self.n_comp = cnp.PyArray_DIM(<cnp.ndarray>wave, 1)
             self.comp = rd(wave, 17, self.n_comp, "wave")
+            if single is not None:
+                if not cnp.PyArray_Check(single) or cnp.PyArray_TYPE(<cnp.ndarray>single) != cnp.NPY_FLOAT32 \
+                        or not cnp.PyArray_IS_C_CONTIGUOUS(<cnp.ndarray>single) \
+                        or cnp.PyArray_NDIM(<cnp.ndarray>single) != 2 \
+                        or cnp.PyArray_DIM(<cnp.ndarray>single, 0) != 13 \
+                        or cnp.PyArray_DIM(<cnp.ndarray>single, 1) != self.n_comp or self.n_comp % 8:
+                    raise ValueError(f"wave: the single rows, a C-contiguous float32 array (13, "
+                                     f"{self.n_comp}) with a multiple of 8 components")
+                self.comp_single = <const float*>cnp.PyArray_DATA(<cnp.ndarray>single)
         elif wave_kind != 0:
             raise ValueError(f"wave_kind: a code of WAVE_CODES, got {wave_kind}")
         self.keep = (home, set_of_point, motion, amplitude, omega, phase, d0, v0, a, b, L0, k, c,
                      drag_node, drag_seg, ct, cn, seabed_nodes, seabed_k, seabed_c, weight_rows,
-                     mass_rows, inertia_rows, knot_c, U, wave)
+                     mass_rows, inertia_rows, knot_c, U, wave, single)
         self.home = rd(home, self.m_sup, 3, "home")
         self.set_of = ri(set_of_point, self.m_sup, "set_of_point")
         self.motion = ri(motion, self.n_sets, "motion")
@@ -380,7 +399,8 @@ cdef class LineRhs:
             regular_parameters(self.wave, t, self.cur[0], self.cur[1], prm)
             wv_regular(pos, self.n_fluid, t, prm, self.wheeler, 0, &self.U[0], &self.A[0], &self.eta[0])
         elif self.waves == 2:
-            irregular_core(pos, self.n_fluid, t, self.comp, self.n_comp, self.wave_depth, self.ramp_time,
+            irregular_core(pos, self.n_fluid, t, self.comp, self.comp_single, self.n_comp,
+                           self.wave_depth, self.ramp_time,
                            self.wheeler, 0, self.cur[0], self.cur[1], &self.U[0], &self.A[0],
                            &self.eta[0], &self.work[0])
         # segments (eq 7-10) and their end forces, the node loads, the force groups, Newton

@@ -198,6 +198,211 @@ static double WV_(irregular_eta)(double x, double y, double t, const double *com
     return WV_(hsum)(e);
 }
 
+/* ---- single precision (``wave.precision = "single"``): the sea's sums on WV_FLANES = 2 WV_LANES
+   float lanes. The phases are reduced to a quadrant in double (as above), the remainder and the
+   quadrant narrowed to float; sin/cos (cephes' sinf/cosf polynomials on |r| <= pi/4) and e^x
+   (cephes' expf) and the sums then run in float: each sum within ~1e-6 of its largest term.
+   Components in groups of eight in both builds (two float vectors or one), summed in one order. */
+#define WV_FGROUPS (8 / WV_FLANES)
+#if WV_LANES == 4
+WV_INLINE WV_TARGET WV_F WV_(fld)(const float *p) { return (WV_F)_mm256_loadu_ps(p); }
+WV_INLINE WV_TARGET void WV_(fst)(float *p, WV_F v) { _mm256_storeu_ps(p, (__m256)v); }
+WV_INLINE WV_TARGET WV_F WV_(fma)(WV_F a, WV_F b, WV_F c) {
+    return (WV_F)_mm256_fmadd_ps((__m256)a, (__m256)b, (__m256)c);
+}
+/* two double vectors -> one float vector: a's lanes, then b's */
+WV_INLINE WV_TARGET WV_F WV_(narrow)(WV_V a, WV_V b) {
+    return (WV_F)_mm256_insertf128_ps(_mm256_castps128_ps256(_mm256_cvtpd_ps((__m256d)a)),
+                                      _mm256_cvtpd_ps((__m256d)b), 1);
+}
+#else
+WV_INLINE WV_TARGET WV_F WV_(fld)(const float *p) { WV_F v; memcpy(&v, p, sizeof v); return v; }
+WV_INLINE WV_TARGET void WV_(fst)(float *p, WV_F v) { memcpy(p, &v, sizeof v); }
+WV_INLINE WV_TARGET WV_F WV_(fma)(WV_F a, WV_F b, WV_F c) { return a * b + c; }
+WV_INLINE WV_TARGET WV_F WV_(narrow)(WV_V a, WV_V b) {
+#if defined(__x86_64__)
+    return (WV_F)_mm_movelh_ps(_mm_cvtpd_ps((__m128d)a), _mm_cvtpd_ps((__m128d)b));
+#else
+    WV_F f;
+    for (int l = 0; l < WV_LANES; l++) { f[l] = (float)a[l]; f[l + WV_LANES] = (float)b[l]; }
+    return f;
+#endif
+}
+#endif
+WV_INLINE WV_TARGET WV_F WV_(fset)(float a) {
+    WV_F v;
+    for (int l = 0; l < WV_FLANES; l++) v[l] = a;
+    return v;
+}
+WV_INLINE WV_TARGET WV_F WV_(fsel)(WV_FI m, WV_F a, WV_F b) { return (WV_F)(((WV_FI)a & m) | ((WV_FI)b & ~m)); }
+#define WV_FK(c) WV_(fset)(c)
+/* a group of eight lanes summed: (l + l+4) folded, then (0 + 2) + (1 + 3), as a double */
+WV_INLINE WV_TARGET double WV_(fhsum)(const WV_F *g) {
+    WV_F t = g[0];
+    float u[4];
+    for (int m = 1; m < WV_FGROUPS; m++) t += g[m];
+#if WV_FLANES == 8
+    for (int l = 0; l < 4; l++) u[l] = t[l] + t[l + 4];
+#else
+    for (int l = 0; l < 4; l++) u[l] = t[l];
+#endif
+    return (double)((u[0] + u[2]) + (u[1] + u[3]));
+}
+
+/* sin and cos of q pi/2 + r, |r| <= pi/4, q in {0, 1, 2, 3} (both float) */
+WV_INLINE WV_TARGET void WV_(fsincos_reduced)(WV_F r, WV_F q4, WV_F *s, WV_F *c) {
+    WV_F z = r * r;
+    WV_F sp = WV_(fma)(r * z, WV_(fma)(z, WV_(fma)(z, WV_FK(-1.9515295891e-4f), WV_FK(8.3321608736e-3f)),
+                                       WV_FK(-1.6666654611e-1f)), r);
+    WV_F cp = WV_(fma)(z * z, WV_(fma)(z, WV_(fma)(z, WV_FK(2.443315711809948e-5f),
+                                                   WV_FK(-1.388731625493765e-3f)),
+                                       WV_FK(4.166664568298827e-2f)),
+                       WV_(fma)(WV_FK(-0.5f), z, WV_FK(1.0f)));
+    WV_FI odd = (q4 == 1.0f) | (q4 == 3.0f);
+    WV_F ss = WV_(fsel)(odd, cp, sp), cc = WV_(fsel)(odd, sp, cp);
+    *s = WV_(fsel)(q4 >= 2.0f, -ss, ss);
+    *c = WV_(fsel)((q4 == 1.0f) | (q4 == 2.0f), -cc, cc);
+}
+
+/* the double phase th -> its remainder r (|r| <= pi/4) and quadrant q mod 4, as in sincos */
+WV_INLINE WV_TARGET void WV_(quadrant)(WV_V x, WV_V *r, WV_V *q4) {
+    WV_V q = WV_(round)(x * 0.63661977236758134308);
+    *r = ((x - q * 1.57079632673412561417e+00) - q * 6.07710050630396597660e-11)
+         - q * 2.02226624871116645580e-21;
+    *q4 = q - 4.0 * WV_(round)(q * 0.25 - 0.375);
+}
+
+/* e^x in float for x <= 0, clamped to >= -87 (e^-87 ~ 1.6e-38, the smallest normal float's
+   order: e^{-2kh}/e^{kz} stays finite): x = n ln2 + r, cephes' expf polynomial, times 2^n. */
+WV_INLINE WV_TARGET WV_F WV_(fexp)(WV_F x) {
+    const WV_F big = WV_(fset)(12582912.0f);                    /* 1.5 2^23: rounds to integers */
+    x = WV_(fsel)(x < -87.0f, WV_(fset)(-87.0f), x);
+    WV_F n = (x * 1.44269504088896341f + big) - big;
+    WV_F r = (x - n * 0.693359375f) + n * 2.12194440e-4f;
+    WV_F p = WV_(fma)(r, WV_FK(1.9875691500e-4f), WV_FK(1.3981999507e-3f));
+    p = WV_(fma)(p, r, WV_FK(8.3334519073e-3f));
+    p = WV_(fma)(p, r, WV_FK(4.1665795894e-2f));
+    p = WV_(fma)(p, r, WV_FK(1.6666665459e-1f));
+    p = WV_(fma)(p, r, WV_FK(5.0000001201e-1f));
+    p = WV_(fma)(p, r * r, r + 1.0f);
+    WV_F e = n + 8388735.0f;                                   /* low mantissa bits: n + 127 */
+    return p * (WV_F)((WV_FI)e << 23);
+}
+
+/* One point, single precision: comp the double rows (17, np) (kx, ky used), cf the float rows
+   (13, np): a, a w, k, e^{-2kh} and the nine field rows; np a multiple of 8. cw, sw (np,) float. */
+WV_TARGET
+static void WV_(irregular_surface_pass_f)(double x, double y, const double *comp, const float *cf,
+                                          long np, const double *b, float *cw, float *sw,
+                                          double *eta0, double *eta0t) {
+    const double *kx = comp, *ky = comp + np;
+    const float *amp = cf, *aws = cf + np;
+    WV_F e[WV_FGROUPS], et[WV_FGROUPS], s, c;
+    WV_V big = WV_(set)(0.0), th0, th1, r0, r1, q0, q1;
+    long j, i;
+    int m;
+    for (m = 0; m < WV_FGROUPS; m++) e[m] = et[m] = WV_(fset)(0.0f);
+    for (j = 0; j < np; j += 8) {
+        for (m = 0; m < WV_FGROUPS; m++) {
+            i = j + m * WV_FLANES;
+            th0 = WV_(ma)(WV_(ld)(kx + i), WV_K(x), WV_(ma)(WV_(ld)(ky + i), WV_K(y), WV_(ld)(b + i)));
+            th1 = WV_(ma)(WV_(ld)(kx + i + WV_LANES), WV_K(x),
+                          WV_(ma)(WV_(ld)(ky + i + WV_LANES), WV_K(y), WV_(ld)(b + i + WV_LANES)));
+            big = WV_(sel)((th0 > 1e5) | (th0 < -1e5) | (th1 > 1e5) | (th1 < -1e5), WV_(set)(1.0), big);
+            WV_(quadrant)(th0, &r0, &q0);
+            WV_(quadrant)(th1, &r1, &q1);
+            WV_(fsincos_reduced)(WV_(narrow)(r0, r1), WV_(narrow)(q0, q1), &s, &c);
+            WV_(fst)(cw + i, c);
+            WV_(fst)(sw + i, s);
+            e[m] = WV_(fma)(WV_(fld)(amp + i), c, e[m]);
+            et[m] = WV_(fma)(WV_(fld)(aws + i), s, et[m]);
+        }
+    }
+    if (WV_(any)(big)) {                        /* far from the origin: libm's full reduction */
+        double e1 = 0.0, e2 = 0.0;
+        for (j = 0; j < np; j++) {
+            double t1 = kx[j] * x + ky[j] * y + b[j];
+            cw[j] = (float)cos(t1);
+            sw[j] = (float)sin(t1);
+            e1 += (double)amp[j] * cw[j];
+            e2 += (double)aws[j] * sw[j];
+        }
+        *eta0 = e1;
+        *eta0t = e2;
+        return;
+    }
+    *eta0 = WV_(fhsum)(e);
+    *eta0t = WV_(fhsum)(et);
+}
+
+WV_TARGET
+static void WV_(irregular_field_pass_f)(double zs, const float *cf, long np, const float *cw,
+                                        const float *sw, double *out9) {
+    const float *kk = cf + 2 * np, *e2h = cf + 3 * np;
+    const float *row[9];
+    WV_F acc[9][WV_FGROUPS], zf = WV_(fset)((float)zs);
+    long j, i;
+    int m, g;
+    for (m = 0; m < 9; m++) {
+        row[m] = cf + (4 + m) * np;
+        for (g = 0; g < WV_FGROUPS; g++) acc[m][g] = WV_(fset)(0.0f);
+    }
+    for (j = 0; j < np; j += 8) {
+        for (g = 0; g < WV_FGROUPS; g++) {
+            i = j + g * WV_FLANES;
+            WV_F e1 = WV_(fexp)(WV_(fld)(kk + i) * zf);
+            WV_F e2 = WV_(fld)(e2h + i) / e1;            /* e^{-k(z+2h)}; 0 for the deep ones */
+            WV_F ch = e1 + e2, sh = e1 - e2, c = WV_(fld)(cw + i), s = WV_(fld)(sw + i);
+            WV_F chc = ch * c, shs = sh * s, shc = sh * c, chs = ch * s;
+            acc[0][g] = WV_(fma)(WV_(fld)(row[0] + i), chc, acc[0][g]);
+            acc[1][g] = WV_(fma)(WV_(fld)(row[1] + i), chc, acc[1][g]);
+            acc[2][g] = WV_(fma)(WV_(fld)(row[2] + i), shs, acc[2][g]);
+            acc[3][g] = WV_(fma)(WV_(fld)(row[3] + i), shc, acc[3][g]);
+            acc[4][g] = WV_(fma)(WV_(fld)(row[4] + i), shc, acc[4][g]);
+            acc[5][g] = WV_(fma)(WV_(fld)(row[5] + i), shc, acc[5][g]);
+            acc[6][g] = WV_(fma)(WV_(fld)(row[6] + i), chs, acc[6][g]);
+            acc[7][g] = WV_(fma)(WV_(fld)(row[7] + i), chs, acc[7][g]);
+            acc[8][g] = WV_(fma)(WV_(fld)(row[8] + i), chs, acc[8][g]);
+        }
+    }
+    for (m = 0; m < 9; m++) out9[m] = WV_(fhsum)(acc[m]);
+}
+
+/* for the tests: the float sin/cos (of the double x, reduced in double) and e^x on arrays */
+WV_TARGET
+static void WV_(fsincos_array)(const double *x, float *s, float *c, long n) {
+    WV_V r0, r1, q0, q1;
+    WV_F vs, vc;
+    double xp[WV_FLANES];
+    float sp[WV_FLANES], cp[WV_FLANES];
+    for (long j = 0; j < n; j += WV_FLANES) {
+        long k = n - j < WV_FLANES ? n - j : WV_FLANES;
+        memset(xp, 0, sizeof xp);
+        memcpy(xp, x + j, k * sizeof(double));
+        WV_(quadrant)(WV_(ld)(xp), &r0, &q0);
+        WV_(quadrant)(WV_(ld)(xp + WV_LANES), &r1, &q1);
+        WV_(fsincos_reduced)(WV_(narrow)(r0, r1), WV_(narrow)(q0, q1), &vs, &vc);
+        WV_(fst)(sp, vs);
+        WV_(fst)(cp, vc);
+        memcpy(s + j, sp, k * sizeof(float));
+        memcpy(c + j, cp, k * sizeof(float));
+    }
+}
+
+WV_TARGET
+static void WV_(fexp_array)(const float *x, float *e, long n) {
+    float xp[WV_FLANES], ep[WV_FLANES];
+    for (long j = 0; j < n; j += WV_FLANES) {
+        long k = n - j < WV_FLANES ? n - j : WV_FLANES;
+        memset(xp, 0, sizeof xp);
+        memcpy(xp, x + j, k * sizeof(float));
+        WV_(fst)(ep, WV_(fexp)(WV_(fld)(xp)));
+        memcpy(e + j, ep, k * sizeof(float));
+    }
+}
+#undef WV_FGROUPS
+#undef WV_FK
+
 /* Regular wave, WV_LANES points at a time: prm = k, omega, dx, dy, phase, h, r, dr, e1, e1t, e2,
    e2t, a1, a2, inv1 = 1/(1 - e^{-2kh}), inv2 = f2/(1 - e^{-4kh}), e^{-2kh}, cx, cy; P, vel, acc
    (WV_LANES, 3). */

@@ -185,9 +185,27 @@ def vector_exp(const double[::1] x, double[::1] e) -> None:
         wv_exp_array(&x[0], &e[0], x.shape[0])
 
 
+def vector_sincos_single(const double[::1] x, float[::1] s, float[::1] c) -> None:
+    """sin, cos of x in single precision as the single-precision sea takes them (x reduced to a
+    quadrant in double, then float polynomials), those of ``vector_isa`` (for the tests)."""
+    if s.shape[0] != x.shape[0] or c.shape[0] != x.shape[0]:
+        raise ValueError("x, s, c: one length")
+    if x.shape[0]:
+        wv_fsincos_array(&x[0], &s[0], &c[0], x.shape[0])
+
+
+def vector_exp_single(const float[::1] x, float[::1] e) -> None:
+    """e^x in single precision for x <= 0 (clamped at -87), that of ``vector_isa`` (for the tests)."""
+    if e.shape[0] != x.shape[0]:
+        raise ValueError("x, e: one length")
+    if x.shape[0]:
+        wv_fexp_array(&x[0], &e[0], x.shape[0])
+
+
 def irregular(const double[:, ::1] P, double t, const double[:, ::1] comp,
               double depth, double ramp_time, bint wheeler, bint add, double cx, double cy,
-              double[:, ::1] vel, double[:, ::1] acc, double[::1] eta, double[:, ::1] work) -> None:
+              double[:, ::1] vel, double[:, ::1] acc, double[::1] eta, double[:, ::1] work,
+              const float[:, ::1] single=None) -> None:
     """Velocity [m/s] and local acceleration [m/s²] of a sum of Airy components at the points
     P (M,3) [m] and time t [s] into ``vel``, ``acc`` (M,3), the ramped elevation [m] above each
     point into ``eta`` (M,); the current as in :func:`regular`. Double precision throughout.
@@ -200,14 +218,26 @@ def irregular(const double[:, ::1] P, double t, const double[:, ::1] comp,
     (cosh·sin) — the columns of ``model.waves.irregular``'s products. Each component's sin/cos is
     taken once per point (kept in ``work`` (3, N)) for the surface (Wheeler) and the field;
     cosh, sinh(k(z+h))/sinh(kh) from e^{kz} and e^{−2kh}/e^{kz}.
+
+    ``single`` (13, N) float32, N a multiple of 8 (``model.waves.irregular``'s single rows: a,
+    a ω, k, e^{−2kh} and the nine field rows): the sums in single precision on twice the lanes,
+    the phases still reduced in double (``wave.precision = "single"``); None: double.
     """
     cdef Py_ssize_t M = P.shape[0], N = comp.shape[1]
+    cdef const float* sp = NULL
     if N % 4 or work.shape[1] != N or work.shape[0] < 3 or comp.shape[0] != 17:
         raise ValueError("comp (17, N) with N a multiple of 4 and work (3, N)")
+    if single is not None:
+        if single.shape[0] != 13 or single.shape[1] != N or N % 8:
+            raise ValueError(f"single: the (13, {N}) float rows with N a multiple of 8, got "
+                             f"({single.shape[0]}, {single.shape[1]})")
+        sp = &single[0, 0] if N else NULL
+    if vel.shape[0] != M or acc.shape[0] != M or eta.shape[0] != M:
+        raise ValueError(f"vel, acc (M, 3) and eta (M,) for the M = {M} points")
     if M == 0 or N == 0:
         return
     with nogil:
-        irregular_core(&P[0, 0], M, t, &comp[0, 0], N, depth, ramp_time, wheeler, add, cx, cy,
+        irregular_core(&P[0, 0], M, t, &comp[0, 0], sp, N, depth, ramp_time, wheeler, add, cx, cy,
                        &vel[0, 0], &acc[0, 0], &eta[0], &work[0, 0])
 
 

@@ -41,6 +41,10 @@ cdef extern from *:
     typedef long long v2i __attribute__((vector_size(16), aligned(8)));
     typedef double v4d __attribute__((vector_size(32), aligned(8)));
     typedef long long v4i __attribute__((vector_size(32), aligned(8)));
+    typedef float v4f __attribute__((vector_size(16), aligned(4)));
+    typedef int v4fi __attribute__((vector_size(16), aligned(4)));
+    typedef float v8f __attribute__((vector_size(32), aligned(4)));
+    typedef int v8fi __attribute__((vector_size(32), aligned(4)));
     /* the helpers are always inlined, so the AVX2 kernels have them compiled for AVX2 and no
        v4d crosses a call (GCC's ABI notes on passing one with and without AVX, silenced by
        setup.py's -Wno-psabi, are moot) */
@@ -49,24 +53,36 @@ cdef extern from *:
     #define WV_V v2d
     #define WV_VI v2i
     #define WV_LANES 2
+    #define WV_F v4f
+    #define WV_FI v4fi
+    #define WV_FLANES 4
     #define WV_(name) wv2_##name
     #define WV_TARGET
     #include "wave_kernels.h"
     #undef WV_V
     #undef WV_VI
     #undef WV_LANES
+    #undef WV_F
+    #undef WV_FI
+    #undef WV_FLANES
     #undef WV_
     #undef WV_TARGET
     #if WV_HAVE_AVX2
     #define WV_V v4d
     #define WV_VI v4i
     #define WV_LANES 4
+    #define WV_F v8f
+    #define WV_FI v8fi
+    #define WV_FLANES 8
     #define WV_(name) wv4_##name
     #define WV_TARGET __attribute__((target("avx2,fma")))
     #include "wave_kernels.h"
     #undef WV_V
     #undef WV_VI
     #undef WV_LANES
+    #undef WV_F
+    #undef WV_FI
+    #undef WV_FLANES
     #undef WV_
     #undef WV_TARGET
     #endif
@@ -99,6 +115,21 @@ cdef extern from *:
                                         const double *sw, double *out9) {
         WV_DISPATCH(irregular_field_pass, zs, comp, np, cw, sw, out9);
     }
+    static void wv_irregular_surface_pass_f(double x, double y, const double *comp, const float *cf,
+                                            long np, const double *b, float *cw, float *sw,
+                                            double *eta0, double *eta0t) {
+        WV_DISPATCH(irregular_surface_pass_f, x, y, comp, cf, np, b, cw, sw, eta0, eta0t);
+    }
+    static void wv_irregular_field_pass_f(double zs, const float *cf, long np, const float *cw,
+                                          const float *sw, double *out9) {
+        WV_DISPATCH(irregular_field_pass_f, zs, cf, np, cw, sw, out9);
+    }
+    static void wv_fsincos_array(const double *x, float *s, float *c, long n) {
+        WV_DISPATCH(fsincos_array, x, s, c, n);
+    }
+    static void wv_fexp_array(const float *x, float *e, long n) {
+        WV_DISPATCH(fexp_array, x, e, n);
+    }
     static double wv_irregular_eta(double x, double y, double t, const double *comp, long np) {
         return WV_DISPATCH(irregular_eta, x, y, t, comp, np);
     }
@@ -119,6 +150,13 @@ cdef extern from *:
                                    double *cw, double *sw, double *eta0, double *eta0t) nogil
     void wv_irregular_field_pass(double zs, const double *comp, long n_pairs, const double *cw,
                                  const double *sw, double *out9) nogil
+    void wv_irregular_surface_pass_f(double x, double y, const double *comp, const float *cf, long n_pairs,
+                                     const double *b, float *cw, float *sw, double *eta0,
+                                     double *eta0t) nogil
+    void wv_irregular_field_pass_f(double zs, const float *cf, long n_pairs, const float *cw,
+                                   const float *sw, double *out9) nogil
+    void wv_fsincos_array(const double *x, float *s, float *c, long n) nogil
+    void wv_fexp_array(const float *x, float *e, long n) nogil
     double wv_irregular_eta(double x, double y, double t, const double *comp, long n_pairs) nogil
     void wv_regular(const double *P, long M, double t, const double *prm, int wheeler, int add,
                     double *vel, double *acc, double *eta) nogil
@@ -155,11 +193,12 @@ cdef inline void regular_parameters(const double* wave, double t, double cx, dou
 
 
 cdef inline void irregular_core(const double* P, Py_ssize_t M, double t, const double* comp,
-                                Py_ssize_t N, double h, double ramp_time, bint wheeler, bint add,
-                                double cx, double cy, double* vel, double* acc, double* eta,
-                                double* work) noexcept nogil:
+                                const float* single, Py_ssize_t N, double h, double ramp_time,
+                                bint wheeler, bint add, double cx, double cy, double* vel,
+                                double* acc, double* eta, double* work) noexcept nogil:
     """``model.compiled.waves.irregular`` on raw arrays: P, vel, acc (M,3), eta (M,), comp
-    (17, N) with N even, work (3, N)."""
+    (17, N) with N a multiple of 4, work (3, N); ``single`` NULL (double precision) or the float
+    rows (13, N) of the single-precision sums (N a multiple of 8)."""
     cdef Py_ssize_t i, j
     cdef double r, dr, z, zs, dzs, et, ett, eta0, eta0t, inv_he, th
     cdef double two_pi = 2.0 * M_PI
@@ -172,8 +211,12 @@ cdef inline void irregular_core(const double* P, Py_ssize_t M, double t, const d
         th = phi[j] - om[j] * t
         b[j] = th - two_pi * nearbyint(th / two_pi)
     for i in range(M):
-        wv_irregular_surface_pass(P[3 * i], P[3 * i + 1], comp, N, work, work + N, work + 2 * N,
-                                  &eta0, &eta0t)
+        if single == NULL:
+            wv_irregular_surface_pass(P[3 * i], P[3 * i + 1], comp, N, work, work + N, work + 2 * N,
+                                      &eta0, &eta0t)
+        else:               # the floats' cos, sin in the doubles' place (2N floats in N doubles)
+            wv_irregular_surface_pass_f(P[3 * i], P[3 * i + 1], comp, single, N, work,
+                                        <float*>(work + N), <float*>(work + N) + N, &eta0, &eta0t)
         et = r * eta0
         eta[i] = et
         z = P[3 * i + 2]
@@ -194,7 +237,10 @@ cdef inline void irregular_core(const double* P, Py_ssize_t M, double t, const d
             if zs > 0.0:
                 zs = 0.0
             dzs = 0.0
-        wv_irregular_field_pass(zs, comp, N, work + N, work + 2 * N, f)
+        if single == NULL:
+            wv_irregular_field_pass(zs, comp, N, work + N, work + 2 * N, f)
+        else:
+            wv_irregular_field_pass_f(zs, single, N, <float*>(work + N), <float*>(work + N) + N, f)
         # f: u dx, u dy, w; u_z dx, u_z dy, w_t; u_t dx, u_t dy, w_z (unramped)
         # acceleration r (du/dt + du/dz dzs/dt) + r' u; velocity r u
         acc[3 * i] = r * (f[6] + f[3] * dzs) + dr * f[0]

@@ -168,6 +168,7 @@ CURRENT = Section("current", "[current]", "Steady current (optionally driven thr
 ))
 
 WAVE_THEORIES = ("none", "airy", "stokes2", "jonswap", "pierson_moskowitz", "measured")
+WAVE_PRECISIONS = ("double", "single")      # model.waves.irregular.PRECISIONS maps them to dtypes
 WAVE = Section("wave", "[wave]", "Regular waves (airy, stokes2) and irregular seas (jonswap, "
                "pierson_moskowitz: a spectrum of 200 random-frequency components; measured: an "
                "elevation record).", (
@@ -194,6 +195,13 @@ WAVE = Section("wave", "[wave]", "Regular waves (airy, stokes2) and irregular se
     Field("file", "string", "CSV file of a measured elevation record at the origin, columns t [s], "
           "eta [m] (relative to the scene file)", default="", only="measured",
           note="t strictly increasing, no NaN, at least 16 samples"),
+    # a fidelity choice, measured (benchmarks/results/storm_tolerance.md): float32 sums are within
+    # ~1e-6 of each sum's largest term, far below a storm's tolerance, and 1.6-1.7x faster
+    Field("precision", "string", "arithmetic of an irregular sea's kinematics sums: double, or single "
+          "(float32 on phases reduced in double, ~1e-6 of the largest term; the kinematics 1.6-1.7x "
+          "faster on the compiled backend)", default="double", choices=WAVE_PRECISIONS,
+          only="jonswap, pierson_moskowitz, measured",
+          note="regular waves are always evaluated in double"),
 ))
 NET_WAVE = Section("wave", "[wave]", "Regular waves; as for a longline scene, plus `wavelength`.",
                    WAVE.fields + (

@@ -41,6 +41,7 @@ class WaveSpec:
     spreading: float = 0.0             # cos-2s exponent s (0 = long-crested) [-]
     seed: int = 0                      # random seed of the components
     file: str = ""                     # measured record (CSV t, eta); resolved against the scene's folder
+    precision: str = "double"          # an irregular sea's kinematics sums: "double" | "single"
 
 
 @dataclass(frozen=True)

@@ -9,18 +9,24 @@ and each component's velocity is the Airy one (``model.waves.airy``). Wheeler st
 z ∈ [−h, η] onto [−h, 0] with the total η, and the ramp multiplies the whole sea, as for the
 regular theories. The sum is evaluated directly, vectorised over points × components (the
 cost against a space-time grid is measured in ``benchmarks/irregular_waves.py``). The compiled
-kernel (``model.compiled.waves.irregular``, selected by :meth:`Wave.use_compiled`) is always in
-double precision and takes each component's sin/cos once per point.
+kernel (``model.compiled.waves.irregular``, selected by :meth:`Wave.use_compiled`) takes each
+component's sin/cos once per point. ``precision`` (the scene's ``wave.precision``) is the
+kinematics sums' on both backends: "double" (the default) or "single" (float32 sums on phases
+reduced in double: within ~1e-6 of the largest term, 1.6-1.7x faster compiled; measured in
+``benchmarks/results/wave_kernels.md`` and, on a storm's tensions, ``storm_tolerance.md``).
+The elevation (``wave.elevation``) is always summed in double.
 """
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from model import compiled as kernels
-from model.errors import WaveError
+from model.errors import SceneError, WaveError
+from model.scene.schema import WAVE_PRECISIONS
 from model.waves.base import (Array, Field, Wave, check_stretching, finite_positive, finite_real,
                               wheeler_heights)
 from model.waves.dispersion import wavenumber
@@ -28,10 +34,14 @@ from model.waves.dispersion import wavenumber
 #: Above this k h a component's exp(−k(z + 2h)) term, at most e^{−kh} of its surface value (at the
 #: seabed), is below double round-off: dropped.
 DEEP_KH = 36.0
-#: Precisions of the kinematics kernel: "single" evaluates cos, sin, exp and the sums over the
-#: components in float32 on phases reduced to [−π, π] in float64 (relative error ~1e-6, several
-#: times cheaper: numpy's float32 transcendental functions are vectorised), "double" in float64.
-PRECISIONS = {"single": np.float32, "double": np.float64}
+#: Precisions of the kinematics sums (``wave.precision``): "single" evaluates cos, sin, exp and
+#: the sums over the components in float32 on phases reduced in float64 (relative error ~1e-6 of
+#: the largest term; numpy's float32 functions and the compiled kernel's float lanes are cheaper),
+#: "double" in float64.
+PRECISIONS = dict(zip(WAVE_PRECISIONS, (np.float64, np.float32)))
+#: the compiled kernel sums components in groups of eight (its single-precision lanes): zero
+#: components pad a sea to a multiple of this
+PAD = 8
 TWO_PI = 2.0 * math.pi
 
 
@@ -41,19 +51,19 @@ class IrregularWave(Wave):
     Attributes as a regular wave, for the sea's peak: ``height`` = Hs [m] (4√m0 of the components
     when not given), ``period`` = Tp [s], ``omega``, ``k``, ``wavelength`` of the peak,
     ``direction`` the mean heading; and the components ``amplitudes``, ``omegas``, ``wavenumbers``,
-    ``headings`` [rad], ``phases`` [rad], all (N,). ``precision`` ("single" | "double", see
-    :data:`PRECISIONS`) is the numpy kinematics kernel's (the compiled one and the elevation are
-    always in double).
+    ``headings`` [rad], ``phases`` [rad], all (N,). ``precision`` ("double" | "single", see
+    :data:`PRECISIONS`) is the kinematics sums' on both backends (the elevation is always summed
+    in double); it may be changed after construction.
     """
 
     theory = "components"
-    precision = "single"
     has_compiled = True
 
     def __init__(self, amplitudes: ArrayLike, omegas: ArrayLike, headings_rad: ArrayLike,
                  phases_rad: ArrayLike, depth: float, gravity: float = 9.81, ramp_time: float = 0.0,
                  direction_deg: float = 0.0, stretching: str = "wheeler",
-                 Hs: float | None = None, Tp: float | None = None) -> None:
+                 Hs: float | None = None, Tp: float | None = None, precision: str = "double") -> None:
+        self.precision = precision
         self.depth = finite_positive("env.depth", depth)
         self.gravity = finite_positive("env.gravity", gravity)
         self.ramp_time = finite_real("wave.ramp_time", ramp_time, minimum=0.0)
@@ -99,8 +109,11 @@ class IrregularWave(Wave):
         e2h = np.where(kh < DEEP_KH, np.exp(-2.0 * kh), 0.0)
         rows = np.vstack((self._kx, self._ky, self.phases, w, k, a, self._aw_surface, e2h,
                           self._coef_cc.T, self._coef_ss[None, :], self._coef_sc.T, self._coef_cs.T))
-        # a count divisible by 4 (the kernel takes four at a time): zero components pad it
-        self._components = np.ascontiguousarray(np.pad(rows, ((0, 0), (0, -rows.shape[1] % 4))))
+        # a count divisible by PAD (the kernel takes eight at a time): zero components pad it
+        self._components = np.ascontiguousarray(np.pad(rows, ((0, 0), (0, -rows.shape[1] % PAD))))
+        # the single-precision sums' float rows: a, a ω, k, e^{−2kh} and the nine field rows
+        self._single_rows = np.ascontiguousarray(self._components[[5, 6, 4, 7] + list(range(8, 17))],
+                                                 np.float32)
         self._cast = {name: {key: np.ascontiguousarray(v, dtype) for key, v in (
             ("cc", self._coef_cc), ("sc", self._coef_sc), ("cs", self._coef_cs), ("ss", self._coef_ss),
             ("a", a), ("aw", self._aw_surface), ("k", k))} for name, dtype in PRECISIONS.items()}
@@ -116,6 +129,17 @@ class IrregularWave(Wave):
     def m0(self) -> float:
         """Variance of the elevation Σ a_j²/2 [m²]."""
         return 0.5 * float(np.sum(self.amplitudes**2))
+
+    @property
+    def precision(self) -> str:
+        """"double" or "single": the kinematics sums' precision (:data:`PRECISIONS`)."""
+        return self._precision
+
+    @precision.setter
+    def precision(self, value: str) -> None:
+        if value not in PRECISIONS:
+            raise SceneError("wave.precision", value, "one of " + ", ".join(repr(p) for p in PRECISIONS))
+        self._precision = value
 
     def kernel_constants(self) -> tuple[float, ...]:
         """The compiled kernel takes the component rows built by ``_prepare``: no scalars."""
@@ -178,17 +202,23 @@ class IrregularWave(Wave):
     def surface_kernel(self, x: Array, y: Array, t: Array, out: Array) -> None:
         kernels.waves.irregular_surface(x, y, t, self._components, self.ramp_time, out)
 
-    def kernel_parameters(self) -> tuple[str, np.ndarray, bool] | None:
+    def kernel_parameters(self) -> tuple[str, Any, bool] | None:
         """("irregular", the (17, N) components of ``model.compiled.waves.irregular``, Wheeler
-        stretching or not) on the compiled backend, else None (see ``Wave.kernel_parameters``)."""
+        stretching or not), or in single precision ("irregular_single", (those components, the
+        (13, N) float32 rows), ...), on the compiled backend; else None (see
+        ``Wave.kernel_parameters``)."""
         if not self.compiled:
             return None
-        return "irregular", self._components, self.stretching == "wheeler"
+        wheeler = self.stretching == "wheeler"
+        if self.precision == "single":
+            return "irregular_single", (self._components, self._single_rows), wheeler
+        return "irregular", self._components, wheeler
 
     def kinematics_kernel(self, p: Array, t: float, wheeler: bool, add: bool, cx: float, cy: float,
                           vel: Array, acc: Array, eta: Array) -> None:
         kernels.waves.irregular(p, t, self._components, self.depth, self.ramp_time, wheeler, add,
-                                cx, cy, vel, acc, eta, np.empty((3, self._components.shape[1])))
+                                cx, cy, vel, acc, eta, np.empty((3, self._components.shape[1])),
+                                self._single_rows if self.precision == "single" else None)
 
     def _field_at(self, c: Array, s: Array, zs: Array, co: dict) -> tuple[Array, Array, Array]:
         """Unramped velocity, ∂/∂t and ∂/∂z of it, each (M, 3) float64, from cos θ, sin θ (M, N)

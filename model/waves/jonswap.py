@@ -81,7 +81,8 @@ class JonswapWave(IrregularWave):
 
     def __init__(self, Hs: float, Tp: float, depth: float, gamma: float = 3.3, direction_deg: float = 0.0,
                  spreading: float = 0.0, seed: int = 0, gravity: float = 9.81, ramp_time: float = 0.0,
-                 stretching: str = "wheeler", n_components: int = N_COMPONENTS) -> None:
+                 stretching: str = "wheeler", n_components: int = N_COMPONENTS,
+                 precision: str = "double") -> None:
         g = finite_positive("env.gravity", gravity)
         Hs, Tp, gamma, spreading, seed = check_spectral(Hs, Tp, gamma, spreading, seed, g)
         self.gamma, self.spreading, self.seed = gamma, spreading, seed
@@ -89,7 +90,7 @@ class JonswapWave(IrregularWave):
         comps = spectral_components(self.spectrum_of(Hs, Tp, gamma), Hs, Tp, direction_deg, spreading,
                                     seed, n_components)
         super().__init__(*comps, depth, gravity=g, ramp_time=ramp_time, direction_deg=direction_deg,
-                         stretching=stretching, Hs=Hs, Tp=Tp)
+                         stretching=stretching, Hs=Hs, Tp=Tp, precision=precision)
 
     @staticmethod
     def spectrum_of(Hs: float, Tp: float, gamma: float):

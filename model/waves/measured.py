@@ -108,7 +108,7 @@ class MeasuredWave(IrregularWave):
     theory = "measured"
 
     def __init__(self, record: tuple, depth: float, direction_deg: float = 0.0, gravity: float = 9.81,
-                 ramp_time: float = 0.0, stretching: str = "wheeler") -> None:
+                 ramp_time: float = 0.0, stretching: str = "wheeler", precision: str = "double") -> None:
         t, eta = (np.asarray(c, float) for c in record)
         check_record(t, eta)
         a, w, phi = record_components(t, eta)
@@ -117,5 +117,5 @@ class MeasuredWave(IrregularWave):
                              f"{MAX_FREQUENCY:g} Hz")
         beta = math.radians(float(direction_deg))
         super().__init__(a, w, np.full(a.size, beta), phi, depth, gravity=gravity, ramp_time=ramp_time,
-                         direction_deg=direction_deg, stretching=stretching)
+                         direction_deg=direction_deg, stretching=stretching, precision=precision)
         self.record_length = float(t[-1] - t[0]) + float(np.median(np.diff(t)))

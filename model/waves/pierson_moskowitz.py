@@ -13,9 +13,10 @@ class PiersonMoskowitzWave(JonswapWave):
 
     def __init__(self, Hs: float, Tp: float, depth: float, gamma: float = 1.0, direction_deg: float = 0.0,
                  spreading: float = 0.0, seed: int = 0, gravity: float = 9.81, ramp_time: float = 0.0,
-                 stretching: str = "wheeler", n_components: int = N_COMPONENTS) -> None:
+                 stretching: str = "wheeler", n_components: int = N_COMPONENTS,
+                 precision: str = "double") -> None:
         super().__init__(Hs, Tp, depth, 1.0, direction_deg, spreading, seed, gravity, ramp_time,
-                         stretching, n_components)
+                         stretching, n_components, precision)
 
     @staticmethod
     def spectrum_of(Hs: float, Tp: float, gamma: float):
