@@ -51,3 +51,21 @@ def test_design_storm_tolerances_reach_the_solver_and_bad_ones_are_refused():
                        env={**__import__("os").environ, "PYTHONPATH": str(REPO), "MPLBACKEND": "Agg"})
     assert r.returncode == 2
     assert "solver.rtol = 2.0 is refused: accepted a real number in [1e-12, 0.1]" in r.stderr
+
+
+def test_design_storm_precision_reaches_the_sea_and_a_bad_one_is_refused():
+    """``--precision`` sets the sea's ``wave.precision``; one the scene refuses stops the example
+    before any run with the scene's message."""
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("design_storm", REPO / "examples" / "design_storm.py")
+    example = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(example)
+    assert example.simulator("test_problem", 1, None, "single").scene.wave.precision == "single"
+    assert example.simulator("test_problem", 1).scene.wave.precision == "double"
+    r = subprocess.run([sys.executable, str(REPO / "examples" / "design_storm.py"), "--scenes", "test_problem",
+                        "--duration", "6", "--transient", "2", "--seeds", "2", "--precision", "half",
+                        "--no-progress"],
+                       cwd=REPO, capture_output=True, text=True, timeout=300,
+                       env={**__import__("os").environ, "PYTHONPATH": str(REPO), "MPLBACKEND": "Agg"})
+    assert r.returncode == 2
+    assert "wave.precision = 'half' is refused: accepted one of 'double', 'single'" in r.stderr
