@@ -75,15 +75,26 @@ def main() -> None:
     load0 = os.getloadavg()
     ref = run(a.seed, a.duration, REFERENCE)
     first = int(round(RAMP / COMM))
-    rows = []
+    rows, done = [], {}
     for label, solver, precision in SETTINGS:
         best = min((run(a.seed, a.duration, solver, precision) for _ in range(a.repeats)),
                    key=lambda r: r["cpu"])
+        done[label] = (solver, precision, best)
         series, peak = errors(best, ref, first)
         acc, rej, f, j = best["counts"]
         rows.append(f"| {label} | {best['cpu']:.2f} | {a.duration / best['cpu']:.1f} | {peak:.1e} | {series:.1e} | "
                     f"{acc} ({rej}) | {f} | {j} |")
         print(rows[-1], flush=True)
+    # single against double precision at the same tolerance: the tensions' difference, the speed
+    pairs = []
+    for label, (solver, precision, r) in done.items():
+        if precision != "single":
+            continue
+        d_label, (_, _, d) = next((k, v) for k, v in done.items() if v[0] == solver and v[1] == "double")
+        diff = (np.abs(r["T"][first:] - d["T"][first:]).max(axis=0) / np.abs(ref["T"][first:]).max(axis=0)).max()
+        pairs.append(f"- {d_label.split(' (')[0]}: single {d['cpu'] / r['cpu']:.2f}x the speed of double, "
+                     f"{'the same' if r['counts'] == d['counts'] else 'other'} steps, anchor tensions "
+                     f"within {diff:.1e} of double (relative to the reference's peak).")
     acc, rej, f, j = ref["counts"]
     peak_kN = ref["T"][first:].max() / 1e3
     load1 = os.getloadavg()
@@ -101,6 +112,10 @@ CPU of the `advance` loop, best of {a.repeats}.
 | setting | CPU [s] | RTF | peak-tension error | series error | steps (rejected) | f | J |
 |---|---:|---:|---:|---:|---|---:|---:|
 {chr(10).join(rows)}
+
+Single precision (`wave.precision = "single"`) against double, the same tolerance, side by side above:
+
+{chr(10).join(pairs)}
 """
     Path(a.output).write_text(text)
     print(text)

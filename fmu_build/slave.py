@@ -267,20 +267,21 @@ class AquamoorSlave(Fmi2Slave):
     def get_real(self, vrs):
         if self._initialized:
             # outputs only (fmpy records every output every step: 1197 on Cascapedia): one C
-            # call reads them all (an itemgetter of their names, kept while a host asks for the
-            # same value references, as recorders do every step) instead of pythonfmu's getter
-            # chain (0.5 us a variable); the values are Python floats already (the outputs')
+            # call reads them all (an itemgetter of their positions in the outputs' values,
+            # kept while a host asks for the same value references, as recorders do every step,
+            # and the outputs keep their index) instead of pythonfmu's getter chain (0.5 us a
+            # variable); the values are Python floats already (the outputs')
+            view = self.sim.output_view()           # a model.variables.OutputValues
             plan = self._get_real_plan
-            if plan is None or plan[0] != vrs:
+            if plan is None or plan[1] is not view.index or plan[0] != vrs:
                 names = self._real_outputs
-                if not vrs or any(vr not in names for vr in vrs):
-                    # a parameter or an input among them (or nothing asked): the general path
+                if not vrs or any(vr not in names or names[vr] not in view.index for vr in vrs):
+                    # a parameter or an input among them, an output this scene did not compute
+                    # (or nothing asked): the general path
                     return self._guarded("fmi2GetReal", super().get_real, vrs)
-                plan = self._get_real_plan = (list(vrs), operator.itemgetter(*(names[vr] for vr in vrs)))
-            try:
-                got = plan[1](self.sim.output_view())
-            except KeyError:        # an output this scene did not compute: the general path
-                return self._guarded("fmi2GetReal", super().get_real, vrs)
+                plan = self._get_real_plan = (list(vrs), view.index,
+                                              operator.itemgetter(*(view.index[names[vr]] for vr in vrs)))
+            got = plan[2](view.values)
             return list(got) if len(vrs) > 1 else [got]
         return self._guarded("fmi2GetReal", super().get_real, vrs)
 

@@ -10,6 +10,7 @@ from model.components.block_coulomb import CoulombBlocks
 
 from model.components.base import Evaluation
 from model.system import System
+from model.variables import OutputValues, output_index
 
 
 # names and gather indices of the body outputs, per system (its bodies do not change)
@@ -87,42 +88,48 @@ def support_half_weights(system: System, x: np.ndarray) -> np.ndarray:
     return np.where(z <= -system.depth, 0.0, c.half_weights)
 
 
-def compute_outputs(system: System, x: np.ndarray, t: float) -> dict[str, float | bool]:
-    """All output variables (names as in ``model.variables.output_specs``)."""
+def compute_outputs(system: System, x: np.ndarray, t: float) -> OutputValues:
+    """All output variables (names as in ``model.variables.output_specs``), in the order of
+    the system's output index (``_OutputConstants.index``)."""
     line = system.structure.builder
     ev = system.evaluation_at(t, x)       # the same values as a fresh evaluate(t, x)
-    names = _constants(system)
-    out: dict[str, float | bool] = {}
+    c = _constants(system)
+    vals: list = []
     half_w = support_half_weights(system, x)
-    for i, (force, tension) in enumerate(names.anchors):
+    for i, (_, tension) in enumerate(c.anchors):
         # the support carries the end segment's force and the submerged weight of the half
         # segment next to it (lumped masses sit at interior nodes only)
         F = ev.point_force[line.P_anchor + i] - np.array([0.0, 0.0, half_w[i]])
-        out.update(zip(force, F.tolist()))
+        vals += F.tolist()
         if tension is not None:
-            out[tension] = math.sqrt(F.dot(F))   # = np.linalg.norm, bitwise
-    out["mainline.tension_max"] = float(ev.springs.tension[:line.n_mainline_segments].max())
+            vals.append(math.sqrt(F.dot(F)))   # = np.linalg.norm, bitwise
+    vals.append(float(ev.springs.tension[:line.n_mainline_segments].max()))
     body_names, gather = _output_layout(system, x, ev)
     pos = ev.pos[:line.n_main]
     if len(gather):
         kinds, ks, cs, axs, cl = body_arrays(system, x, ev)
         tilt = np.degrees(np.arccos(np.clip(-axs[:, 2], -1.0, 1.0)))
         rows = np.column_stack([cs, axs, cl, tilt])          # (B, 8) per body
-        values = np.concatenate([pos.ravel(), rows.ravel()[gather]])
+        vals += pos.ravel().tolist()
+        vals += rows.ravel()[gather].tolist()
     else:       # a line without bodies: the node positions only
-        values = pos.ravel()
-    out.update(zip(body_names, values.tolist()))
+        vals += pos.ravel().tolist()
     blk = line.blocks
-    if names.slipped:
+    if c.slipped:
         slipped = blk.slipped.copy()
-        for g in names.coulomb:
+        for g in c.coulomb:
             slipped[g.idx] |= g.moved(x)
-        out.update(zip(names.slipped, slipped.tolist()))
+        vals += slipped.tolist()
         capped = ev.springs.capped
-        for j, name in names.lifted:        # off the seabed: held at W
-            out[name] = bool(blk.slipped[j] and capped is not None and capped[blk.segment[j]])
-    out["wave.elevation"] = system.elevation(t)
-    return out
+        for j, _ in c.lifted:        # off the seabed: held at W
+            vals.append(bool(blk.slipped[j] and capped is not None and capped[blk.segment[j]]))
+    vals.append(system.elevation(t))
+    if c.index is None:         # the names in the order of the values, once per system
+        names = [n for force, tension in c.anchors for n in (*force, *((tension,) if tension else ()))]
+        names += ["mainline.tension_max", *body_names, *c.slipped, *(n for _, n in c.lifted),
+                  "wave.elevation"]
+        c.index = output_index(names)
+    return OutputValues(c.index, vals)
 
 
 class _OutputConstants:
@@ -153,6 +160,8 @@ class _OutputConstants:
         self.lifted = [(j, f"block[{int(blk.node[j]) + 1}].lifted")
                        for j, law in enumerate(blk.law) if law == "lift"]
         self.coulomb = [g for g in system.groups if isinstance(g, CoulombBlocks)]
+        #: output name -> position in ``compute_outputs``'s values (built by its first call)
+        self.index: dict[str, int] | None = None
 
 
 def _constants(system: System) -> _OutputConstants:

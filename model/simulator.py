@@ -21,7 +21,7 @@ from model.kinds import kind_of, make_system
 from model.scene.loader import scene_from_dict
 from model.scene.types import Scene
 from model.solvers import make_solver
-from model.variables import VariableSpec
+from model.variables import OutputValues, VariableSpec
 
 
 class Simulator:
@@ -42,7 +42,7 @@ class Simulator:
         self.system = None
         self.solver = None
         self.t = 0.0
-        self._outputs: dict[str, Any] = {}
+        self._outputs: Mapping[str, Any] = {}       # an OutputValues after initialize
         e = scene.experiment
         self.default_experiment = (e.start, e.stop, e.step)
         self.static_result = None
@@ -316,12 +316,16 @@ class Simulator:
         return self.solver.x
 
     def outputs(self) -> dict[str, Any]:
-        return dict(self._outputs)
+        out = self._outputs
+        return out.as_dict() if isinstance(out, OutputValues) else dict(out)
 
     def output_view(self) -> Mapping[str, Any]:
         """The outputs of the last ``initialize``/``advance``, read-only and not copied (an FMU
-        reads hundreds of them per step); a later ``advance`` makes a new mapping."""
-        return MappingProxyType(self._outputs)
+        reads hundreds of them per step): an ``OutputValues`` (its ``values`` by position in its
+        ``index``, the same index for every step of this system); a later ``advance`` makes a
+        new one."""
+        out = self._outputs
+        return out if isinstance(out, OutputValues) else MappingProxyType(out)
 
     # ------------------------------------------------------------------ state
     def get_state(self) -> bytes:

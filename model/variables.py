@@ -8,12 +8,54 @@ validation as the scene file, and takes its unit and range from the schema of th
 """
 from __future__ import annotations
 
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any
 
 from model.scene import schema
 from model.scene.schema import Field, Range
 from model.scene.types import Scene
+
+
+class OutputValues(Mapping):
+    """The output values of one evaluation as a read-only mapping name -> value: a list of values
+    and the name -> position index they share, built once per system (its outputs do not
+    change). An FMU reads a thousand of them a step: ``values`` and ``index`` let it take them by
+    position (``operator.itemgetter``) instead of building a dict each step."""
+
+    __slots__ = ("index", "values")
+
+    def __init__(self, index: dict[str, int], values: list) -> None:
+        if len(values) != len(index):
+            raise ValueError(f"OutputValues: {len(values)} values for {len(index)} names")
+        self.index, self.values = index, values
+
+    def __getitem__(self, name: str) -> Any:
+        return self.values[self.index[name]]
+
+    def __contains__(self, name: object) -> bool:
+        return name in self.index
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.index)
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+    def as_dict(self) -> dict[str, Any]:
+        """A new dict of every output (the index is in value order)."""
+        return dict(zip(self.index, self.values))
+
+
+def output_index(names: list[str]) -> dict[str, int]:
+    """name -> position for the outputs ``names`` in value order (ValueError on a repeated name:
+    two values would claim one output)."""
+    index = {n: i for i, n in enumerate(names)}
+    if len(index) != len(names):
+        seen: set[str] = set()
+        twice = next(n for n in names if n in seen or seen.add(n))
+        raise ValueError(f"output {twice!r} is computed twice")
+    return index
 
 
 @dataclass(frozen=True)

@@ -8,12 +8,15 @@ those of the keys' schema fields (``model.scene.schema``).
 """
 from __future__ import annotations
 
+import weakref
+from typing import Any
+
 import numpy as np
 
 from model.net.scene import NetScene
 from model.scene import schema
-from model.variables import (VariableSpec, current_input_specs, elevation_spec, environment_specs,
-                             scene_parameter, solver_specs)
+from model.variables import (OutputValues, VariableSpec, current_input_specs, elevation_spec,
+                             environment_specs, output_index, scene_parameter, solver_specs)
 
 AXES = "xyz"
 
@@ -79,11 +82,12 @@ def output_specs(scene: NetScene) -> list[VariableSpec]:
     return out
 
 
-def compute_outputs(system, x: np.ndarray, t: float) -> dict[str, float]:
-    """All output variables (names as in ``output_specs``)."""
+def compute_outputs(system, x: np.ndarray, t: float) -> OutputValues:
+    """All output variables (names as in ``output_specs``), in the order of the system's output
+    index (built by the first call)."""
     net = system.structure.builder
     ev = system.evaluation_at(t, x)       # the same values as a fresh evaluate(t, x)
-    out: dict[str, float] = {}
+    vals: list = []
     total = np.zeros(3)
     for e in system.supports.sets:
         if len(e.points):
@@ -92,19 +96,25 @@ def compute_outputs(system, x: np.ndarray, t: float) -> dict[str, float]:
             F = ev.point_force[e.points].sum(axis=0)
             F[2] -= net.support_half_weight[e.points - net.n_knots].sum()
             total += F
-            for c in range(3):
-                out[f"edge.{e.name}.force[{c + 1}]"] = float(F[c])
-    for c in range(3):
-        out[f"net.force[{c + 1}]"] = float(total[c])
-    out["net.tension_max"] = float(ev.springs.tension.max()) if len(ev.springs.tension) else 0.0
-    drag = ev.hydro.sum(axis=0)
-    for c in range(3):
-        out[f"net.drag[{c + 1}]"] = float(drag[c])
-    if system.scene.output_knots:
-        pos = ev.pos
-        for j in range(net.n_knots):
-            k, a = int(net.k_of[j]), int(net.alpha_of[j])
-            for c in range(3):
-                out[f"knot[{k},{a}].position[{c + 1}]"] = float(pos[j, c])
-    out["wave.elevation"] = system.elevation(t)
-    return out
+            vals += F.tolist()
+    vals += total.tolist()
+    vals.append(float(ev.springs.tension.max()) if len(ev.springs.tension) else 0.0)
+    vals += ev.hydro.sum(axis=0).tolist()
+    knots = system.scene.output_knots
+    if knots:
+        vals += ev.pos[:net.n_knots].ravel().tolist()
+    vals.append(system.elevation(t))
+    index = _INDEX.get(system)
+    if index is None:           # the names in the order of the values, once per system
+        names = [f"edge.{e.name}.force[{c + 1}]" for e in system.supports.sets if len(e.points)
+                 for c in range(3)]
+        names += [f"net.force[{c + 1}]" for c in range(3)] + ["net.tension_max"]
+        names += [f"net.drag[{c + 1}]" for c in range(3)]
+        if knots:
+            names += [f"knot[{int(net.k_of[j])},{int(net.alpha_of[j])}].position[{c + 1}]"
+                      for j in range(net.n_knots) for c in range(3)]
+        index = _INDEX[system] = output_index(names + ["wave.elevation"])
+    return OutputValues(index, vals)
+
+
+_INDEX: "weakref.WeakKeyDictionary[Any, dict[str, int]]" = weakref.WeakKeyDictionary()
