@@ -113,7 +113,7 @@ CPU of the `advance` loop, best of {a.repeats}.
 |---|---:|---:|---:|---:|---|---:|---:|
 {chr(10).join(rows)}
 
-Single precision (`wave.precision = "single"`) against double, the same tolerance, side by side above:
+Single precision (`wave.precision = "single"`) against double at the same tolerance, from the rows above (run one after the other, not alternating: `wave_kernels.md` has the side-by-side ratio):
 
 {chr(10).join(pairs)}
 """

@@ -57,3 +57,23 @@ def test_run_fmpy_example_refuses_unknown_start_values(test_problem_fmu):
     still = run_fmpy.simulate(str(test_problem_fmu), stop_time=0.1)
     current = run_fmpy.simulate(str(test_problem_fmu), stop_time=0.1, start_values={"current.speed": 0.5})
     assert current["anchor[1].tension"][-1] > still["anchor[1].tension"][-1] + 10.0
+
+
+def test_wave_precision_is_a_string_parameter_of_the_fmu(test_problem_fmu):
+    """``wave.precision`` set through fmpy reaches the sea: a JONSWAP sea summed in single
+    precision gives the double run's anchor tensions to float32's 1e-6 (not bit for bit), and a
+    bad value is refused (the FMU reports an error: fmpy raises)."""
+    from fmpy import read_model_description, simulate_fmu
+
+    md = read_model_description(str(test_problem_fmu))
+    var = next(v for v in md.modelVariables if v.name == "wave.precision")
+    assert var.type == "String" and var.causality == "parameter" and var.start == "double"
+    sea = {"wave.theory": "jonswap", "wave.Hs": 2.0, "wave.Tp": 7.0, "wave.seed": 3}
+    runs = {p: simulate_fmu(str(test_problem_fmu), stop_time=3.0, output_interval=0.5,
+                            start_values={**sea, "wave.precision": p}, output=["anchor[1].tension"])
+            for p in ("double", "single")}
+    d, s = (runs[p]["anchor[1].tension"] for p in ("double", "single"))
+    assert abs(d).max() > 100.0
+    assert 0.0 < abs(s - d).max() <= 1e-6 * abs(d).max()
+    with pytest.raises(Exception):
+        simulate_fmu(str(test_problem_fmu), stop_time=0.5, start_values={**sea, "wave.precision": "half"})
