@@ -126,13 +126,17 @@ def _positive(option: str, value: float | None) -> None:
 
 
 def kernels_in_use(sim) -> str:
-    """Which code ran (speed differs by 3-8x between them): the solver's backend and, on the
-    compiled one, the wave kernels' build ("avx2" or "base")."""
+    """Which code ran (speed differs by 3-8x between them): the solver's backend, on the
+    compiled one the wave kernels' build ("avx2" or "base"), and an irregular sea summed in
+    single precision (``wave.precision``)."""
+    from model.waves import IrregularWave
+    wave = sim.system.wave
+    single = ", single-precision sea" if isinstance(wave, IrregularWave) and wave.precision == "single" else ""
     backend = sim.system.backend
     if backend != "compiled":
-        return f"{backend} backend"
+        return f"{backend} backend{single}"
     from model import compiled
-    return f"compiled backend, {compiled.waves.vector_isa()} wave kernels"
+    return f"compiled backend, {compiled.waves.vector_isa()} wave kernels{single}"
 
 
 def run(a: argparse.Namespace) -> int:

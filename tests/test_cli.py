@@ -322,6 +322,18 @@ def test_run_says_the_numpy_backend(capsys):
     assert "; numpy backend)" in capsys.readouterr().out
 
 
+def test_run_says_a_single_precision_sea(capsys):
+    from model import compiled
+    sea = ("--set", "wave.theory=jonswap", "--set", "wave.Hs=1.5", "--set", "wave.Tp=6")
+    assert run_cli(*sea, "--set", "wave.precision=single") == 0
+    assert f"; compiled backend, {compiled.waves.vector_isa()} wave kernels, single-precision sea)" \
+        in capsys.readouterr().out
+    assert run_cli(*sea, "--set", "solver.backend=numpy", "--set", "wave.precision=single") == 0
+    assert "; numpy backend, single-precision sea)" in capsys.readouterr().out
+    assert run_cli(*sea) == 0
+    assert "single-precision" not in capsys.readouterr().out
+
+
 def test_communication_points_end_at_stop():
     assert communication_points(0.0, 1.0, 0.25) == [0.0, 0.25, 0.5, 0.75, 1.0]
     assert communication_points(0.0, 1.0, 0.3) == pytest.approx([0.0, 0.3, 0.6, 0.9, 1.0])
