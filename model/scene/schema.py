@@ -195,11 +195,11 @@ WAVE = Section("wave", "[wave]", "Regular waves (airy, stokes2) and irregular se
     Field("file", "string", "CSV file of a measured elevation record at the origin, columns t [s], "
           "eta [m] (relative to the scene file)", default="", only="measured",
           note="t strictly increasing, no NaN, at least 16 samples"),
-    # a fidelity choice, measured (benchmarks/results/storm_tolerance.md): float32 sums are within
-    # ~1e-6 of each sum's largest term, far below a storm's tolerance, and 1.6-1.7x faster
+    # a fidelity choice, measured (benchmarks/results/storm_tolerance.md, wave_kernels.md): float32
+    # sums are within ~1e-6 of each sum's largest term, far below a storm's tolerance, and faster
     Field("precision", "string", "arithmetic of an irregular sea's kinematics sums: double, or single "
-          "(float32 on phases reduced in double, ~1e-6 of the largest term; the kinematics 1.6-1.7x "
-          "faster on the compiled backend)", default="double", choices=WAVE_PRECISIONS,
+          "(float32 on phases reduced in double, ~1e-6 of the largest term; faster, see "
+          "benchmarks/results/storm_tolerance.md)", default="double", choices=WAVE_PRECISIONS,
           only="jonswap, pierson_moskowitz, measured",
           note="regular waves are always evaluated in double"),
 ))

@@ -12,8 +12,9 @@ cost against a space-time grid is measured in ``benchmarks/irregular_waves.py``)
 kernel (``model.compiled.waves.irregular``, selected by :meth:`Wave.use_compiled`) takes each
 component's sin/cos once per point. ``precision`` (the scene's ``wave.precision``) is the
 kinematics sums' on both backends: "double" (the default) or "single" (float32 sums on phases
-reduced in double: within ~1e-6 of the largest term, 1.6-1.7x faster compiled; measured in
-``benchmarks/results/wave_kernels.md`` and, on a storm's tensions, ``storm_tolerance.md``).
+reduced in double: within ~1e-6 of the largest term, and faster: the speed in
+``benchmarks/results/wave_kernels.md``, what it does to a storm's tensions in
+``storm_tolerance.md``).
 The elevation (``wave.elevation``) is always summed in double.
 """
 from __future__ import annotations
