@@ -494,3 +494,24 @@ def test_the_imported_waves_really_run_compiled(monkeypatch):
     assert make_wave("stokes2", 1.0, 6.0, 0.0, 20.0).compiled
     assert make_wave("airy", 1.0, 6.0, 0.0, 20.0).compiled
     assert make_wave("jonswap", 0.0, 0.0, 0.0, 20.0, Hs=1.0, Tp=6.0).compiled
+
+
+@pytest.mark.parametrize("compiled_kernel", [True, False])
+def test_single_precision_holds_over_a_storm_and_far_out(compiled_kernel):
+    """The phases are reduced in double before they become float: three hours into a storm
+    (omega t ~ 1e4 rad) and 2 km from the origin (k x ~ 1e3 rad) the single-precision sums stay
+    within 1e-6 of the double ones, as at t = 0 (a float phase would be off by ~1e-3 rad there)."""
+    w = make_wave("jonswap", 0.0, 0.0, 30.0, DEPTH, Hs=3.0, Tp=8.5, seed=5)
+    w.use_compiled(compiled_kernel)
+    rng = np.random.default_rng(8)
+    p = np.column_stack((rng.uniform(1500.0, 2500.0, 64), rng.uniform(-2000.0, -1000.0, 64),
+                         rng.uniform(-DEPTH, 1.0, 64)))
+    try:
+        for t in (0.0, 3 * 3600.0 - 0.37):
+            w.precision = "double"
+            v0, a0 = w.kinematics(p, t)
+            w.precision = "single"
+            v1, a1 = w.kinematics(p, t)
+            assert close(v1, v0, 1e-6) and close(a1, a0, 1e-6), t
+    finally:
+        w.use_compiled(False)
