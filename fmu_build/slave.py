@@ -152,10 +152,12 @@ class AquamoorSlave(Fmi2Slave):
             if spec.causality == "output" and spec.name not in keep:
                 continue
             self._register(spec)
-        # value reference -> name of each Real output, for get_real's fast path
-        self._real_outputs = {vr: v.name for vr, v in self.vars.items()
-                              if isinstance(v, Real) and v.causality == Fmi2Causality.output}
-        self._get_real_plan: tuple | None = None     # (value references, their getter)
+        # value reference -> name of each Real / Boolean output, for the getters' fast path,
+        # and per type the plan of the last request (value references, index, their getter)
+        self._output_names = {kind: {vr: v.name for vr, v in self.vars.items()
+                                     if isinstance(v, kind) and v.causality == Fmi2Causality.output}
+                              for kind in (Real, Boolean)}
+        self._get_plans: dict[type, tuple] = {}
         start, stop, step = self.sim.default_experiment
         self.default_experiment = DefaultExperiment(start_time=start, stop_time=stop, step_size=step)
 
@@ -265,25 +267,29 @@ class AquamoorSlave(Fmi2Slave):
         return self._guarded("fmi2SetReal", super().set_real, vrs, values)
 
     def get_real(self, vrs):
-        if self._initialized:
-            # outputs only (fmpy records every output every step: 1197 on Cascapedia): one C
-            # call reads them all (an itemgetter of their positions in the outputs' values,
-            # kept while a host asks for the same value references, as recorders do every step,
-            # and the outputs keep their index) instead of pythonfmu's getter chain (0.5 us a
-            # variable); the values are Python floats already (the outputs')
-            view = self.sim.output_view()           # a model.variables.OutputValues
-            plan = self._get_real_plan
-            if plan is None or plan[1] is not view.index or plan[0] != vrs:
-                names = self._real_outputs
-                if not vrs or any(vr not in names or names[vr] not in view.index for vr in vrs):
-                    # a parameter or an input among them, an output this scene did not compute
-                    # (or nothing asked): the general path
-                    return self._guarded("fmi2GetReal", super().get_real, vrs)
-                plan = self._get_real_plan = (list(vrs), view.index,
-                                              operator.itemgetter(*(view.index[names[vr]] for vr in vrs)))
-            got = plan[2](view.values)
-            return list(got) if len(vrs) > 1 else [got]
-        return self._guarded("fmi2GetReal", super().get_real, vrs)
+        got = self._outputs_by_position(Real, vrs) if self._initialized else None
+        return got if got is not None else self._guarded("fmi2GetReal", super().get_real, vrs)
+
+    def _outputs_by_position(self, kind: type, vrs) -> list | None:
+        """The values of outputs ``vrs`` of FMI type ``kind``, or None for the general path.
+
+        Outputs only (fmpy records every output every step: 1197 on Cascapedia): one C call
+        reads them all (an itemgetter of their positions in the outputs' values, kept while a
+        host asks for the same value references, as recorders do every step, and the outputs
+        keep their index) instead of pythonfmu's getter chain (0.5 us a variable); the values
+        are Python floats and bools already (the outputs')."""
+        view = self.sim.output_view()           # a model.variables.OutputValues
+        plan = self._get_plans.get(kind)
+        if plan is None or plan[1] is not view.index or plan[0] != vrs:
+            names = self._output_names[kind]
+            if not vrs or any(vr not in names or names[vr] not in view.index for vr in vrs):
+                # a parameter or an input among them, an output this scene did not compute
+                # (or nothing asked): the general path
+                return None
+            plan = self._get_plans[kind] = (list(vrs), view.index,
+                                            operator.itemgetter(*(view.index[names[vr]] for vr in vrs)))
+        got = plan[2](view.values)
+        return list(got) if len(vrs) > 1 else [got]
 
     def set_integer(self, vrs, values):
         self._check_setter_type("Integer", vrs, values)
@@ -297,7 +303,8 @@ class AquamoorSlave(Fmi2Slave):
         return self._guarded("fmi2SetBoolean", super().set_boolean, vrs, values)
 
     def get_boolean(self, vrs):
-        return self._guarded("fmi2GetBoolean", super().get_boolean, vrs)
+        got = self._outputs_by_position(Boolean, vrs) if self._initialized else None
+        return got if got is not None else self._guarded("fmi2GetBoolean", super().get_boolean, vrs)
 
     def set_string(self, vrs, values):
         self._check_setter_type("String", vrs, values)

@@ -189,3 +189,26 @@ def test_step_failure_is_discard_with_message(monkeypatch):
     assert s.do_step(0.0, 0.1) is False
     (msg,) = s.log_queue
     assert int(msg.status) == 2 and "node A_3" in msg.msg and "Newton" in msg.msg
+
+
+@pytest.mark.slow
+def test_boolean_outputs_by_position_equal_the_simulator(build_fmu):
+    """Cascapedia's block flags (``block[k].slipped``, Boolean outputs) read through the slave's
+    by-position path equal the plain simulator's after each step, alone and mixed with a Boolean
+    parameter (pythonfmu's general path), as do all its Real outputs."""
+    inst = Instance(build_fmu("cascapedia")).init()
+    flags = [v.name for v in inst.md.modelVariables if v.causality == "output" and v.type == "Boolean"]
+    param = next(v.name for v in inst.md.modelVariables if v.causality == "parameter" and v.type == "Boolean")
+    assert len(flags) >= 18
+    reals = inst.outputs()
+    got_b, got_r, mixed = [], [], None
+    for _ in range(2):
+        inst.step()
+        got_b.append(inst.fmu.getBoolean([inst.vr[n] for n in flags]))
+        got_r.append(inst.reals(reals))
+    mixed = inst.fmu.getBoolean([inst.vr[param], inst.vr[flags[0]]])
+    inst.free()
+    ref_b = direct_run("cascapedia", 2, flags)[1:]
+    ref_r = direct_run("cascapedia", 2, reals)[1:]
+    assert [list(map(bool, r)) for r in got_b] == ref_b and got_r == ref_r
+    assert bool(mixed[1]) == ref_b[-1][0]
