@@ -6,8 +6,9 @@ half-segment drag, the seabed, knot drag, supports that are fixed, harmonic or d
 table's spline stays in Python), rigid bodies, point-mass bodies, one set of paper-rule or
 lift-off blocks, one set of Coulomb blocks (their sliders the state's only first-order rows) and
 sock touchdown; not lumped bodies. The System adds the fluid conditions (still water or a
-uniform current, a regular wave, an irregular sea or none, no free surface, no split line added
-mass; ``System.compiled_rhs``). Single and mooring lines, the net and Cascapedia with its rigid
+uniform current, a regular wave, an irregular sea or none, no split line added mass;
+``System.compiled_rhs``), and a free surface (``FreeSurface``: the nodes' wet fractions) where
+no rigid body is. Single and mooring lines, the net and Cascapedia with its rigid
 socks are such scenes: ``System.fun`` is then one kernel call, and an evaluation the kernel made
 last (a Jacobian at a Newton iterate, the outputs after a step) is read from it
 (``kernel_evaluation``) instead of a new f. On a scene of nodes only (``LineRhs.node_only``:
@@ -25,6 +26,7 @@ from model.components.base import ElementGroup, Evaluation
 from model.components.block_coulomb import CoulombBlocks
 from model.components.block_lift import LiftBlocks
 from model.components.block_paper import PaperBlocks
+from model.components.free_surface import FreeSurface
 from model.components.knot_drag import KnotDrag
 from model.components.point_bodies import PointBodies
 from model.components.rigid_bodies import RigidBodies
@@ -37,7 +39,7 @@ from model.layout import Layout
 
 
 # the groups the kernel has: of node-only scenes, and of longlines with bodies and blocks
-BODY_FREE = (SegmentDrag, SeabedContact, KnotDrag)
+BODY_FREE = (SegmentDrag, SeabedContact, KnotDrag, FreeSurface)
 WITH_BODIES = (RigidBodies, PointBodies, PaperBlocks, LiftBlocks, CoulombBlocks, SockTouchdown)
 
 
@@ -59,11 +61,12 @@ def line_rhs(layout: Layout, springs: AxialSprings, supports: Supports, groups: 
     paper = [g for g in others if isinstance(g, PaperBlocks)]      # lift blocks among them
     coulomb = [g for g in others if isinstance(g, CoulombBlocks)]   # the only first-order states
     n_z = sum(2 * len(g.idx) for g in coulomb)
+    surface = next((g for g in others if isinstance(g, FreeSurface)), None)
     if k is None or layout.n_z != n_z or len(coulomb) > 1 or (coulomb and coulomb[0].s_z != layout.s_z) \
             or layout.n_bodies != B or len(paper) > 1 \
             or any(cap not in paper or not isinstance(cap, LiftBlocks) for cap in springs.caps) \
             or any(type(g) not in BODY_FREE + WITH_BODIES for g in others) \
-            or (rigid is not None and (rigid.surface or layout.s_rb.start != 3 * N)) \
+            or (rigid is not None and (rigid.surface or surface is not None or layout.s_rb.start != 3 * N)) \
             or any(isinstance(g, SegmentDrag) and g.record != record_hydro for g in others) \
             or any(isinstance(g, KnotDrag) and (g.N != N or not record_hydro) for g in others) \
             or any(s.motion not in k.MOTION_CODES for s in supports.sets) \
@@ -107,6 +110,8 @@ def line_rhs(layout: Layout, springs: AxialSprings, supports: Supports, groups: 
     for g in others:
         if isinstance(g, SockTouchdown):
             rhs.set_touchdown(*g.kernel_args)
+    if surface is not None:
+        rhs.set_free_surface(*surface.kernel_args)
     return rhs
 
 
@@ -119,13 +124,16 @@ def kernel_evaluation(rhs: Any, t: float, x: np.ndarray, layout: Layout,
     got = rhs.last_evaluation(t, x, copy)
     if got is None:
         return None
-    x_, dx, P, V, length, tangent, taut, tension, rel_vel, pf, Fn, U, A, hydro, R, Fb, Tb, contact, capped = got
+    x_, dx, P, V, length, tangent, taut, tension, rel_vel, pf, Fn, U, A, hydro, R, Fb, Tb, contact, capped, \
+        wet = got
     N = layout.n_nodes
     ev = Evaluation(t, x_)
     ev.pos, ev.vel = x_[layout.s_pos].reshape(N, 3), x_[layout.s_vel].reshape(N, 3)
     ev.P, ev.V, ev.uf, ev.af, ev.hydro = P, V, U, A, hydro
     ev.springs = SpringState(length, tangent, taut, tension, rel_vel, capped)
     ev.point_force, ev.node_force, ev.mass, ev.dx = pf, Fn, node_mass, dx
+    if wet is not None:         # a free surface: the wet fractions, the elevation, m + phi A
+        ev.wet, ev.dwet, ev.eta, ev.mass = wet
     if R is not None:           # rigid bodies (RigidBodies, SockTouchdown: no free surface)
         ev.R, ev.body_force, ev.body_torque, ev.body_mass = R, Fb, Tb, None
         if contact is not None:

@@ -398,8 +398,8 @@ class System(FluidEnvironment, OdeProblem):
         loops). Kept while its inputs are the same: the driven supports' hold, the current, the
         segments' stiffness (the static solver's continuation replaces it) and the waves (off in
         ``steady()``)."""
-        if not self.kernel_f or compiled.explicit is None or self.node_kernels is None \
-                or self._fluid_at_points or self._uniform_current is None:
+        if not self.kernel_f or compiled.explicit is None or self.backend != "compiled" \
+                or self.line_added is not None or self._fluid_at_points or self._uniform_current is None:
             return None
         key = (self.supports.driven_ref, self._uniform_current, self.springs.seg.k, self._has_waves)
         kept = self._line_rhs

@@ -32,8 +32,10 @@ JONSWAP = {"theory": "jonswap", "Hs": 2.5, "Tp": 8.0, "direction": 20.0, "seed":
 
 def _sim(name: str = "single_line", heave: bool = False, current: float = 0.0,
          backend: str = "compiled", method: str = "rk45", wave: dict | None = None,
-         blocks: str | None = None) -> Simulator:
+         blocks: str | None = None, surface: bool = False) -> Simulator:
     raw = tomllib.loads(load_scene(name).source)
+    if surface:         # [environment] free_surface: the nodes' wet fractions
+        raw.setdefault("environment", {})["free_surface"] = True
     if blocks:          # every block under this law ("lift", "coulomb")
         for b in raw["block"]:
             b["model"] = blocks
@@ -69,6 +71,11 @@ def _states(sim: Simulator, k: int = 4, seed: int = 3) -> list[np.ndarray]:
     dict(name="cascapedia", method="sdirk"), dict(name="cascapedia", method="sdirk", wave=STOKES),
     dict(name="cascapedia", method="sdirk", wave=JONSWAP), dict(name="test_problem", method="sdirk", wave=STOKES),
     dict(name="cascapedia", method="sdirk", wave={**JONSWAP, "precision": "single"}),   # float sums
+    # a free surface (buoys floating at their draft, point bodies): the nodes' wet fractions
+    dict(name="surface_longline", method="sdirk"), dict(name="surface_longline", method="sdirk", wave=STOKES),
+    dict(name="surface_longline", method="sdirk", wave={**JONSWAP, "precision": "single"}, current=0.3),
+    dict(name="vessel_line", wave={**STOKES, "theory": "airy"}, surface=True),     # knots, lines only
+    dict(name="net_20x20", method="sdirk", wave=STOKES, surface=True),
     dict(heave=True, current=0.3, wave={**JONSWAP, "precision": "single", "stretching": "clip"}),
     dict(name="cascapedia", method="sdirk", wave=STOKES, blocks="lift"),        # lift-off blocks
     dict(name="cascapedia", method="sdirk", wave=STOKES, blocks="coulomb")])    # Coulomb sliders
@@ -130,7 +137,8 @@ def _run_both(sim: Simulator, times, inputs=None):
     return out
 
 
-@pytest.mark.parametrize("case", [dict(), dict(heave=True), dict(heave=True, current=0.4)])
+@pytest.mark.parametrize("case", [dict(), dict(heave=True), dict(heave=True, current=0.4),
+                                  dict(name="vessel_line", wave={**STOKES, "theory": "airy"}, surface=True)])
 def test_compiled_loop_takes_the_python_loops_steps_bit_for_bit(case):
     sim = _sim(**case)
     py, cc = _run_both(sim, np.arange(1, 61) * 0.05)
@@ -193,10 +201,10 @@ def test_which_scenes_run_the_compiled_loop():
         assert sim.solver.name == "rk45" and sim.solver.loop == "compiled", name
         sim.advance(0.0, 0.2)
         assert sim.solver.naccepted > 0
-    # bodies and blocks (the kernel f, but their projection and slips in Python), a free
-    # surface (no kernel f): rk45's Python loop, and "compiled" refused
+    # bodies and blocks, also under a free surface (the kernel f, but their projection and
+    # slips in Python): rk45's Python loop, and "compiled" refused
     for name, wave, blocks, kernel in (("cascapedia", None, None, True), ("test_problem", None, None, True),
-                                       ("cascapedia", JONSWAP, None, True), ("surface_longline", None, None, False),
+                                       ("cascapedia", JONSWAP, None, True), ("surface_longline", None, None, True),
                                        ("cascapedia", None, "lift", True), ("cascapedia", None, "coulomb", True)):
         sim = _sim(name, method="sdirk", wave=wave, blocks=blocks)
         rhs = sim.system.compiled_rhs()

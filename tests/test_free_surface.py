@@ -274,3 +274,42 @@ def test_net_knots_at_the_surface_dry_out_and_the_jacobian_holds():
         Jd[:, j] = (s.fun(0.0, xp) - s.fun(0.0, xm)) / 2e-7
     scale = np.maximum(np.abs(Jd).max(axis=1, keepdims=True), np.abs(Jd).max(axis=0, keepdims=True))
     assert (np.abs(J - Jd) / np.maximum(scale, 1e-12)).max() < 1e-4
+
+
+def test_compiled_wet_fractions_and_loads_equal_numpy():
+    """``model.compiled.nodes.wet_fractions`` / ``wet_loads`` (the free surface in the compiled
+    f) against the numpy reference ``FreeSurface.wet_nodes`` / ``add_node_loads``: the three
+    shapes over dry, partly wet and submerged nodes, the kinks (s = +-size/2, -r, r) included,
+    to 1e-14; in still water (af None) and in a wave."""
+    from types import SimpleNamespace
+
+    from model import compiled
+    from model.components.free_surface import FreeSurface
+    if compiled.nodes is None:
+        pytest.fail("compiled kernels not built")
+    rng = np.random.default_rng(3)
+    N = 300
+    shape = rng.integers(0, 3, N)
+    size = rng.uniform(0.02, 1.5, N)
+    s = rng.uniform(-2.0, 2.0, N)
+    s[:6] = [size[0] / 2, -size[1] / 2, -size[2], size[3], 0.0, 5.0]
+    shape[:4] = [0, 2, 1, 1]
+    pos = np.column_stack((rng.normal(size=N), rng.normal(size=N), rng.uniform(-3, 1, N)))
+    eta = pos[:, 2] + s
+    mass, volume, added = rng.uniform(1, 50, N), rng.uniform(0.001, 0.5, N), rng.uniform(0, 30, N)
+    pf = rng.normal(size=(N + 7, 3)) * 100.0
+    for af in (None, rng.normal(size=(N + 4, 3))):
+        got = {}
+        for on in (False, True):
+            fs = FreeSurface(shape, size, mass, volume, added, 1025.0, 9.81)
+            fs.compiled = on
+            ev = SimpleNamespace(eta=eta, pos=pos, af=af)
+            fs.wet_nodes(ev)
+            Fn = pf[:N].copy()
+            fs.add_node_loads(ev, Fn)
+            got[on] = (ev.wet, ev.dwet, Fn, ev.mass)
+        for a, b in zip(got[False], got[True]):
+            assert np.allclose(b, a, rtol=1e-14, atol=1e-14 * np.abs(a).max())
+        wet = got[True][0]
+        # dry, submerged (a full sphere's cap sums to 1 within an ulp) and partly wet nodes
+        assert wet.min() == 0.0 and abs(wet.max() - 1.0) < 1e-15 and np.sum((wet > 1e-9) & (wet < 1 - 1e-9)) > 50

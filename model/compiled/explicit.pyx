@@ -135,6 +135,16 @@ cdef class LineRhs:
     cdef double t_kE, t_depth
     cdef double[::1] R, body_force, body_torque, contact
     cdef object keep_bodies
+    # the free surface (``set_free_surface``): the nodes' wet fractions scale their loads and drag
+    cdef bint surface
+    cdef const index_t* fs_shape
+    cdef const double* fs_size
+    cdef const double* fs_volume
+    cdef const double* fs_added
+    cdef const double* fs_mass
+    cdef double fs_rho, fs_g
+    cdef double[::1] wet, dwet, mass_eff
+    cdef const double* wet_or_null
     cdef int groups[MAX_GROUPS]
     cdef double[::1] P, V, pf, Fn, U, A, eta, hydro, length, tangent, tension, rel_vel, disp, dvel
     cdef double[::1] x_last, dx_last, work
@@ -256,6 +266,28 @@ cdef class LineRhs:
         self.x_last, self.dx_last = np.empty(self.n), np.empty(self.n)
         self.work = np.empty(3 * self.n_comp + 1)
         self.t_last, self.evaluated = 0.0, False
+        self.surface, self.wet_or_null = False, NULL
+        self.wet = self.dwet = self.mass_eff = np.zeros(1)
+
+    def set_free_surface(self, shape, size, volume, added, mass, double rho, double g) -> None:
+        """The free surface (``model.components.free_surface.FreeSurface.kernel_args``): per node
+        its shape code, size [m], volume [m^3], added mass [kg] and mass [kg] (N,); rho
+        [kg/m^3], g [m/s^2]. The nodes' loads, drag and masses then take their wet fractions
+        (``FreeSurface.wet_nodes``, ``add_node_loads``) from the elevation over them (0 in still
+        water)."""
+        cdef Py_ssize_t N = self.N, i
+        self.keep_bodies.append((shape, size, volume, added, mass))
+        self.fs_shape, self.fs_size = ri(shape, N, "shape"), rd(size, N, 0, "size")
+        self.fs_volume, self.fs_added = rd(volume, N, 0, "volume"), rd(added, N, 0, "added")
+        self.fs_mass = rd(mass, N, 0, "mass")
+        for i in range(N):
+            if not 0 <= self.fs_shape[i] <= 2:
+                raise ValueError(f"free surface: node {i}'s shape code must be 0, 1 or 2")
+        self.fs_rho, self.fs_g = rho, g
+        self.wet, self.dwet, self.mass_eff = np.zeros(N), np.zeros(N), np.zeros(N)
+        self.wet_or_null = &self.wet[0]
+        self.eta[:] = 0.0           # still water: the kernel writes it only with waves
+        self.surface = True
 
     def set_rigid(self, ct, cn, c_sphere, sphere, weight, fluid_inertia, attach, rho_volume, mass,
                   double g, inertia, tuple rows, inv_m) -> None:
@@ -411,18 +443,25 @@ cdef class LineRhs:
         for m in range(3 * self.n_points):
             pf[m] = 0.0
         end_forces_core(&self.tension[0], &self.tangent[0], self.a, self.b, self.S, pf)
-        node_loads_core(pf, self.weight, self.inertia, &self.A[0] if self.waves else NULL, N3, Fn)
+        if self.surface:        # FreeSurface.wet_nodes, add_node_loads
+            wet_fractions_core(self.fs_shape, self.fs_size, &self.eta[0], pos, self.N, &self.wet[0],
+                               &self.dwet[0])
+            wet_loads_core(pf, &self.wet[0], self.fs_volume, self.fs_added, self.fs_mass, self.fs_rho,
+                           self.fs_g, &self.A[0] if self.waves else NULL, self.N, Fn, &self.mass_eff[0])
+        else:
+            node_loads_core(pf, self.weight, self.inertia, &self.A[0] if self.waves else NULL, N3, Fn)
         if self.record:
             for m in range(N3):
                 self.hydro[m] = 0.0
         for i in range(self.n_groups):
             if self.groups[i] == 1:
                 segment_drag_core(&self.U[0], vel, self.nd, self.sl, &self.length[0], &self.tangent[0],
-                                  self.ct, self.cn, self.E, NULL, Fn, &self.hydro[0] if self.record else NULL)
+                                  self.ct, self.cn, self.E, self.wet_or_null, Fn,
+                                  &self.hydro[0] if self.record else NULL)
             elif self.groups[i] == 2:
                 seabed_core(pos, vel, self.sb, self.sbk, self.sbc, self.M, self.depth, Fn)
             elif self.groups[i] == 3:
-                knot_drag_core(&self.U[0], vel, self.knot_c, self.N, NULL, Fn,
+                knot_drag_core(&self.U[0], vel, self.knot_c, self.N, self.wet_or_null, Fn,
                                &self.hydro[0] if self.record else NULL)
             elif self.groups[i] == 4:
                 rigid_forces_core(&self.R[0], pf + 3 * self.point0, x + self.vb0, &self.U[3 * self.fluid0],
@@ -432,12 +471,15 @@ cdef class LineRhs:
                                   &self.body_torque[0])
             elif self.groups[i] == 5:
                 point_forces_core(pos, vel, &self.U[0], self.p_node, self.p_parent, self.p_ct, self.p_cn,
-                                  self.p_cs, self.p_sphere, NULL, self.Bp, 0, Fn)
+                                  self.p_cs, self.p_sphere, self.wet_or_null, self.Bp, self.surface, Fn)
             else:
                 touchdown_forces_core(&self.R[0], x + self.rb0, self.t_bottom, self.t_sock, self.t_kE,
                                       self.t_depth, self.B, &self.contact[0], &self.body_force[0],
                                       &self.body_torque[0])
-        node_rates_core(x, Fn, self.mass, self.pos0, self.vel0, N3, dx)
+        if self.surface:
+            node_rates_wet_core(x, Fn, &self.mass_eff[0], self.pos0, self.vel0, self.N, dx)
+        else:
+            node_rates_core(x, Fn, self.mass, self.pos0, self.vel0, N3, dx)
         if self.B:              # RigidBodies.add_rates
             rigid_rates_core(&self.R[0], &self.body_force[0], &self.body_torque[0], self.r_inv_m, self.r_J,
                              x + self.quat0, x + self.omega0, self.B, dx + self.vb0, dx + self.omega0,
@@ -480,7 +522,8 @@ cdef class LineRhs:
         the hydrodynamic force on the nodes (N,3) [N] (None unless recorded), the rigid bodies'
         rotations (B,3,3), forces (B,3) [N], torques (B,3) [N m, body frame] and touchdown
         reactions (B,) [N] (None without them), the segments held at a lift block's weight (S,)
-        (bool; None when none is)). The explicit
+        (bool; None when none is), with a free surface (wet fractions, dphi/dz [1/m], the
+        elevation over the fluid points [m], the effective node masses [kg]) (else None)). The explicit
         loop's last evaluation is the FSAL one at its accepted state: the outputs there need no
         new f."""
         cdef const double* xs = rd(x, self.n, 0, "x")
@@ -506,7 +549,8 @@ cdef class LineRhs:
                 a(self.R).reshape(-1, 3, 3) if self.B else None,
                 r(self.body_force, 3) if self.B else None, r(self.body_torque, 3) if self.B else None,
                 a(self.contact) if self.B and self.t_bottom != NULL else None,
-                flags(self.capped) if self.any_capped else None)
+                flags(self.capped) if self.any_capped else None,
+                (a(self.wet), a(self.dwet), a(self.eta), a(self.mass_eff)) if self.surface else None)
 
     def forget(self) -> None:
         """Drop the record of the latest evaluation (``last_evaluation`` gives None until the

@@ -72,3 +72,47 @@ cdef class NodeKernels:
         with nogil:
             node_rates_core(xs, f, self.mass, self.pos0, self.vel0, M, d)
         return dx
+
+
+def wet_fractions(shape, size, eta, pos, wet, dwet) -> None:
+    """``FreeSurface.wet_nodes`` (``model.components.free_surface``, the numpy reference): per
+    node the submerged fraction into ``wet`` and dphi/dz [1/m] into ``dwet`` (N,), from the
+    node codes ``shape`` (N,) int64 (0 line, 1 sphere, 2 bar), ``size`` (N,) [m], the elevation
+    ``eta`` over the nodes (at least N) [m] and ``pos`` (N,3) [m]."""
+    cdef Py_ssize_t N = nrows(shape)
+    cdef const index_t* sh = ri(shape, N, "shape")
+    cdef const double* sz = rd(size, N, 0, "size")
+    cdef const double* p = rd(pos, N, 3, "pos")
+    cdef const double* e = rd(eta, -1, 0, "eta")
+    cdef double* w = wr(wet, N, 0, "wet")
+    cdef double* d = wr(dwet, N, 0, "dwet")
+    if nrows(eta) < N:
+        raise ValueError(f"eta: at least {N} entries, got {nrows(eta)}")
+    with nogil:
+        wet_fractions_core(sh, sz, e, p, N, w, d)
+
+
+def wet_loads(point_force, wet, volume, added, mass, double rho, double g, af, node_force,
+              mass_eff) -> None:
+    """``FreeSurface.add_node_loads`` from the segments' forces: ``node_force`` (N,3) [N] = the
+    nodes' rows of ``point_force`` plus the wet part's net weight and fluid inertia (``af`` the
+    fluid acceleration at the fluid points, nodes first, or None), ``mass_eff`` (N,) [kg] =
+    m + phi A; ``wet``, ``volume`` [m^3], ``added`` [kg], ``mass`` [kg] (N,); rho [kg/m^3],
+    g [m/s^2]."""
+    cdef Py_ssize_t N = nrows(wet)
+    cdef const double* pf = rd(point_force, -1, 3, "point_force")
+    cdef const double* w = rd(wet, N, 0, "wet")
+    cdef const double* v = rd(volume, N, 0, "volume")
+    cdef const double* ad = rd(added, N, 0, "added")
+    cdef const double* m = rd(mass, N, 0, "mass")
+    cdef double* f = wr(node_force, N, 3, "node_force")
+    cdef double* me = wr(mass_eff, N, 0, "mass_eff")
+    cdef const double* a = NULL
+    if nrows(point_force) < N:
+        raise ValueError(f"point_force: at least a row per node ({N})")
+    if af is not None:
+        a = rd(af, -1, 3, "af")
+        if nrows(af) < N:
+            raise ValueError(f"af: at least a row per node ({N})")
+    with nogil:
+        wet_loads_core(pf, w, v, ad, m, rho, g, a, N, f, me)

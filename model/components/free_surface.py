@@ -39,6 +39,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from model import compiled as kernels
 from model.components.base import ElementGroup, Evaluation
 from model.jacobian_blocks import K_
 
@@ -83,18 +84,30 @@ class FreeSurface(ElementGroup):
     node's lumped arrays."""
 
     name = "free_surface"
+    has_compiled = True     # model.compiled.nodes.wet_fractions, wet_loads
 
     def __init__(self, shape: np.ndarray, size: np.ndarray, mass: np.ndarray, volume: np.ndarray,
                  added: np.ndarray, rho: float, g: float) -> None:
-        self.shape = np.asarray(shape, np.int64)
+        self.shape = np.ascontiguousarray(shape, np.int64)
         self.size = np.maximum(np.asarray(size, float), 1e-9)
-        self.mass, self.volume, self.added = mass, volume, added
-        self.rho, self.g = rho, g
+        self.mass, self.volume, self.added = (np.ascontiguousarray(a, float) for a in (mass, volume, added))
+        self.rho, self.g = float(rho), float(g)
         self.groups = [(code, np.flatnonzero(self.shape == code)) for code in (LINE, SPHERE, BAR)]
+
+    @property
+    def kernel_args(self) -> tuple:
+        """The arguments of ``LineRhs.set_free_surface``: shape, size, volume, added mass, mass
+        (N,) and rho [kg/m^3], g [m/s^2]."""
+        return self.shape, self.size, self.volume, self.added, self.mass, self.rho, self.g
 
     def wet_nodes(self, ev: Evaluation) -> None:
         """``ev.wet`` phi and ``ev.dwet`` dphi/dz [1/m] (N,) from ``ev.eta`` and the node heights."""
         N = len(self.shape)
+        if self.compiled:
+            ev.wet, ev.dwet = np.empty(N), np.empty(N)
+            kernels.nodes.wet_fractions(self.shape, self.size, np.ascontiguousarray(ev.eta, dtype=float),
+                                        np.ascontiguousarray(ev.pos), ev.wet, ev.dwet)
+            return
         s = ev.eta[:N] - ev.pos[:, 2]
         phi, dphi = np.empty(N), np.empty(N)
         for code, idx in self.groups:
@@ -106,6 +119,11 @@ class FreeSurface(ElementGroup):
     def add_node_loads(self, ev: Evaluation, Fn: np.ndarray) -> None:
         """Net weight and fluid inertia of the wet part of each node into Fn (N,3) [N]; the
         effective node mass m + phi A into ``ev.mass`` [kg]."""
+        if self.compiled:       # Fn holds the segments' forces on the nodes here (System)
+            ev.mass = np.empty(len(self.shape))
+            kernels.nodes.wet_loads(Fn, ev.wet, self.volume, self.added, self.mass, self.rho, self.g,
+                                    ev.af, Fn, ev.mass)
+            return
         phi = ev.wet
         Fn[:, 2] += (self.rho * self.volume * phi - self.mass) * self.g
         if ev.af is not None:
