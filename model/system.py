@@ -119,8 +119,8 @@ class System(FluidEnvironment, OdeProblem):
         self._fluid_inertia_rows = np.repeat(self.node_fluid_inertia[:, None], 3, axis=1)
         self._mass_rows = np.repeat(self.node_mass_eff[:, None], 3, axis=1)
         self._node_work = np.empty((N, 3))      # a temporary of evaluate, never stored
-        # the nodes' phases in one kernel call each (compiled backend; the free surface and a
-        # split line added mass keep the numpy code)
+        # the nodes' phases in one kernel call each (compiled backend; with a free surface or a
+        # split line added mass the System's own numpy phases, the free surface's on its kernels)
         self.node_kernels = compiled.nodes.NodeKernels(
             lay.n, lay.s_pos.start, lay.s_vel.start, N, self.n_points, self._weight_rows,
             self._fluid_inertia_rows, self._mass_rows) \
