@@ -1,5 +1,5 @@
 """f as one compiled kernel (``System.compiled_rhs``, ``model.compiled.explicit``: node-only scenes and
-longlines with rigid socks, point buoys and paper-rule, lift-off or Coulomb blocks) against f group by group (``System.kernel_f = False``: each group's compiled kernel called from
+longlines with rigid socks, point buoys and paper-rule, lift-off or Coulomb blocks, and a free surface without rigid bodies) against f group by group (``System.kernel_f = False``: each group's compiled kernel called from
 Python), everything else equal (not a test).
 
     .venv/bin/python benchmarks/kernel_f.py [--repeats 5] [-o results/kernel_f.md]
@@ -9,7 +9,9 @@ the paper's block rule, lift-off and Coulomb blocks; the 20 x 20 net in Airy wav
 sdirk rtol 1e-2, 30 s at 0.1 s and 1 s communication steps; the single line of
 ``moordyn_compare.py`` (2 m / 10 s fairlead heave), sdirk rtol 1e-3 and rk45 rtol 1e-3, 20 s
 at 0.05 s; the mooring line of ``vessel_line`` (its fairlead held where it is) in Stokes-2
-waves with sdirk and rk45 and in a JONSWAP sea with rk45, 30 s at 0.1 s. Each row: process CPU of the Simulator's ``advance`` calls (outputs included), the
+waves with sdirk and rk45 and in a JONSWAP sea with rk45, 30 s at 0.1 s; the surface longline
+(a free surface) in the design storm's JONSWAP sea and in Stokes-2 waves, its own sdirk
+tolerance, 30 s. Each row: process CPU of the Simulator's ``advance`` calls (outputs included), the
 two settings alternating in one process, best of ``--repeats``; the solver counters (equal in
 both: the kernel gives the same f bit for bit, tests/test_compiled_explicit.py); the time per f
 from a separate timing of ``System.fun`` at the final state.
@@ -29,8 +31,10 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
+sys.path.insert(0, str(ROOT / "examples"))
 
 import common  # noqa: E402
+from design_storm import SEA  # noqa: E402
 from model.scene import load_scene, scene_from_dict  # noqa: E402
 from model.simulator import Simulator  # noqa: E402
 
@@ -62,6 +66,16 @@ def mooring_scene(method: str, rtol: float, wave: dict):
 STOKES = {"theory": "stokes2", "height": 3.0, "period": 8.0}
 JONSWAP = {"theory": "jonswap", "Hs": 6.0, "Tp": 10.0, "seed": 1}
 
+STORM = {**SEA, "seed": 1}     # examples/design_storm.py's sea (one source), its first seed
+
+
+def surface_scene(wave: dict, comm: float = 0.5):
+    raw = tomllib.loads(load_scene("surface_longline").source)
+    raw["wave"] = dict(wave)
+    raw["experiment"] = {"start": 0.0, "stop": 30.0, "step": comm}
+    return scene_from_dict(raw)
+
+
 def cascapedia_scene(comm: float, blocks: str | None = None):
     raw = tomllib.loads(load_scene("cascapedia").source)
     for b in raw["block"] if blocks else ():        # every block under this law
@@ -88,7 +102,11 @@ CASES = [("Cascapedia in Stokes-2 waves (targets.py's), sdirk rtol 1e-2, 30 s, 0
          ("vessel_line in Stokes-2 H 3 m T 8 s, rk45 rtol 1e-3, 30 s, 0.1 s steps",
           lambda: mooring_scene("rk45", 1e-3, STOKES)),
          ("vessel_line in JONSWAP Hs 6 m Tp 10 s (200 components), rk45 rtol 1e-3, 30 s, 0.1 s steps",
-          lambda: mooring_scene("rk45", 1e-3, JONSWAP))]
+          lambda: mooring_scene("rk45", 1e-3, JONSWAP)),
+         ("surface_longline (free surface) in the design storm's sea, sdirk (scene's rtol), 30 s, 0.5 s steps",
+          lambda: surface_scene(STORM)),
+         ("surface_longline (free surface) in Stokes-2 H 3 m T 8 s, sdirk (scene's rtol), 30 s, 0.1 s steps",
+          lambda: surface_scene(STOKES, 0.1))]
 
 
 def one(scene, kernel: bool) -> dict:
