@@ -7,9 +7,9 @@ table's spline stays in Python), rigid bodies, point-mass bodies, one set of pap
 lift-off blocks, one set of Coulomb blocks (their sliders the state's only first-order rows) and
 sock touchdown; not lumped bodies. The System adds the fluid conditions (still water or a
 uniform current, a regular wave, an irregular sea or none, no split line added mass;
-``System.compiled_rhs``), and a free surface (``FreeSurface``: the nodes' wet fractions) where
-no rigid body is. Single and mooring lines, the net and Cascapedia with its rigid
-socks are such scenes: ``System.fun`` is then one kernel call, and an evaluation the kernel made
+``System.compiled_rhs``), and a free surface (``FreeSurface``: the nodes' and the rigid bodies'
+wet fractions). Single and mooring lines, the net, Cascapedia with its rigid socks and the
+surface longline are such scenes: ``System.fun`` is then one kernel call, and an evaluation the kernel made
 last (a Jacobian at a Newton iterate, the outputs after a step) is read from it
 (``kernel_evaluation``) instead of a new f. On a scene of nodes only (``LineRhs.node_only``:
 no quaternions to renormalise, no blocks to slip between steps) explicit rk45 also runs each
@@ -66,7 +66,7 @@ def line_rhs(layout: Layout, springs: AxialSprings, supports: Supports, groups: 
             or layout.n_bodies != B or len(paper) > 1 \
             or any(cap not in paper or not isinstance(cap, LiftBlocks) for cap in springs.caps) \
             or any(type(g) not in BODY_FREE + WITH_BODIES for g in others) \
-            or (rigid is not None and (rigid.surface or surface is not None or layout.s_rb.start != 3 * N)) \
+            or (rigid is not None and (rigid.surface != (surface is not None) or layout.s_rb.start != 3 * N)) \
             or any(isinstance(g, SegmentDrag) and g.record != record_hydro for g in others) \
             or any(isinstance(g, KnotDrag) and (g.N != N or not record_hydro) for g in others) \
             or any(s.motion not in k.MOTION_CODES for s in supports.sets) \
@@ -112,6 +112,8 @@ def line_rhs(layout: Layout, springs: AxialSprings, supports: Supports, groups: 
             rhs.set_touchdown(*g.kernel_args)
     if surface is not None:
         rhs.set_free_surface(*surface.kernel_args)
+        if rigid is not None:
+            rhs.set_rigid_surface(*rigid.surface_args)
     return rhs
 
 
@@ -133,9 +135,10 @@ def kernel_evaluation(rhs: Any, t: float, x: np.ndarray, layout: Layout,
     ev.springs = SpringState(length, tangent, taut, tension, rel_vel, capped)
     ev.point_force, ev.node_force, ev.mass, ev.dx = pf, Fn, node_mass, dx
     if wet is not None:         # a free surface: the wet fractions, the elevation, m + phi A
-        ev.wet, ev.dwet, ev.eta, ev.mass = wet
-    if R is not None:           # rigid bodies (RigidBodies, SockTouchdown: no free surface)
-        ev.R, ev.body_force, ev.body_torque, ev.body_mass = R, Fb, Tb, None
+        ev.wet, ev.dwet, ev.eta, ev.mass, body_mass = wet
+    if R is not None:           # rigid bodies (RigidBodies, SockTouchdown)
+        ev.R, ev.body_force, ev.body_torque = R, Fb, Tb
+        ev.body_mass = body_mass if wet is not None else None
         if contact is not None:
             ev.contact = contact
     return ev

@@ -32,8 +32,10 @@ JONSWAP = {"theory": "jonswap", "Hs": 2.5, "Tp": 8.0, "direction": 20.0, "seed":
 
 def _sim(name: str = "single_line", heave: bool = False, current: float = 0.0,
          backend: str = "compiled", method: str = "rk45", wave: dict | None = None,
-         blocks: str | None = None, surface: bool = False) -> Simulator:
+         blocks: str | None = None, surface: bool = False, rigid: bool = False) -> Simulator:
     raw = tomllib.loads(load_scene(name).source)
+    for body in (raw.get("buoy", []) + raw.get("sock", [])) if rigid else ():
+        body["fidelity"] = "rigid"      # rigid bodies (spheres and cylinders) for every body
     if surface:         # [environment] free_surface: the nodes' wet fractions
         raw.setdefault("environment", {})["free_surface"] = True
     if blocks:          # every block under this law ("lift", "coulomb")
@@ -75,6 +77,9 @@ def _states(sim: Simulator, k: int = 4, seed: int = 3) -> list[np.ndarray]:
     dict(name="surface_longline", method="sdirk"), dict(name="surface_longline", method="sdirk", wave=STOKES),
     dict(name="surface_longline", method="sdirk", wave={**JONSWAP, "precision": "single"}, current=0.3),
     dict(name="vessel_line", wave={**STOKES, "theory": "airy"}, surface=True),     # knots, lines only
+    # rigid floats (spheres) and socks (cylinders) under the free surface: their wet fractions
+    dict(name="surface_longline", method="sdirk", wave=STOKES, rigid=True),
+    dict(name="surface_longline", method="sdirk", rigid=True),
     dict(name="net_20x20", method="sdirk", wave=STOKES, surface=True),
     dict(heave=True, current=0.3, wave={**JONSWAP, "precision": "single", "stretching": "clip"}),
     dict(name="cascapedia", method="sdirk", wave=STOKES, blocks="lift"),        # lift-off blocks
@@ -335,3 +340,36 @@ def test_the_kernel_holds_lifted_blocks_at_their_weight():
             assert np.array_equal(fresh.springs.tension[seg], blk.weight[np.isin(blk.segment, seg)])
             held += int(on)
     assert lift.enabled is False and held > 0      # the states did lift blocks while on
+
+
+@pytest.mark.parametrize("rigid", [False, True])
+def test_jacobian_on_the_kernels_free_surface_evaluation(rigid):
+    """Under a free surface the kernel's evaluation carries the wet fractions, their dphi/dz,
+    the elevation and the masses m + phi A (nodes; rigid bodies' (B,3)): a Jacobian read from
+    it equals, bit for bit, the one from a group-by-group evaluation at the same state."""
+    sim = _sim("surface_longline", method="sdirk", wave=STOKES, rigid=rigid)
+    sy = sim.system
+    rhs = sy.compiled_rhs()
+    assert rhs is not None
+    for j, x in enumerate(_states(sim, 2)):
+        t = 1.3 + 0.7 * j
+        sy.forget_evaluation()
+        rhs.fun(t, x)
+        ev = sy.jacobian_evaluation(t, x)
+        assert (getattr(ev, "body_mass", None) is not None) == rigid
+        if rigid:       # the floats are rigid spheres, partly wet: m + phi A below m + A
+            fully = next(g for g in sy.groups if type(g).__name__ == "RigidBodies").inv_m
+            assert np.any(1.0 / ev.body_mass > fully * (1 + 1e-6))
+        else:           # the floats are nodes, partly wet
+            assert np.any((ev.wet > 0) & (ev.wet < 1))
+        J_kernel = sy.jac(t, x)
+        sy.kernel_f = False
+        sy.forget_evaluation()
+        fresh = sy.evaluate(t, x)
+        for name in ("wet", "dwet", "mass", "body_mass"):
+            a, b = getattr(ev, name, None), getattr(fresh, name, None)
+            assert (a is None and b is None) or np.array_equal(a, b), name
+        J_groups = sy.jac(t, x)
+        sy.kernel_f = True
+        assert np.array_equal(J_kernel.indices, J_groups.indices)
+        assert np.array_equal(J_kernel.data, J_groups.data)

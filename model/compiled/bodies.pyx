@@ -11,6 +11,7 @@ from libc.math cimport sqrt, fabs
 import numpy as np
 
 include "arrays.pxi"
+include "surface_core.pxi"
 include "bodies_core.pxi"
 
 
@@ -759,3 +760,21 @@ cdef class PaperKernels:
         cdef double* Vo = wr(V, nrows(P), 3, "V")
         with nogil:
             paper_place_core(self.idx, self.pts, self.node, self.home, s, x, v, self.K, Po, Vo)
+
+
+def rigid_wet(R, rb, eta, length, diameter, sphere, phi, dphi) -> None:
+    """``RigidBodies.wet`` (``model.components.rigid_bodies``, the numpy reference): per body the
+    submerged fraction into ``phi`` and dphi/dz [1/m] into ``dphi`` (B,), from the rotations R
+    (B,3,3), the centres rb (B,3) [m], the elevation over them ``eta`` (B,) [m], the length and
+    diameter (B,) [m] and the sphere flags (B,)."""
+    cdef Py_ssize_t B = nrows(length)
+    cdef const double* r = rd3(R, B, "R")
+    cdef const double* c = rd(rb, B, 3, "rb")
+    cdef const double* e = rd(eta, B, 0, "eta")
+    cdef const double* L = rd(length, B, 0, "length")
+    cdef const double* d = rd(diameter, B, 0, "diameter")
+    cdef const unsigned char* sp = ru8(sphere, B, "sphere")
+    cdef double* p = wr(phi, B, 0, "phi")
+    cdef double* dp = wr(dphi, B, 0, "dphi")
+    with nogil:
+        rigid_wet_core(r, c, e, L, d, sp, B, p, dp)

@@ -255,3 +255,22 @@ cdef void coulomb_rates_core(const index_t* idx, const index_t* segment, const d
         rate = excess / c_s[k]
         dz[2 * k] = rate * (f0 / inv)
         dz[2 * k + 1] = rate * (f1 / inv)
+
+
+cdef void rigid_wet_core(const double* R, const double* rb, const double* eta, const double* length,
+                         const double* diameter, const unsigned char* sphere, Py_ssize_t B,
+                         double* phi, double* dphi) noexcept nogil:
+    """``RigidBodies.wet``: per body its submerged fraction and dphi/dz [1/m] (B,) from s = eta
+    - z_centre (eta (B,) [m] over the centres, rb (B,3) [m]): a sphere's cap of radius d/2, else
+    a bar over the cylinder's vertical extent L |t_z| + d sqrt(1 - t_z^2) (R (B,3,3): t_z = R22)."""
+    cdef Py_ssize_t b
+    cdef double s, az, ext, d
+    for b in range(B):
+        s = eta[b] - rb[3 * b + 2]
+        if sphere[b]:
+            phi[b] = wet_fraction(1, s, 0.5 * diameter[b], &d)
+        else:
+            az = R[9 * b + 8]
+            ext = length[b] * fabs(az) + diameter[b] * sqrt(max(1.0 - az * az, 0.0))
+            phi[b] = wet_fraction(2, s, ext, &d)
+        dphi[b] = -d

@@ -26,6 +26,7 @@ import numpy as np
 include "arrays.pxi"
 include "springs_core.pxi"
 include "drag_core.pxi"
+include "surface_core.pxi"
 include "nodes_core.pxi"
 include "waves_core.pxi"
 include "step_core.pxi"
@@ -145,6 +146,11 @@ cdef class LineRhs:
     cdef double fs_rho, fs_g
     cdef double[::1] wet, dwet, mass_eff
     cdef const double* wet_or_null
+    cdef bint r_surface                 # rigid bodies under the free surface (set_rigid_surface)
+    cdef const double* r_length
+    cdef const double* r_diameter
+    cdef const double* r_added
+    cdef double[::1] r_phi, r_dphi, body_mass, inv_mb
     cdef int groups[MAX_GROUPS]
     cdef double[::1] P, V, pf, Fn, U, A, eta, hydro, length, tangent, tension, rel_vel, disp, dvel
     cdef double[::1] x_last, dx_last, work
@@ -266,8 +272,24 @@ cdef class LineRhs:
         self.x_last, self.dx_last = np.empty(self.n), np.empty(self.n)
         self.work = np.empty(3 * self.n_comp + 1)
         self.t_last, self.evaluated = 0.0, False
-        self.surface, self.wet_or_null = False, NULL
+        self.surface, self.wet_or_null, self.r_surface = False, NULL, False
         self.wet = self.dwet = self.mass_eff = np.zeros(1)
+        self.r_phi = self.r_dphi = self.body_mass = self.inv_mb = np.zeros(1)
+
+    def set_rigid_surface(self, length, diameter, added) -> None:
+        """The rigid bodies under the free surface (after ``set_rigid`` and ``set_free_surface``;
+        ``RigidBodies.surface_args``): their length, diameter (B,) [m] and body-frame added mass
+        (B,3) [kg]. Each body's weight, fluid inertia, drag and added mass then take its wet
+        fraction (``RigidBodies.wet``, ``add_forces``, ``add_rates``)."""
+        cdef Py_ssize_t B = self.B
+        if not (self.B and self.surface):
+            raise ValueError("set_rigid_surface: after set_rigid and set_free_surface")
+        self.keep_bodies.append((length, diameter, added))
+        self.r_length, self.r_diameter = rd(length, B, 0, "length"), rd(diameter, B, 0, "diameter")
+        self.r_added = rd(added, B, 3, "added")
+        self.r_phi, self.r_dphi = np.zeros(B), np.zeros(B)
+        self.body_mass, self.inv_mb = np.zeros(3 * B), np.zeros(3 * B)
+        self.r_surface = True
 
     def set_free_surface(self, shape, size, volume, added, mass, double rho, double g) -> None:
         """The free surface (``model.components.free_surface.FreeSurface.kernel_args``): per node
@@ -464,11 +486,18 @@ cdef class LineRhs:
                 knot_drag_core(&self.U[0], vel, self.knot_c, self.N, self.wet_or_null, Fn,
                                &self.hydro[0] if self.record else NULL)
             elif self.groups[i] == 4:
+                if self.r_surface:      # RigidBodies.wet, its body mass m + phi A
+                    rigid_wet_core(&self.R[0], x + self.rb0, &self.eta[self.fluid0], self.r_length,
+                                   self.r_diameter, self.r_sphere, self.B, &self.r_phi[0], &self.r_dphi[0])
+                    for m in range(3 * self.B):
+                        self.body_mass[m] = self.r_mass[m // 3] + self.r_phi[m // 3] * self.r_added[m]
+                        self.inv_mb[m] = 1.0 / self.body_mass[m]
                 rigid_forces_core(&self.R[0], pf + 3 * self.point0, x + self.vb0, &self.U[3 * self.fluid0],
                                   &self.A[3 * self.fluid0], self.r_ct, self.r_cn, self.r_cs, self.r_sphere,
-                                  self.r_weight, self.r_inertia_f, self.r_attach, NULL, self.r_rho_volume,
-                                  self.r_mass, self.r_g, self.B, self.waves != 0, 0, &self.body_force[0],
-                                  &self.body_torque[0])
+                                  self.r_weight, self.r_inertia_f, self.r_attach,
+                                  &self.r_phi[0] if self.r_surface else NULL, self.r_rho_volume,
+                                  self.r_mass, self.r_g, self.B, self.waves != 0, self.r_surface,
+                                  &self.body_force[0], &self.body_torque[0])
             elif self.groups[i] == 5:
                 point_forces_core(pos, vel, &self.U[0], self.p_node, self.p_parent, self.p_ct, self.p_cn,
                                   self.p_cs, self.p_sphere, self.wet_or_null, self.Bp, self.surface, Fn)
@@ -481,7 +510,8 @@ cdef class LineRhs:
         else:
             node_rates_core(x, Fn, self.mass, self.pos0, self.vel0, N3, dx)
         if self.B:              # RigidBodies.add_rates
-            rigid_rates_core(&self.R[0], &self.body_force[0], &self.body_torque[0], self.r_inv_m, self.r_J,
+            rigid_rates_core(&self.R[0], &self.body_force[0], &self.body_torque[0],
+                             &self.inv_mb[0] if self.r_surface else self.r_inv_m, self.r_J,
                              x + self.quat0, x + self.omega0, self.B, dx + self.vb0, dx + self.omega0,
                              dx + self.quat0)
             for m in range(3 * self.B):
@@ -523,7 +553,8 @@ cdef class LineRhs:
         rotations (B,3,3), forces (B,3) [N], torques (B,3) [N m, body frame] and touchdown
         reactions (B,) [N] (None without them), the segments held at a lift block's weight (S,)
         (bool; None when none is), with a free surface (wet fractions, dphi/dz [1/m], the
-        elevation over the fluid points [m], the effective node masses [kg]) (else None)). The explicit
+        elevation over the fluid points [m], the effective node masses [kg], the rigid bodies'
+        masses m + phi A (B,3) [kg] or None) (else None)). The explicit
         loop's last evaluation is the FSAL one at its accepted state: the outputs there need no
         new f."""
         cdef const double* xs = rd(x, self.n, 0, "x")
@@ -550,7 +581,8 @@ cdef class LineRhs:
                 r(self.body_force, 3) if self.B else None, r(self.body_torque, 3) if self.B else None,
                 a(self.contact) if self.B and self.t_bottom != NULL else None,
                 flags(self.capped) if self.any_capped else None,
-                (a(self.wet), a(self.dwet), a(self.eta), a(self.mass_eff)) if self.surface else None)
+                (a(self.wet), a(self.dwet), a(self.eta), a(self.mass_eff),
+                 r(self.body_mass, 3) if self.r_surface else None) if self.surface else None)
 
     def forget(self) -> None:
         """Drop the record of the latest evaluation (``last_evaluation`` gives None until the

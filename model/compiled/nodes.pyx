@@ -4,6 +4,7 @@ of gravity, buoyancy and fluid inertia, and Newton's law at the nodes (the numpy
 """
 
 include "arrays.pxi"
+include "surface_core.pxi"
 include "nodes_core.pxi"
 
 

@@ -27,36 +27,12 @@ cdef inline void wet_fractions_core(const index_t* shape, const double* size, co
                                     const double* pos, Py_ssize_t N, double* wet,
                                     double* dwet) noexcept nogil:
     """``FreeSurface.wet_nodes``: per node its submerged fraction phi into ``wet`` and dphi/dz
-    [1/m] into ``dwet`` (N,), from s = eta - z (eta (N,) [m] over the node, pos (N,3) [m]):
-    shape 0 a line's smoothstep over its diameter, 1 a sphere's cap, 2 a bar's linear fraction
-    (``size`` (N,) [m]: diameter, radius, vertical extent)."""
+    [1/m] into ``dwet`` (N,), from s = eta - z (eta (N,) [m] over the node, pos (N,3) [m]) and
+    its shape code and size (N,) [m] (``wet_fraction``, surface_core.pxi)."""
     cdef Py_ssize_t i
-    cdef double s, r, w, h, r3, phi, d
+    cdef double d
     for i in range(N):
-        s = eta[i] - pos[3 * i + 2]
-        r = size[i]
-        if shape[i] == 1:               # sphere: h = clip(r + s, 0, 2r)
-            h = r + s
-            if h < 0.0:
-                h = 0.0
-            elif h > 2.0 * r:
-                h = 2.0 * r
-            r3 = 4.0 * (r * r * r)
-            phi = h * h * (3.0 * r - h) / r3
-            d = 3.0 * h * (2.0 * r - h) / r3
-        elif shape[i] == 2:             # bar: linear over its extent
-            w = s / r + 0.5
-            d = 1.0 / r if w > 0.0 and w < 1.0 else 0.0
-            phi = 0.0 if w < 0.0 else (1.0 if w > 1.0 else w)
-        else:                           # line: smoothstep over its diameter
-            w = s / r + 0.5
-            if w < 0.0:
-                w = 0.0
-            elif w > 1.0:
-                w = 1.0
-            phi = w * w * (3.0 - 2.0 * w)
-            d = 6.0 * w * (1.0 - w) / r
-        wet[i] = phi
+        wet[i] = wet_fraction(shape[i], eta[i] - pos[3 * i + 2], size[i], &d)
         dwet[i] = -d
 
 

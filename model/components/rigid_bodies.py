@@ -101,6 +101,10 @@ class RigidBodies(ElementGroup):
         self.kernel_args = (self.ct, self.cn, self.c_sphere, self.sphere_u8, self.weight,
                             self.fluid_inertia, b.attach, self.rho_volume, b.mass, g, b.inertia, rows)
         self.kernels = kernels.RigidKernels(*self.kernel_args) if kernels is not None else None
+        #: the free surface's arrays of the one-kernel f (``LineRhs.set_rigid_surface``): length,
+        #: diameter (B,) [m], added mass (B,3) [kg] in the body frame
+        self.length, self.diameter = (np.ascontiguousarray(a, float) for a in (b.length, b.diameter))
+        self.surface_args = (self.length, self.diameter, np.ascontiguousarray(b.added, float))
         self.no_rows = np.empty((0, 3))         # "no waves" / "no free surface" kernel inputs
         self.no_values = np.empty(0)
         # the state's rows (centre, quaternion, velocity, angular velocity) of the latest x
@@ -147,6 +151,12 @@ class RigidBodies(ElementGroup):
     def wet(self, ev: Evaluation) -> tuple[np.ndarray, np.ndarray]:
         """(phi, dphi/dz [1/m]) (B,) of the bodies in the evaluation's surface ``ev.eta``."""
         b = self.data
+        if self.compiled:
+            phi, dphi = np.empty(self.B), np.empty(self.B)
+            kernels.rigid_wet(np.ascontiguousarray(ev.R), np.ascontiguousarray(self.centres(ev.x)),
+                              np.ascontiguousarray(ev.eta[self.fluid_rows]), self.length, self.diameter,
+                              self.sphere_u8, phi, dphi)
+            return phi, dphi
         s = ev.eta[self.fluid_rows] - self.centres(ev.x)[:, 2]
         ext = cylinder_extent(ev.R[:, 2, 2], b.length, b.diameter)
         phi, dphi = bar_fraction(s, ext)
