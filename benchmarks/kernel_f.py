@@ -1,5 +1,5 @@
 """f as one compiled kernel (``System.compiled_rhs``, ``model.compiled.explicit``: node-only scenes and
-longlines with rigid socks, point buoys and paper-rule, lift-off or Coulomb blocks, and a free surface without rigid bodies) against f group by group (``System.kernel_f = False``: each group's compiled kernel called from
+longlines with rigid socks, point buoys and paper-rule, lift-off or Coulomb blocks, and a free surface) against f group by group (``System.kernel_f = False``: each group's compiled kernel called from
 Python), everything else equal (not a test).
 
     .venv/bin/python benchmarks/kernel_f.py [--repeats 5] [-o results/kernel_f.md]
