@@ -477,14 +477,22 @@ cdef class LineRhs:
                 self.hydro[m] = 0.0
         for i in range(self.n_groups):
             if self.groups[i] == 1:
-                segment_drag_core(&self.U[0], vel, self.nd, self.sl, &self.length[0], &self.tangent[0],
-                                  self.ct, self.cn, self.E, self.wet_or_null, Fn,
-                                  &self.hydro[0] if self.record else NULL)
+                if self.surface:    # two inlined copies: without a surface w is a literal NULL
+                    segment_drag_core(&self.U[0], vel, self.nd, self.sl, &self.length[0], &self.tangent[0],
+                                      self.ct, self.cn, self.E, self.wet_or_null, Fn,
+                                      &self.hydro[0] if self.record else NULL)
+                else:
+                    segment_drag_core(&self.U[0], vel, self.nd, self.sl, &self.length[0], &self.tangent[0],
+                                      self.ct, self.cn, self.E, NULL, Fn, &self.hydro[0] if self.record else NULL)
             elif self.groups[i] == 2:
                 seabed_core(pos, vel, self.sb, self.sbk, self.sbc, self.M, self.depth, Fn)
             elif self.groups[i] == 3:
-                knot_drag_core(&self.U[0], vel, self.knot_c, self.N, self.wet_or_null, Fn,
-                               &self.hydro[0] if self.record else NULL)
+                if self.surface:
+                    knot_drag_core(&self.U[0], vel, self.knot_c, self.N, self.wet_or_null, Fn,
+                                   &self.hydro[0] if self.record else NULL)
+                else:
+                    knot_drag_core(&self.U[0], vel, self.knot_c, self.N, NULL, Fn,
+                                   &self.hydro[0] if self.record else NULL)
             elif self.groups[i] == 4:
                 if self.r_surface:      # RigidBodies.wet, its body mass m + phi A
                     rigid_wet_core(&self.R[0], x + self.rb0, &self.eta[self.fluid0], self.r_length,
