@@ -145,7 +145,6 @@ cdef class LineRhs:
     cdef const double* fs_mass
     cdef double fs_rho, fs_g
     cdef double[::1] wet, dwet, mass_eff
-    cdef const double* wet_or_null
     cdef bint r_surface                 # rigid bodies under the free surface (set_rigid_surface)
     cdef const double* r_length
     cdef const double* r_diameter
@@ -272,7 +271,7 @@ cdef class LineRhs:
         self.x_last, self.dx_last = np.empty(self.n), np.empty(self.n)
         self.work = np.empty(3 * self.n_comp + 1)
         self.t_last, self.evaluated = 0.0, False
-        self.surface, self.wet_or_null, self.r_surface = False, NULL, False
+        self.surface, self.r_surface = False, False
         self.wet = self.dwet = self.mass_eff = np.zeros(1)
         self.r_phi = self.r_dphi = self.body_mass = self.inv_mb = np.zeros(1)
 
@@ -307,7 +306,6 @@ cdef class LineRhs:
                 raise ValueError(f"free surface: node {i}'s shape code must be 0, 1 or 2")
         self.fs_rho, self.fs_g = rho, g
         self.wet, self.dwet, self.mass_eff = np.zeros(N), np.zeros(N), np.zeros(N)
-        self.wet_or_null = &self.wet[0]
         self.eta[:] = 0.0           # still water: the kernel writes it only with waves
         self.surface = True
 
@@ -479,7 +477,7 @@ cdef class LineRhs:
             if self.groups[i] == 1:
                 if self.surface:    # two inlined copies: without a surface w is a literal NULL
                     segment_drag_core(&self.U[0], vel, self.nd, self.sl, &self.length[0], &self.tangent[0],
-                                      self.ct, self.cn, self.E, self.wet_or_null, Fn,
+                                      self.ct, self.cn, self.E, &self.wet[0], Fn,
                                       &self.hydro[0] if self.record else NULL)
                 else:
                     segment_drag_core(&self.U[0], vel, self.nd, self.sl, &self.length[0], &self.tangent[0],
@@ -488,7 +486,7 @@ cdef class LineRhs:
                 seabed_core(pos, vel, self.sb, self.sbk, self.sbc, self.M, self.depth, Fn)
             elif self.groups[i] == 3:
                 if self.surface:
-                    knot_drag_core(&self.U[0], vel, self.knot_c, self.N, self.wet_or_null, Fn,
+                    knot_drag_core(&self.U[0], vel, self.knot_c, self.N, &self.wet[0], Fn,
                                    &self.hydro[0] if self.record else NULL)
                 else:
                     knot_drag_core(&self.U[0], vel, self.knot_c, self.N, NULL, Fn,
@@ -508,7 +506,7 @@ cdef class LineRhs:
                                   &self.body_force[0], &self.body_torque[0])
             elif self.groups[i] == 5:
                 point_forces_core(pos, vel, &self.U[0], self.p_node, self.p_parent, self.p_ct, self.p_cn,
-                                  self.p_cs, self.p_sphere, self.wet_or_null, self.Bp, self.surface, Fn)
+                                  self.p_cs, self.p_sphere, &self.wet[0], self.Bp, self.surface, Fn)  # read if surface
             else:
                 touchdown_forces_core(&self.R[0], x + self.rb0, self.t_bottom, self.t_sock, self.t_kE,
                                       self.t_depth, self.B, &self.contact[0], &self.body_force[0],
