@@ -26,6 +26,13 @@ class FluidEnvironment:
         self._compiled_fluid = scene.solver.backend == "compiled"
         self.wave.use_compiled(self._compiled_fluid)
         self._has_waves = w.theory != "none"
+        #: ``wave.reuse_phase`` as a distance [m]: an f at the time of the kept kinematics reuses
+        #: them while no point has moved farther (each component's phase moves by at most
+        #: reuse_phase then); 0: the sea at every f. The one-kernel f keeps its own (``LineRhs``).
+        self.reuse_distance = w.reuse_phase / self.wave.k_max if self._has_waves and w.reuse_phase > 0 else 0.0
+        self._kept_fluid: tuple | None = None     # (t, points, current, u, a, eta) of the last sea
+        #: f evaluations that evaluated the sea's kinematics, and that reused them
+        self.n_kinematics = self.n_reused = 0
         self.set_current(scene.current.speed, scene.current.direction)
 
     def set_current(self, speed: float, direction_deg: float) -> None:
@@ -35,6 +42,7 @@ class FluidEnvironment:
         self.current = Current(speed, direction_deg, profile=c.profile, exponent=c.exponent,
                                depth=self.depth, table=c.table)
         self._uniform_current = None
+        self.forget_kinematics()
         if self.current.profile == "uniform":      # a constant: no per-point evaluation
             d = self.current.direction
             self._uniform_current = np.array([speed * d[0], speed * d[1], 0.0])
@@ -73,7 +81,23 @@ class FluidEnvironment:
                 u[:] = cur
                 cur = u
             return cur, None, (np.zeros(len(points)) if want_elevation else None)
-        return self.wave.fluid_kinematics(points, t, cur, want_elevation)
+        if self.reuse_distance > 0:
+            kept = self._kept_fluid
+            if kept is not None and kept[0] == t and kept[1].shape == points.shape \
+                    and kept[2] is cur and (kept[5] is not None or not want_elevation) \
+                    and np.max(np.sum((points - kept[1]) ** 2, axis=1)) <= self.reuse_distance ** 2:
+                self.n_reused += 1      # copies: a caller may not change what the next one gets
+                return kept[3].copy(), kept[4].copy(), None if not want_elevation else kept[5].copy()
+        self.n_kinematics += 1
+        u, a, eta = self.wave.fluid_kinematics(points, t, cur, want_elevation)
+        if self.reuse_distance > 0:     # (a sheared current depends on the points: never kept)
+            self._kept_fluid = (t, points.copy(), cur, u.copy(), a.copy(), None if eta is None else eta.copy()) \
+                if cur is self._uniform_current else None
+        return u, a, eta
+
+    def forget_kinematics(self) -> None:
+        """Drop the kept kinematics (``reuse_distance``): the next f evaluates the sea."""
+        self._kept_fluid = None
 
     @contextmanager
     def steady(self):

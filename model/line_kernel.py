@@ -45,12 +45,15 @@ WITH_BODIES = (RigidBodies, PointBodies, PaperBlocks, LiftBlocks, CoulombBlocks,
 
 def line_rhs(layout: Layout, springs: AxialSprings, supports: Supports, groups: list[ElementGroup],
              force_groups: list[ElementGroup], weight_rows: np.ndarray, mass_rows: np.ndarray,
-             inertia_rows: np.ndarray, current: np.ndarray, wave: Any, record_hydro: bool) -> Any:
+             inertia_rows: np.ndarray, current: np.ndarray, wave: Any, record_hydro: bool,
+             reuse_distance: float = 0.0) -> Any:
     """The kernel of f for these groups (``groups``: all but the springs; ``force_groups``: those
     that add forces, in evaluation order), node rows of net weight [N], mass [kg] and fluid
     inertia [kg] (N,3), the uniform current (3,) [m/s], the wave (a ``model.waves`` wave with a
-    compiled kernel, ``Wave.kernel_parameters``; None: still water) and whether the drag is
-    summed into ``Evaluation.hydro``; None if the scene does not qualify."""
+    compiled kernel, ``Wave.kernel_parameters``; None: still water), whether the drag is
+    summed into ``Evaluation.hydro`` and the distance [m] within which the sea's kinematics are
+    reused at one time (``FluidEnvironment.reuse_distance``, ``LineRhs.set_reuse``; 0: never);
+    None if the scene does not qualify."""
     k = compiled.explicit
     N = layout.n_nodes
     no_i, no_d = np.zeros(0, np.int64), np.zeros(0)
@@ -114,6 +117,8 @@ def line_rhs(layout: Layout, springs: AxialSprings, supports: Supports, groups: 
         rhs.set_free_surface(*surface.kernel_args)
         if rigid is not None:
             rhs.set_rigid_surface(*rigid.surface_args)
+    if reuse_distance > 0 and wave is not None:
+        rhs.set_reuse(reuse_distance)
     return rhs
 
 

@@ -285,6 +285,7 @@ class System(FluidEnvironment, OdeProblem):
         """Drop the latest evaluation (an input or the discrete state changed, or a caller
         wants a fresh one)."""
         self._last = None
+        self.forget_kinematics()
         if self._line_rhs is not None and self._line_rhs[1] is not None:
             self._line_rhs[1].forget()
 
@@ -407,7 +408,7 @@ class System(FluidEnvironment, OdeProblem):
             rhs = line_rhs(self.layout, self.springs, self.supports, self._others, self.force_groups,
                            self._weight_rows, self._mass_rows, self._fluid_inertia_rows,
                            self._uniform_current, self.wave if self._has_waves else None,
-                           self._records_hydro)
+                           self._records_hydro, self.reuse_distance)
             kept = self._line_rhs = (key, rhs)
         return kept[1]
 

@@ -229,8 +229,8 @@ def test_vars_markdown_rows_match_the_simulator(capsys):
     rows = [[c.strip() for c in ln.strip("|").split(" | ")] for ln in capsys.readouterr().out.splitlines()
             if ln.startswith("| `")]
     specs = [v for v in sim.variables() if v.causality == "parameter"]
-    assert len(rows) == len(specs) == 41        # 34 + the spectral wave parameters (wave.Hs, Tp, gamma,
-    #                                             spreading, seed) + solver.backend + wave.precision
+    assert len(rows) == len(specs) == 42        # 34 + the spectral wave parameters (wave.Hs, Tp, gamma,
+    #                                 spreading, seed) + solver.backend + wave.precision, wave.reuse_phase
     for r, v in zip(rows, specs):
         name, type_, unit, rng, start, desc = r
         assert (name, type_, unit, desc) == (f"`{v.name}`", v.type, v.unit, v.description)

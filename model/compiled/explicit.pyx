@@ -17,7 +17,7 @@ the stages from the fifth on differ in the last bit), so the two loops agree bit
 both BLAS sum alike
 (tests/test_compiled_explicit.py).
 """
-from libc.math cimport sin, cos, pow, fabs, isfinite, INFINITY
+from libc.math cimport sin, cos, pow, fabs, isfinite, INFINITY, NAN
 from libc.string cimport memcpy
 from scipy.linalg.cython_blas cimport dgemv
 
@@ -156,6 +156,13 @@ cdef class LineRhs:
     cdef unsigned char[::1] taut
     cdef double t_last
     cdef bint evaluated
+    # the sea's kinematics reused within a stage (``set_reuse``): the squared distance [m^2] a
+    # fluid point may have moved since U, A, eta were evaluated at time wave_t (NAN: none) from
+    # the positions wave_p; 0: evaluated at every f
+    cdef double reuse_d2, wave_t
+    cdef double[::1] wave_p
+    #: how many f evaluated the sea's kinematics, and how many reused them (``set_reuse``)
+    cdef readonly long n_kinematics, n_reused
 
     def __init__(self, Py_ssize_t n, Py_ssize_t n_points, Py_ssize_t n_fluid, Py_ssize_t N,
                  Py_ssize_t pos0, Py_ssize_t vel0, home, set_of_point, motion,
@@ -271,9 +278,39 @@ cdef class LineRhs:
         self.x_last, self.dx_last = np.empty(self.n), np.empty(self.n)
         self.work = np.empty(3 * self.n_comp + 1)
         self.t_last, self.evaluated = 0.0, False
+        self.reuse_d2, self.wave_t, self.wave_p = 0.0, NAN, np.zeros(1)
+        self.n_kinematics = self.n_reused = 0
         self.surface, self.r_surface = False, False
         self.wet = self.dwet = self.mass_eff = np.zeros(1)
         self.r_phi = self.r_dphi = self.body_mass = self.inv_mb = np.zeros(1)
+
+    def set_reuse(self, double distance) -> None:
+        """Reuse the sea's kinematics (the fluid velocity and acceleration and the elevation at
+        the fluid points) in an f at the time of the last evaluation of them while no fluid point
+        has moved more than ``distance`` [m] from where they were evaluated (``wave.reuse_phase``
+        / the sea's largest wavenumber: ``model.environment``); 0: evaluated at every f. A
+        stage's Newton iterations share their time, so they share the kinematics until the
+        iterate moves that far; ``forget`` drops them."""
+        if not (isfinite(distance) and distance >= 0.0):
+            raise ValueError(f"set_reuse: a distance >= 0 [m], got {distance}")
+        self.reuse_d2 = distance * distance
+        self.wave_p = np.zeros(max(3 * self.n_fluid, 1))
+        self.wave_t = NAN
+
+    cdef bint kinematics_kept(self, double t, const double* pos) noexcept nogil:
+        """Whether U, A, eta hold the sea at time t within ``set_reuse``'s distance of pos."""
+        cdef Py_ssize_t i
+        cdef double dx, dy, dz
+        cdef const double* p0 = &self.wave_p[0]
+        if self.reuse_d2 <= 0.0 or t != self.wave_t:
+            return False
+        for i in range(self.n_fluid):
+            dx = pos[3 * i] - p0[3 * i]
+            dy = pos[3 * i + 1] - p0[3 * i + 1]
+            dz = pos[3 * i + 2] - p0[3 * i + 2]
+            if dx * dx + dy * dy + dz * dz > self.reuse_d2:
+                return False
+        return True
 
     def set_rigid_surface(self, length, diameter, added) -> None:
         """The rigid bodies under the free surface (after ``set_rigid`` and ``set_free_surface``;
@@ -447,14 +484,21 @@ cdef class LineRhs:
         if self.KC:
             coulomb_place_core(self.c_idx, self.c_pts, self.c_home, x + self.z0, self.KC, P, V)
         # the fluid at the nodes (System.fluid_and_elevation: the current, plus a regular wave)
-        if self.waves == 1:
-            regular_parameters(self.wave, t, self.cur[0], self.cur[1], prm)
-            wv_regular(pos, self.n_fluid, t, prm, self.wheeler, 0, &self.U[0], &self.A[0], &self.eta[0])
-        elif self.waves == 2:
-            irregular_core(pos, self.n_fluid, t, self.comp, self.comp_single, self.n_comp,
-                           self.wave_depth, self.ramp_time,
-                           self.wheeler, 0, self.cur[0], self.cur[1], &self.U[0], &self.A[0],
-                           &self.eta[0], &self.work[0])
+        if self.waves and self.kinematics_kept(t, pos):
+            self.n_reused += 1
+        elif self.waves:
+            if self.waves == 1:
+                regular_parameters(self.wave, t, self.cur[0], self.cur[1], prm)
+                wv_regular(pos, self.n_fluid, t, prm, self.wheeler, 0, &self.U[0], &self.A[0], &self.eta[0])
+            else:
+                irregular_core(pos, self.n_fluid, t, self.comp, self.comp_single, self.n_comp,
+                               self.wave_depth, self.ramp_time,
+                               self.wheeler, 0, self.cur[0], self.cur[1], &self.U[0], &self.A[0],
+                               &self.eta[0], &self.work[0])
+            self.n_kinematics += 1
+            if self.reuse_d2 > 0.0:
+                memcpy(&self.wave_p[0], pos, 3 * self.n_fluid * sizeof(double))
+                self.wave_t = t
         # segments (eq 7-10) and their end forces, the node loads, the force groups, Newton
         state_core(P, V, self.a, self.b, self.L0, self.k, self.c, self.S, &self.length[0],
                    &self.tangent[0], &self.taut[0], &self.tension[0], &self.rel_vel[0])
@@ -592,8 +636,9 @@ cdef class LineRhs:
 
     def forget(self) -> None:
         """Drop the record of the latest evaluation (``last_evaluation`` gives None until the
-        next)."""
+        next) and the kept kinematics (``set_reuse``)."""
         self.evaluated = False
+        self.wave_t = NAN
 
     def native(self) -> tuple:
         """(capsule of ``native.pxi``'s f, self): this f for a compiled step loop, called

@@ -42,6 +42,7 @@ class WaveSpec:
     seed: int = 0                      # random seed of the components
     file: str = ""                     # measured record (CSV t, eta); resolved against the scene's folder
     precision: str = "double"          # an irregular sea's kinematics sums: "double" | "single"
+    reuse_phase: float = 0.0           # kinematics reused within a stage up to this phase [rad]; 0: never
 
 
 @dataclass(frozen=True)

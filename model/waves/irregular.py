@@ -127,6 +127,11 @@ class IrregularWave(Wave):
         """Components are valid by construction; subclasses check their sea-state parameters."""
 
     @property
+    def k_max(self) -> float:
+        """The largest component wavenumber [rad/m]."""
+        return float(self.wavenumbers.max())
+
+    @property
     def m0(self) -> float:
         """Variance of the elevation Σ a_j²/2 [m²]."""
         return 0.5 * float(np.sum(self.amplitudes**2))
