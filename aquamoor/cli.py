@@ -128,10 +128,12 @@ def _positive(option: str, value: float | None) -> None:
 def kernels_in_use(sim) -> str:
     """Which code ran (speed differs by 3-8x between them): the solver's backend, on the
     compiled one the wave kernels' build ("avx2" or "base"), and an irregular sea summed in
-    single precision (``wave.precision``)."""
+    single precision (``wave.precision``) and kinematics shared within a stage (``wave.reuse_phase``)."""
     from model.waves import IrregularWave
     wave = sim.system.wave
     single = ", single-precision sea" if isinstance(wave, IrregularWave) and wave.precision == "single" else ""
+    if sim.system.reuse_distance > 0:
+        single += f", kinematics reused within {sim.scene.wave.reuse_phase:g} rad"
     backend = sim.system.backend
     if backend != "compiled":
         return f"{backend} backend{single}"

@@ -3,6 +3,7 @@
     .venv/bin/python examples/design_storm.py [--duration 10800] [--seeds 3] [--step 0.5]
                                               [--scenes cascapedia surface_longline] [--out DIR]
                                               [--rtol R --atol A] [--precision single]
+                                              [--reuse-phase 0.01]
 
 Sea state: JONSWAP Hs 3 m, Tp 8.5 s, gamma 3.3, long-crested from 67.5 deg (the paper's wave
 heading), ramped in over 30 s, with each scene's own current (Cascapedia 0.21 m/s along +y, the
@@ -19,7 +20,8 @@ The 3-hour storm is long: the run times per simulated hour are in the README (De
 ``--rtol`` / ``--atol`` set sdirk's tolerances (default: each scene's own): in this sea, on
 Cascapedia, rtol 1e-2 with atol 1e-3 is 3.3x faster than the scene's 1e-3 and within 0.11 % of
 a tight reference's peak anchor tension (``benchmarks/results/storm_tolerance.md``).
-``--precision single`` sums the sea's kinematics in float32 (``wave.precision``; measured there too).
+``--precision single`` sums the sea's kinematics in float32 (``wave.precision``), ``--reuse-phase``
+lets a solver stage's Newton iterations share them (``wave.reuse_phase`` [rad]); both measured there too.
 """
 from __future__ import annotations
 
@@ -45,21 +47,26 @@ TRANSIENT = 60.0          # [s] left out of the statistics: the ramp and the sta
 STORM = 3 * 3600.0        # [s] the design storm's duration
 
 
-def simulator(scene: str, seed: int, solver: dict | None = None, precision: str | None = None) -> Simulator:
+def simulator(scene: str, seed: int, solver: dict | None = None, precision: str | None = None,
+              reuse_phase: float | None = None) -> Simulator:
     """The scene in the storm's sea (realisation ``seed``), ``solver`` entries over its own;
-    ``precision``: the sea's ``wave.precision`` (None: the default, double)."""
+    ``precision``, ``reuse_phase``: the sea's ``wave.precision`` and ``wave.reuse_phase`` (None:
+    the defaults, double and 0)."""
     d = tomllib.loads((SCENE_DIR / f"{scene}.toml").read_text())
     d["wave"] = {**SEA, "seed": seed}
     if precision is not None:
         d["wave"]["precision"] = precision
+    if reuse_phase is not None:
+        d["wave"]["reuse_phase"] = reuse_phase
     d.setdefault("solver", {}).update(solver or {})
     return Simulator(scene_from_dict(d))
 
 
 def run(scene: str, seed: int, duration: float, step: float, progress: bool,
-        solver: dict | None = None, precision: str | None = None) -> tuple[np.ndarray, np.ndarray, float]:
+        solver: dict | None = None, precision: str | None = None,
+        reuse_phase: float | None = None) -> tuple[np.ndarray, np.ndarray, float]:
     """(times [s], anchor tensions (n, 2) [N], CPU seconds) of one seed."""
-    sim = simulator(scene, seed, solver, precision)
+    sim = simulator(scene, seed, solver, precision, reuse_phase)
     c0 = time.process_time()
     sim.initialize()
     n = int(round(duration / step))
@@ -92,11 +99,14 @@ def main(argv=None) -> int:
     ap.add_argument("--atol", type=float, help="sdirk's absolute tolerance (default: the scene's)")
     ap.add_argument("--precision", help="the sea's wave.precision: double (the default) or single "
                     "(float32 kinematics sums, ~1.5x faster in this sea; benchmarks/results/storm_tolerance.md)")
+    ap.add_argument("--reuse-phase", type=float, help="the sea's wave.reuse_phase [rad]: a solver stage's "
+                    "Newton iterations share the kinematics within this phase bound (default 0: never; "
+                    "benchmarks/results/storm_tolerance.md)")
     a = ap.parse_args(argv)
     solver = {k: v for k, v in (("rtol", a.rtol), ("atol", a.atol)) if v is not None}
     try:                    # a tolerance or precision the scene refuses: its message, before any run
         for scene in a.scenes:
-            simulator(scene, 1, solver, a.precision)
+            simulator(scene, 1, solver, a.precision, a.reuse_phase)
     except SceneError as e:
         ap.error(str(e))
     if a.duration <= a.transient + a.step:
@@ -110,12 +120,14 @@ def main(argv=None) -> int:
     window = a.duration - a.transient
     case = (f"JONSWAP Hs {SEA['Hs']:g} m, Tp {SEA['Tp']:g} s, gamma {SEA['gamma']:g}, "
             f"{SEA['direction']:g} deg, with the scene's current")
-    tol = "".join(f", {k} {v:g}" for k, v in solver.items()) + (f", {a.precision} precision" if a.precision else "")
+    tol = "".join(f", {k} {v:g}" for k, v in solver.items()) + (f", {a.precision} precision" if a.precision else "") \
+        + (f", reuse_phase {a.reuse_phase:g}" if a.reuse_phase else "")
     print(f"{case}; {a.seeds} seeds x {a.duration:g} s (statistics after {a.transient:g} s){tol}")
     for scene in a.scenes:
         maxima, cpu, first = [], 0.0, None
         for seed in range(1, a.seeds + 1):
-            t, T, c = run(scene, seed, a.duration, a.step, not a.no_progress, solver, a.precision)
+            t, T, c = run(scene, seed, a.duration, a.step, not a.no_progress, solver, a.precision,
+                          a.reuse_phase)
             cpu += c
             keep = t >= a.transient
             maxima.append(T[keep].max(axis=0))

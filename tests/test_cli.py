@@ -334,6 +334,14 @@ def test_run_says_a_single_precision_sea(capsys):
     assert "single-precision" not in capsys.readouterr().out
 
 
+def test_run_says_kinematics_reused_within_a_stage(capsys):
+    sea = ("--set", "wave.theory=jonswap", "--set", "wave.Hs=1.5", "--set", "wave.Tp=6")
+    assert run_cli(*sea, "--set", "wave.reuse_phase=0.01") == 0
+    assert ", kinematics reused within 0.01 rad)" in capsys.readouterr().out
+    assert run_cli(*sea) == 0
+    assert "reused" not in capsys.readouterr().out
+
+
 def test_communication_points_end_at_stop():
     assert communication_points(0.0, 1.0, 0.25) == [0.0, 0.25, 0.5, 0.75, 1.0]
     assert communication_points(0.0, 1.0, 0.3) == pytest.approx([0.0, 0.3, 0.6, 0.9, 1.0])

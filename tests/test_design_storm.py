@@ -69,3 +69,21 @@ def test_design_storm_precision_reaches_the_sea_and_a_bad_one_is_refused():
                        env={**__import__("os").environ, "PYTHONPATH": str(REPO), "MPLBACKEND": "Agg"})
     assert r.returncode == 2
     assert "wave.precision = 'half' is refused: accepted one of 'double', 'single'" in r.stderr
+
+
+def test_design_storm_reuse_phase_reaches_the_sea_and_a_bad_one_is_refused():
+    """``--reuse-phase`` sets the sea's ``wave.reuse_phase``; one outside its range stops the
+    example before any run with the scene's message."""
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("design_storm", REPO / "examples" / "design_storm.py")
+    example = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(example)
+    assert example.simulator("test_problem", 1, None, None, 0.01).scene.wave.reuse_phase == 0.01
+    assert example.simulator("test_problem", 1).scene.wave.reuse_phase == 0.0
+    r = subprocess.run([sys.executable, str(REPO / "examples" / "design_storm.py"), "--scenes", "test_problem",
+                        "--duration", "6", "--transient", "2", "--seeds", "2", "--reuse-phase", "1",
+                        "--no-progress"],
+                       cwd=REPO, capture_output=True, text=True, timeout=300,
+                       env={**__import__("os").environ, "PYTHONPATH": str(REPO), "MPLBACKEND": "Agg"})
+    assert r.returncode == 2
+    assert "wave.reuse_phase = 1.0 is refused: accepted a real number in [0, 0.1]" in r.stderr

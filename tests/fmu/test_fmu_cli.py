@@ -77,3 +77,27 @@ def test_wave_precision_is_a_string_parameter_of_the_fmu(test_problem_fmu):
     assert 0.0 < abs(s - d).max() <= 1e-6 * abs(d).max()
     with pytest.raises(Exception):
         simulate_fmu(str(test_problem_fmu), stop_time=0.5, start_values={**sea, "wave.precision": "half"})
+
+
+def test_wave_reuse_phase_is_a_real_parameter_of_the_fmu(test_problem_fmu):
+    """``wave.reuse_phase`` is declared with the loader's unit and range (one source: the
+    schema's), reaches the sea through fmpy (a JONSWAP run within 1e-3 of the run without, not
+    identical), and a value outside the range is refused."""
+    from fmpy import read_model_description, simulate_fmu
+
+    from model.scene.schema import WAVE
+    md = read_model_description(str(test_problem_fmu))
+    var = next(v for v in md.modelVariables if v.name == "wave.reuse_phase")
+    field = next(f for f in WAVE.fields if f.name == "reuse_phase")
+    assert var.type == "Real" and var.causality == "parameter" and float(var.start) == 0.0
+    assert var.unit == "rad" == field.unit
+    assert (float(var.min), float(var.max)) == (field.range.lo, field.range.hi) == (0.0, 0.1)
+    sea = {"wave.theory": "jonswap", "wave.Hs": 2.0, "wave.Tp": 7.0, "wave.seed": 3}
+    runs = {p: simulate_fmu(str(test_problem_fmu), stop_time=3.0, output_interval=0.5,
+                            start_values={**sea, "wave.reuse_phase": p}, output=["anchor[1].tension"])
+            for p in (0.0, 0.05)}
+    a, b = (runs[p]["anchor[1].tension"] for p in (0.0, 0.05))
+    assert abs(a).max() > 100.0
+    assert 0.0 < abs(b - a).max() <= 1e-3 * abs(a).max()
+    with pytest.raises(Exception):
+        simulate_fmu(str(test_problem_fmu), stop_time=0.5, start_values={**sea, "wave.reuse_phase": 0.5})
