@@ -8,8 +8,10 @@ components, ramped in over 30 s, the scene's 0.21 m/s current), 0.5 s communicat
 there. Each setting records both anchor tensions every step; error = the largest |difference|
 of each anchor's series after the ramp, and of its peak, against the reference (sdirk rtol
 1e-5, atol 1e-7, the sums in double), relative to the reference's peak, the worse anchor. The
-settings: three tolerances in double, and two in single precision (``wave.precision``). Process
-CPU of the ``advance`` loop (static solve excluded), best of ``--repeats``; the reference runs once.
+settings: three tolerances in double, two in single precision (``wave.precision``), and rtol 1e-2
+in single precision with the kinematics shared by a stage's Newton iterations
+(``wave.reuse_phase`` 1e-3 to 0.1 rad). Process CPU of the ``advance`` loop (static solve
+excluded), best of ``--repeats``; the reference runs once.
 """
 from __future__ import annotations
 
@@ -29,18 +31,22 @@ sys.path.insert(0, str(ROOT / "examples"))
 from common import machine  # noqa: E402
 from design_storm import SEA, simulator  # noqa: E402  (the example's own sea, one source)
 from model import compiled  # noqa: E402
+from model.waves import wave_from_spec  # noqa: E402
 COMM = 0.5
 RAMP = SEA["ramp_time"]
 REFERENCE = {"rtol": 1e-5, "atol": 1e-7}
-# (label, solver, wave.precision): the sea's sums in double (the default) or single
-SETTINGS = [("rtol 1e-3 (the scene's)", {}, "double"), ("rtol 1e-2", {"rtol": 1e-2, "atol": 1e-3}, "double"),
-            ("rtol 0.1, max_step 0.1", {"rtol": 0.1, "atol": 1e-2, "max_step": 0.1}, "double"),
-            ("rtol 1e-3, single precision", {}, "single"),
-            ("rtol 1e-2, single precision", {"rtol": 1e-2, "atol": 1e-3}, "single")]
+RTOL2 = {"rtol": 1e-2, "atol": 1e-3}
+# (label, solver, wave.precision, wave.reuse_phase): the sea's sums in double (the default) or
+# single, its kinematics evaluated at every f (0, the default) or shared within a phase bound
+SETTINGS = [("rtol 1e-3 (the scene's)", {}, "double", 0.0), ("rtol 1e-2", RTOL2, "double", 0.0),
+            ("rtol 0.1, max_step 0.1", {"rtol": 0.1, "atol": 1e-2, "max_step": 0.1}, "double", 0.0),
+            ("rtol 1e-3, single precision", {}, "single", 0.0),
+            ("rtol 1e-2, single precision", RTOL2, "single", 0.0)] + [
+            (f"rtol 1e-2, single precision, reuse_phase {p:g}", RTOL2, "single", p) for p in (1e-3, 1e-2, 3e-2, 0.1)]
 
 
-def run(seed: int, duration: float, solver: dict, precision: str = "double") -> dict:
-    sim = simulator("cascapedia", seed, solver, precision)
+def run(seed: int, duration: float, solver: dict, precision: str = "double", reuse_phase: float = 0.0) -> dict:
+    sim = simulator("cascapedia", seed, solver, precision, reuse_phase or None)
     sim.initialize()
     n = int(round(duration / COMM))
     rows = np.empty((n + 1, 2))
@@ -50,8 +56,9 @@ def run(seed: int, duration: float, solver: dict, precision: str = "double") -> 
         sim.advance(k * COMM, COMM)
         rows[k + 1] = sim.get("anchor[1].tension"), sim.get("anchor[2].tension")
     cpu = time.process_time() - c0
-    s = sim.solver
-    return {"cpu": cpu, "T": rows, "counts": (s.naccepted, s.nrejected, s.nfev, s.njev)}
+    s, rhs = sim.solver, sim.system.compiled_rhs()
+    kin = (rhs.n_kinematics, rhs.n_reused) if rhs is not None else (sim.system.n_kinematics, sim.system.n_reused)
+    return {"cpu": cpu, "T": rows, "counts": (s.naccepted, s.nrejected, s.nfev, s.njev), "kinematics": kin}
 
 
 def errors(r: dict, ref: dict, first: int) -> tuple[float, float]:
@@ -73,28 +80,45 @@ def main() -> None:
     if not a.duration > RAMP + COMM:
         ap.error(f"--duration {a.duration:g}: more than the {RAMP:g} s ramp and one {COMM:g} s step")
     load0 = os.getloadavg()
+    sc = simulator("cascapedia", a.seed).scene
+    ref_kmax = wave_from_spec(sc.wave, sc.environment.depth, sc.environment.gravity).k_max
     ref = run(a.seed, a.duration, REFERENCE)
     first = int(round(RAMP / COMM))
     rows, done = [], {}
-    for label, solver, precision in SETTINGS:
-        best = min((run(a.seed, a.duration, solver, precision) for _ in range(a.repeats)),
+    for label, solver, precision, reuse in SETTINGS:
+        best = min((run(a.seed, a.duration, solver, precision, reuse) for _ in range(a.repeats)),
                    key=lambda r: r["cpu"])
-        done[label] = (solver, precision, best)
+        done[label] = (solver, precision, reuse, best)
         series, peak = errors(best, ref, first)
         acc, rej, f, j = best["counts"]
+        n_kin, n_reused = best["kinematics"]
         rows.append(f"| {label} | {best['cpu']:.2f} | {a.duration / best['cpu']:.1f} | {peak:.1e} | {series:.1e} | "
-                    f"{acc} ({rej}) | {f} | {j} |")
+                    f"{acc} ({rej}) | {f} | {j} | {n_reused / max(n_kin + n_reused, 1):.0%} |")
         print(rows[-1], flush=True)
     # single against double precision at the same tolerance: the tensions' difference, the speed
     pairs = []
-    for label, (solver, precision, r) in done.items():
-        if precision != "single":
+    for label, (solver, precision, reuse, r) in done.items():
+        if precision != "single" or reuse:
             continue
-        d_label, (_, _, d) = next((k, v) for k, v in done.items() if v[0] == solver and v[1] == "double")
+        d_label, (_, _, _, d) = next((k, v) for k, v in done.items() if v[0] == solver and v[1] == "double")
         diff = (np.abs(r["T"][first:] - d["T"][first:]).max(axis=0) / np.abs(ref["T"][first:]).max(axis=0)).max()
         pairs.append(f"- {d_label.split(' (')[0]}: single {d['cpu'] / r['cpu']:.2f}x the speed of double, "
                      f"{'the same' if r['counts'] == d['counts'] else 'other'} steps, anchor tensions "
                      f"within {diff:.1e} of double (relative to the reference's peak).")
+    # the kinematics shared within a stage against the same tolerance and precision without
+    reused = []
+    base_label, (_, _, _, base) = next((k, v) for k, v in done.items()
+                                       if v[0] == RTOL2 and v[1] == "single" and not v[2])
+    for label, (solver, precision, reuse, r) in done.items():
+        if not reuse:
+            continue
+        diff = (np.abs(r["T"][first:] - base["T"][first:]).max(axis=0) / np.abs(ref["T"][first:]).max(axis=0)).max()
+        dpeak = (np.abs(r["T"][first:].max(axis=0) - base["T"][first:].max(axis=0))
+                 / np.abs(ref["T"][first:]).max(axis=0)).max()
+        reused.append(f"- reuse_phase {reuse:g}: {base['cpu'] / r['cpu']:.2f}x the speed of the run without, "
+                      f"{'the same' if r['counts'] == base['counts'] else 'other'} steps, its peak anchor "
+                      f"tension within {dpeak:.1e} and its tensions within {diff:.1e} of that run's (relative "
+                      f"to the reference's peak).")
     acc, rej, f, j = ref["counts"]
     peak_kN = ref["T"][first:].max() / 1e3
     load1 = os.getloadavg()
@@ -109,13 +133,21 @@ Jacobians; peak anchor tension {peak_kN:.2f} kN after the ramp). Errors after th
 reference's peak, the worse of the two anchors: of the peak tension, and the largest of the series.
 CPU of the `advance` loop, best of {a.repeats}.
 
-| setting | CPU [s] | RTF | peak-tension error | series error | steps (rejected) | f | J |
-|---|---:|---:|---:|---:|---|---:|---:|
+| setting | CPU [s] | RTF | peak-tension error | series error | steps (rejected) | f | J | f reusing the kinematics |
+|---|---:|---:|---:|---:|---|---:|---:|---:|
 {chr(10).join(rows)}
 
 Single precision (`wave.precision = "single"`) against double at the same tolerance, from the rows above (run one after the other, not alternating: `wave_kernels.md` has the side-by-side ratio):
 
 {chr(10).join(pairs)}
+
+The kinematics shared by the f of one time (`wave.reuse_phase`: a stage's Newton iterations reuse
+the sea's velocity, acceleration and elevation at the fluid points while no point has moved more
+than reuse_phase / k_max from where they were evaluated, k_max = {ref_kmax:.3f} rad/m the sea's
+largest wavenumber, so no component's phase moves by more than reuse_phase), against {base_label}
+without, from the rows above (one after the other, not alternating):
+
+{chr(10).join(reused)}
 """
     Path(a.output).write_text(text)
     print(text)

@@ -81,19 +81,24 @@ class FluidEnvironment:
                 u[:] = cur
                 cur = u
             return cur, None, (np.zeros(len(points)) if want_elevation else None)
-        if self.reuse_distance > 0:
-            kept = self._kept_fluid
-            if kept is not None and kept[0] == t and kept[1].shape == points.shape \
-                    and kept[2] is cur and (kept[5] is not None or not want_elevation) \
-                    and np.max(np.sum((points - kept[1]) ** 2, axis=1)) <= self.reuse_distance ** 2:
-                self.n_reused += 1      # copies: a caller may not change what the next one gets
-                return kept[3].copy(), kept[4].copy(), None if not want_elevation else kept[5].copy()
+        if self.reuse_distance <= 0:
+            self.n_kinematics += 1
+            return self.wave.fluid_kinematics(points, t, cur, want_elevation)
+        # kept: the sea with a uniform current (the kernel's sum), or the sea alone, to which a
+        # sheared current at the points (they move) is added at every call
+        uniform = cur is self._uniform_current
+        kept = self._kept_fluid
+        if kept is not None and kept[0] == t and kept[1].shape == points.shape \
+                and kept[2] is (cur if uniform else None) and (kept[5] is not None or not want_elevation) \
+                and np.max(np.sum((points - kept[1]) ** 2, axis=1)) <= self.reuse_distance ** 2:
+            self.n_reused += 1          # copies: a caller may not change what the next one gets
+            u, a, eta = kept[3].copy(), kept[4].copy(), None if not want_elevation else kept[5].copy()
+            return (u if uniform else u + cur), a, eta
         self.n_kinematics += 1
-        u, a, eta = self.wave.fluid_kinematics(points, t, cur, want_elevation)
-        if self.reuse_distance > 0:     # (a sheared current depends on the points: never kept)
-            self._kept_fluid = (t, points.copy(), cur, u.copy(), a.copy(), None if eta is None else eta.copy()) \
-                if cur is self._uniform_current else None
-        return u, a, eta
+        u, a, eta = self.wave.fluid_kinematics(points, t, cur if uniform else np.zeros(3), want_elevation)
+        self._kept_fluid = (t, points.copy(), cur if uniform else None, u.copy(), a.copy(),
+                            None if eta is None else eta.copy())
+        return (u if uniform else u + cur), a, eta
 
     def forget_kinematics(self) -> None:
         """Drop the kept kinematics (``reuse_distance``): the next f evaluates the sea."""

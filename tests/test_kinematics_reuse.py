@@ -106,6 +106,37 @@ def test_reused_kinematics_are_the_ones_made_where_the_points_were(backend, kern
     assert _counts(sim) == (n0 + 4, r0 + 1)
 
 
+@pytest.mark.parametrize("backend", ["compiled", "numpy"])
+def test_a_sheared_current_is_taken_at_the_points_where_they_are_now(backend):
+    """A power-law current varies with depth: the kept sea is the waves alone, and each f adds
+    the current at the points' present positions."""
+    def sheared(reuse):
+        raw = tomllib.loads(load_scene("test_problem").source)
+        raw["wave"] = dict(JONSWAP, **({"reuse_phase": reuse} if reuse else {}))
+        raw["current"] = {"speed": 0.4, "direction": 30.0, "profile": "power", "exponent": 7.0}
+        raw.setdefault("solver", {}).update(backend=backend)
+        sim = Simulator(scene_from_dict(raw))
+        sim.initialize(0.0)
+        return sim
+    sim, ref = sheared(0.01), sheared(0.0)
+    s, r = sim.system, ref.system
+    assert s.compiled_rhs() is None            # (the one-kernel f takes a uniform current only)
+    t, x = 3.0, sim.solver.x.copy()
+    rows = _fluid_rows(sim)
+    near = x.copy()
+    near[rows] += np.tile([0.0, 0.0, 0.9 * s.reuse_distance], rows.stop // 3)   # down the profile
+    for system in (s, r):
+        system.forget_evaluation()
+        system.fun(t, x)
+    n0 = s.n_reused
+    s.fun(t, near)
+    assert s.n_reused == n0 + 1
+    u_kept = r.evaluation_at(t, x).uf
+    cur = lambda y: r.current.velocity(np.ascontiguousarray(y[rows].reshape(-1, 3)))
+    assert not np.allclose(cur(near), cur(x), rtol=0, atol=1e-9)     # the current does vary there
+    np.testing.assert_allclose(s.evaluation_at(t, near).uf, u_kept - cur(x) + cur(near), rtol=1e-12, atol=1e-12)
+
+
 def test_no_reuse_by_default():
     sim = _sim(JONSWAP)
     for k in range(10):

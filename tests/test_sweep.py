@@ -164,7 +164,7 @@ def test_storm_cases_file_expands_into_sea_states_and_seeds(fmu):
     assert len(cases) == len(states) * len(seeds) and len(seeds) >= 5
     assert all(c.inputs["wave.theory"] == "jonswap" and c.duration == 10800.0 for c in cases)
     assert all(c.inputs["solver.rtol"] == 1e-2 and c.inputs["solver.atol"] == 1e-3 for c in cases)
-    assert all(c.inputs["wave.precision"] == "single" for c in cases)
+    assert all(c.inputs["wave.precision"] == "single" and c.inputs["wave.reuse_phase"] == 0.01 for c in cases)
     assert {c.inputs["wave.direction"] for c in cases} >= {0.0, 90.0, 180.0, 270.0}
     analysis = load_analysis(path)
     check_analysis(analysis, [c.duration for c in cases], tension_quantities(outputs))
