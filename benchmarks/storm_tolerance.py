@@ -8,8 +8,8 @@ components, ramped in over 30 s, the scene's 0.21 m/s current), 0.5 s communicat
 there. Each setting records both anchor tensions every step; error = the largest |difference|
 of each anchor's series after the ramp, and of its peak, against the reference (sdirk rtol
 1e-5, atol 1e-7, the sums in double), relative to the reference's peak, the worse anchor. The
-settings: three tolerances in double, two in single precision (``wave.precision``), and rtol 1e-2
-in single precision with the kinematics shared by a stage's Newton iterations
+settings: three tolerances in double, two in single precision (``wave.precision``), and rtol 1e-3
+and 1e-2 in single precision with the kinematics shared by a stage's Newton iterations
 (``wave.reuse_phase`` 1e-3 to 0.1 rad). Process CPU of the ``advance`` loop (static solve
 excluded), best of ``--repeats``; the reference runs once.
 """
@@ -42,6 +42,7 @@ SETTINGS = [("rtol 1e-3 (the scene's)", {}, "double", 0.0), ("rtol 1e-2", RTOL2,
             ("rtol 0.1, max_step 0.1", {"rtol": 0.1, "atol": 1e-2, "max_step": 0.1}, "double", 0.0),
             ("rtol 1e-3, single precision", {}, "single", 0.0),
             ("rtol 1e-2, single precision", RTOL2, "single", 0.0)] + [
+            (f"rtol 1e-3, single precision, reuse_phase {p:g}", {}, "single", p) for p in (1e-3, 1e-2)] + [
             (f"rtol 1e-2, single precision, reuse_phase {p:g}", RTOL2, "single", p) for p in (1e-3, 1e-2, 3e-2, 0.1)]
 
 
@@ -107,15 +108,15 @@ def main() -> None:
                      f"within {diff:.1e} of double (relative to the reference's peak).")
     # the kinematics shared within a stage against the same tolerance and precision without
     reused = []
-    base_label, (_, _, _, base) = next((k, v) for k, v in done.items()
-                                       if v[0] == RTOL2 and v[1] == "single" and not v[2])
     for label, (solver, precision, reuse, r) in done.items():
         if not reuse:
             continue
+        base_label, (_, _, _, base) = next((k, v) for k, v in done.items()
+                                           if v[0] == solver and v[1] == precision and not v[2])
         diff = (np.abs(r["T"][first:] - base["T"][first:]).max(axis=0) / np.abs(ref["T"][first:]).max(axis=0)).max()
         dpeak = (np.abs(r["T"][first:].max(axis=0) - base["T"][first:].max(axis=0))
                  / np.abs(ref["T"][first:]).max(axis=0)).max()
-        reused.append(f"- reuse_phase {reuse:g}: {base['cpu'] / r['cpu']:.2f}x the speed of the run without, "
+        reused.append(f"- {label}: {base['cpu'] / r['cpu']:.2f}x the speed of {base_label}, "
                       f"{'the same' if r['counts'] == base['counts'] else 'other'} steps, its peak anchor "
                       f"tension within {dpeak:.1e} and its tensions within {diff:.1e} of that run's (relative "
                       f"to the reference's peak).")
@@ -144,8 +145,8 @@ Single precision (`wave.precision = "single"`) against double at the same tolera
 The kinematics shared by the f of one time (`wave.reuse_phase`: a stage's Newton iterations reuse
 the sea's velocity, acceleration and elevation at the fluid points while no point has moved more
 than reuse_phase / k_max from where they were evaluated, k_max = {ref_kmax:.3f} rad/m the sea's
-largest wavenumber, so no component's phase moves by more than reuse_phase), against {base_label}
-without, from the rows above (one after the other, not alternating):
+largest wavenumber, so no component's phase moves by more than reuse_phase), against the same
+setting without, from the rows above (one after the other, not alternating):
 
 {chr(10).join(reused)}
 """
