@@ -13,7 +13,7 @@ from contextlib import contextmanager
 import numpy as np
 
 from model.current import Current
-from model.waves import wave_from_spec
+from model.waves import IrregularWave, wave_from_spec
 
 
 class FluidEnvironment:
@@ -29,7 +29,12 @@ class FluidEnvironment:
         #: ``wave.reuse_phase`` as a distance [m]: an f at the time of the kept kinematics reuses
         #: them while no point has moved farther (each component's phase moves by at most
         #: reuse_phase then); 0: the sea at every f. The one-kernel f keeps its own (``LineRhs``).
-        self.reuse_distance = w.reuse_phase / self.wave.k_max if self._has_waves and w.reuse_phase > 0 else 0.0
+        #: Irregular seas only: there the bound is the shortest component's and the energetic
+        #: ones move k_peak / k_max as much, and their sums are most of f; a regular wave's
+        #: kinematics are cheap and its one component takes the whole bound (measured:
+        #: benchmarks/README.md), so it is evaluated at every f.
+        self.reuse_distance = w.reuse_phase / self.wave.k_max \
+            if isinstance(self.wave, IrregularWave) and w.reuse_phase > 0 else 0.0
         self._kept_fluid: tuple | None = None     # (t, points, current, u, a, eta) of the last sea
         #: f evaluations that evaluated the sea's kinematics, and that reused them
         self.n_kinematics = self.n_reused = 0

@@ -1,7 +1,8 @@
 """``wave.reuse_phase``: the sea's kinematics reused by the f evaluations of one time (a solver
 stage's Newton iterations) while no fluid point has moved more than reuse_phase / k_max.
 
-The distance against k_max from the dispersion relation solved here; the one-kernel f
+The distance against k_max from the dispersion relation solved here (irregular seas; a regular
+wave takes the key and is evaluated at every f); the one-kernel f
 (``LineRhs``) and the group-by-group path on both backends (``FluidEnvironment``) making the
 same decisions: reused kinematics equal to a fresh evaluation at the positions they were made
 at, recomputed ones equal to a fresh evaluation at the new positions (a scene without reuse is
@@ -44,16 +45,22 @@ def _k(omega: float, depth: float, g: float = 9.81) -> float:
     return brentq(lambda k: g * k * math.tanh(k * depth) - omega**2, 1e-9, 10 * omega**2 / g + 10)
 
 
-@pytest.mark.parametrize("wave, k_max", [
-    (AIRY, lambda w, h: _k(2 * math.pi / 5.0, h)),
-    (STOKES, lambda w, h: 2 * _k(2 * math.pi / 5.0, h)),        # the second harmonic
-    (JONSWAP, lambda w, h: max(_k(om, h) for om in w.omegas)),
-])
-def test_reuse_distance_is_the_phase_bound_over_the_largest_wavenumber(wave, k_max):
-    sim = _sim(wave, reuse=0.02)
-    s = sim.system
-    assert s.reuse_distance == pytest.approx(0.02 / k_max(s.wave, s.depth), rel=1e-9)
-    assert _sim(wave).system.reuse_distance == 0.0
+def test_reuse_distance_is_the_phase_bound_over_the_largest_wavenumber():
+    s = _sim(JONSWAP, reuse=0.02).system
+    k_max = max(_k(om, s.depth) for om in s.wave.omegas)
+    assert s.reuse_distance == pytest.approx(0.02 / k_max, rel=1e-9)
+    assert _sim(JONSWAP).system.reuse_distance == 0.0
+
+
+@pytest.mark.parametrize("wave", [AIRY, STOKES])
+def test_a_regular_wave_takes_the_key_and_is_evaluated_at_every_f(wave):
+    """One component takes the whole phase bound, and its kinematics are cheap: no reuse."""
+    sim = _sim(wave, reuse=0.05)
+    assert sim.scene.wave.reuse_phase == 0.05 and sim.system.reuse_distance == 0.0
+    for k in range(5):
+        sim.advance(0.1 * k, 0.1)
+    n, reused = _counts(sim)
+    assert n > 0 and reused == 0
 
 
 def _fluid_rows(sim: Simulator) -> slice:

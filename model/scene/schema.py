@@ -208,8 +208,9 @@ WAVE = Section("wave", "[wave]", "Regular waves (airy, stokes2) and irregular se
           "last kinematics evaluation reuses it while no fluid point has moved more than "
           "reuse_phase / k_max from where it was evaluated (k_max the sea's largest wavenumber: each "
           "component's phase then moves by at most reuse_phase); 0 evaluates the sea at every f",
-          "rad", 0.0, Range(0.0, 0.1),
-          note="a bound on the phase error, see benchmarks/results/storm_tolerance.md"),
+          "rad", 0.0, Range(0.0, 0.1), only="jonswap, pierson_moskowitz, measured",
+          note="a bound on the phase error, see benchmarks/results/storm_tolerance.md; regular "
+               "waves are evaluated at every f"),
 ))
 NET_WAVE = Section("wave", "[wave]", "Regular waves; as for a longline scene, plus `wavelength`.",
                    WAVE.fields + (

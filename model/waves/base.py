@@ -133,12 +133,6 @@ class Wave(ABC):
                 f"for this period and depth",
                 detail=f"H/L = {ratio:.4g} is {ratio / limit:.3g} times the breaking limit")
 
-    @property
-    def k_max(self) -> float:
-        """The largest wavenumber [rad/m] in the kinematics (a displacement d moves every
-        phase by at most k_max d: ``wave.reuse_phase``)."""
-        return self.k
-
     # ---------------------------------------------------------------- kernels
     def use_compiled(self, on: bool) -> None:
         """Select the compiled kernel (True, where the theory has one) or the numpy reference."""

@@ -128,7 +128,8 @@ class IrregularWave(Wave):
 
     @property
     def k_max(self) -> float:
-        """The largest component wavenumber [rad/m]."""
+        """The largest component wavenumber [rad/m] (a displacement d moves every phase by at
+        most k_max d: ``wave.reuse_phase``)."""
         return float(self.wavenumbers.max())
 
     @property

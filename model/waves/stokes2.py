@@ -59,11 +59,6 @@ class Stokes2Wave(Wave):
     theory = "stokes2"
     has_compiled = True
 
-    @property
-    def k_max(self) -> float:
-        """2k [rad/m]: the second harmonic's wavenumber."""
-        return 2.0 * self.k
-
     def check(self) -> None:
         super().check()
         U = self.ursell
