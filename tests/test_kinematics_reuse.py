@@ -158,13 +158,14 @@ def test_a_restored_state_repeats_its_run_bit_for_bit():
     sim = _sim(JONSWAP, reuse=0.01)
     for k in range(10):
         sim.advance(0.1 * k, 0.1)
-    state = sim.get_state()
+    state, outputs = sim.get_state(), sim.outputs()
     first = []
     for k in range(10, 15):
         sim.advance(0.1 * k, 0.1)
         first.append(sim.get("anchor[1].tension"))
     assert _counts(sim)[1] > 0
     sim.set_state(state)
+    assert sim.outputs() == outputs
     again = []
     for k in range(10, 15):
         sim.advance(0.1 * k, 0.1)
