@@ -145,8 +145,8 @@ def environment_specs(scene, period: bool = True) -> list[VariableSpec]:
            [("wave", "ramp_time")]),
         _P("wave.precision", _WAVE("precision"), "arithmetic of an irregular sea's kinematics sums: "
            "double or single", wave.precision, [("wave", "precision")]),
-        _P("wave.reuse_phase", _WAVE("reuse_phase"), "phase bound of the kinematics reused within "
-           "a solver stage (0: the sea evaluated at every f)", wave.reuse_phase,
+        _P("wave.reuse_phase", _WAVE("reuse_phase"), "phase bound within which a solver stage reuses "
+           "an irregular sea's kinematics (0: evaluated at every f)", wave.reuse_phase,
            [("wave", "reuse_phase")]),
     ]
     if not cur.input and cur.profile != "table":
