@@ -32,58 +32,53 @@ def test_design_storm_example_prints_the_mpm_of_its_own_maxima(tmp_path):
         assert mpm == pytest.approx(mu_h + beta_h * math.log(3 * 3600.0 / 10.0), abs=0.05)
 
 
-def test_design_storm_tolerances_reach_the_solver_and_bad_ones_are_refused():
-    """``--rtol`` / ``--atol`` go to the scene's solver; one the scene refuses stops the example
-    before any run with the scene's message (field, value, accepted range)."""
+def _example():
+    """examples/design_storm.py as a module (its ``simulator``)."""
     import importlib.util
     spec = importlib.util.spec_from_file_location("design_storm", REPO / "examples" / "design_storm.py")
     example = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(example)
+    return example
+
+
+def _refused(*option: str) -> str:
+    """The stderr of a short run with ``option``, which the example must refuse (exit 2)."""
+    r = subprocess.run([sys.executable, str(REPO / "examples" / "design_storm.py"), "--scenes", "test_problem",
+                        "--duration", "6", "--transient", "2", "--seeds", "2", *option, "--no-progress"],
+                       cwd=REPO, capture_output=True, text=True, timeout=300,
+                       env={**__import__("os").environ, "PYTHONPATH": str(REPO), "MPLBACKEND": "Agg"})
+    assert r.returncode == 2
+    return r.stderr
+
+
+def test_design_storm_tolerances_reach_the_solver_and_bad_ones_are_refused():
+    """``--rtol`` / ``--atol`` go to the scene's solver; one the scene refuses stops the example
+    before any run with the scene's message (field, value, accepted range)."""
+    example = _example()
     sim = example.simulator("test_problem", 1, {"rtol": 1e-2, "atol": 1e-3})
     sim.initialize()
     assert (sim.solver.rtol, sim.solver.atol) == (1e-2, 1e-3)
     own = example.simulator("test_problem", 1)
     own.initialize()
     assert own.solver.rtol != 1e-2
-    r = subprocess.run([sys.executable, str(REPO / "examples" / "design_storm.py"), "--scenes", "test_problem",
-                        "--duration", "6", "--transient", "2", "--seeds", "2", "--rtol", "2", "--no-progress"],
-                       cwd=REPO, capture_output=True, text=True, timeout=300,
-                       env={**__import__("os").environ, "PYTHONPATH": str(REPO), "MPLBACKEND": "Agg"})
-    assert r.returncode == 2
-    assert "solver.rtol = 2.0 is refused: accepted a real number in [1e-12, 0.1]" in r.stderr
+    assert "solver.rtol = 2.0 is refused: accepted a real number in [1e-12, 0.1]" in _refused("--rtol", "2")
 
 
 def test_design_storm_precision_reaches_the_sea_and_a_bad_one_is_refused():
     """``--precision`` sets the sea's ``wave.precision``; one the scene refuses stops the example
     before any run with the scene's message."""
-    import importlib.util
-    spec = importlib.util.spec_from_file_location("design_storm", REPO / "examples" / "design_storm.py")
-    example = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(example)
+    example = _example()
     assert example.simulator("test_problem", 1, None, "single").scene.wave.precision == "single"
     assert example.simulator("test_problem", 1).scene.wave.precision == "double"
-    r = subprocess.run([sys.executable, str(REPO / "examples" / "design_storm.py"), "--scenes", "test_problem",
-                        "--duration", "6", "--transient", "2", "--seeds", "2", "--precision", "half",
-                        "--no-progress"],
-                       cwd=REPO, capture_output=True, text=True, timeout=300,
-                       env={**__import__("os").environ, "PYTHONPATH": str(REPO), "MPLBACKEND": "Agg"})
-    assert r.returncode == 2
-    assert "wave.precision = 'half' is refused: accepted one of 'double', 'single'" in r.stderr
+    assert "wave.precision = 'half' is refused: accepted one of 'double', 'single'" in \
+        _refused("--precision", "half")
 
 
 def test_design_storm_reuse_phase_reaches_the_sea_and_a_bad_one_is_refused():
     """``--reuse-phase`` sets the sea's ``wave.reuse_phase``; one outside its range stops the
     example before any run with the scene's message."""
-    import importlib.util
-    spec = importlib.util.spec_from_file_location("design_storm", REPO / "examples" / "design_storm.py")
-    example = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(example)
+    example = _example()
     assert example.simulator("test_problem", 1, None, None, 0.01).scene.wave.reuse_phase == 0.01
     assert example.simulator("test_problem", 1).scene.wave.reuse_phase == 0.0
-    r = subprocess.run([sys.executable, str(REPO / "examples" / "design_storm.py"), "--scenes", "test_problem",
-                        "--duration", "6", "--transient", "2", "--seeds", "2", "--reuse-phase", "1",
-                        "--no-progress"],
-                       cwd=REPO, capture_output=True, text=True, timeout=300,
-                       env={**__import__("os").environ, "PYTHONPATH": str(REPO), "MPLBACKEND": "Agg"})
-    assert r.returncode == 2
-    assert "wave.reuse_phase = 1.0 is refused: accepted a real number in [0, 0.1]" in r.stderr
+    assert "wave.reuse_phase = 1.0 is refused: accepted a real number in [0, 0.1]" in \
+        _refused("--reuse-phase", "1")
