@@ -131,14 +131,14 @@ def kernels_in_use(sim) -> str:
     single precision (``wave.precision``) and kinematics shared within a stage (``wave.reuse_phase``)."""
     from model.waves import IrregularWave
     wave = sim.system.wave
-    single = ", single-precision sea" if isinstance(wave, IrregularWave) and wave.precision == "single" else ""
+    sea = ", single-precision sea" if isinstance(wave, IrregularWave) and wave.precision == "single" else ""
     if sim.system.reuse_distance > 0:
-        single += f", kinematics reused within {sim.scene.wave.reuse_phase:g} rad"
+        sea += f", kinematics reused within {sim.scene.wave.reuse_phase:g} rad"
     backend = sim.system.backend
     if backend != "compiled":
-        return f"{backend} backend{single}"
+        return f"{backend} backend{sea}"
     from model import compiled
-    return f"compiled backend, {compiled.waves.vector_isa()} wave kernels{single}"
+    return f"compiled backend, {compiled.waves.vector_isa()} wave kernels{sea}"
 
 
 def run(a: argparse.Namespace) -> int:

@@ -118,8 +118,11 @@ def per_step(scene: str, params: dict, unzipped: str, stop: float, dt: float, ou
     tb, tf, th = cpu
     # the same work: both instances and the bare model end on the same values
     bare_values = sim.outputs()
-    if list(val_r) != fmu.getReal(reals) or \
-            [bare_values[v.name] for v in rec if v.type == "Real"] != list(val_r):
+    bare_r = [bare_values[v.name] for v in rec if v.type == "Real"]
+    bare_b = [bool(bare_values[v.name]) for v in rec if v.type == "Boolean"]
+    if list(val_r) != fmu.getReal(reals) or bare_r != list(val_r) or \
+            [bool(b) for b in val_b] != [bool(b) for b in (fmu.getBoolean(bools) if nb else [])] or \
+            bare_b != [bool(b) for b in val_b]:
         raise RuntimeError("the bare model and the two FMU instances disagree")
     for f in (fmu, host):
         f.terminate()

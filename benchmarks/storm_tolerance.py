@@ -31,7 +31,6 @@ sys.path.insert(0, str(ROOT / "examples"))
 from common import machine  # noqa: E402
 from design_storm import SEA, simulator  # noqa: E402  (the example's own sea, one source)
 from model import compiled  # noqa: E402
-from model.waves import wave_from_spec  # noqa: E402
 COMM = 0.5
 RAMP = SEA["ramp_time"]
 REFERENCE = {"rtol": 1e-5, "atol": 1e-7}
@@ -57,9 +56,9 @@ def run(seed: int, duration: float, solver: dict, precision: str = "double", reu
         sim.advance(k * COMM, COMM)
         rows[k + 1] = sim.get("anchor[1].tension"), sim.get("anchor[2].tension")
     cpu = time.process_time() - c0
-    s, rhs = sim.solver, sim.system.compiled_rhs()
-    kin = (rhs.n_kinematics, rhs.n_reused) if rhs is not None else (sim.system.n_kinematics, sim.system.n_reused)
-    return {"cpu": cpu, "T": rows, "counts": (s.naccepted, s.nrejected, s.nfev, s.njev), "kinematics": kin}
+    s = sim.solver
+    return {"cpu": cpu, "T": rows, "counts": (s.naccepted, s.nrejected, s.nfev, s.njev),
+            "kinematics": sim.system.kinematics_counts, "k_max": sim.system.wave.k_max}
 
 
 def errors(r: dict, ref: dict, first: int) -> tuple[float, float]:
@@ -81,9 +80,8 @@ def main() -> None:
     if not a.duration > RAMP + COMM:
         ap.error(f"--duration {a.duration:g}: more than the {RAMP:g} s ramp and one {COMM:g} s step")
     load0 = os.getloadavg()
-    sc = simulator("cascapedia", a.seed).scene
-    ref_kmax = wave_from_spec(sc.wave, sc.environment.depth, sc.environment.gravity).k_max
     ref = run(a.seed, a.duration, REFERENCE)
+    ref_kmax = ref["k_max"]
     first = int(round(RAMP / COMM))
     rows, done = [], {}
     for label, solver, precision, reuse in SETTINGS:

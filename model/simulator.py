@@ -269,6 +269,10 @@ class Simulator:
         self.system.forget_evaluation()
         self._advance_with_retry(t + dt)
         self.t = t + dt
+        if self.system.reuse_distance > 0:
+            # the outputs from the sea at the final state itself, not one kept from a Newton
+            # iterate (``wave.reuse_phase``): as after a restore, which evaluates it afresh
+            self.system.forget_evaluation()
         self._outputs = self.kind.compute_outputs(self.system, self.solver.x, self.t)
         track = self._support_track
         if track is not None and track[0] is self.system:   # where the supports are now

@@ -289,6 +289,14 @@ class System(FluidEnvironment, OdeProblem):
         if self._line_rhs is not None and self._line_rhs[1] is not None:
             self._line_rhs[1].forget()
 
+    @property
+    def kinematics_counts(self) -> tuple[int, int]:
+        """(f that evaluated the sea's kinematics, f that reused them: ``wave.reuse_phase``), of
+        the one-kernel f in use (``compiled_rhs``; a new one, for another current, counts
+        afresh), else of the group-by-group path."""
+        rhs = self.compiled_rhs()
+        return (rhs.n_kinematics, rhs.n_reused) if rhs is not None else (self.n_kinematics, self.n_reused)
+
     def surface_elevation(self, points: np.ndarray, t: float) -> np.ndarray:
         """Free-surface elevation eta [m] above the still-water level over points (M,3) at t [s]
         (0 in still water and inside ``steady()``, the static solve)."""

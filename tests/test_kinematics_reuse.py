@@ -69,9 +69,7 @@ def _fluid_rows(sim: Simulator) -> slice:
 
 
 def _counts(sim: Simulator) -> tuple[int, int]:
-    rhs = sim.system.compiled_rhs()
-    return (rhs.n_kinematics, rhs.n_reused) if rhs is not None else \
-        (sim.system.n_kinematics, sim.system.n_reused)
+    return sim.system.kinematics_counts
 
 
 @pytest.mark.parametrize("backend, kernel_f", [("compiled", True), ("compiled", False), ("numpy", False)])
@@ -144,6 +142,26 @@ def test_a_sheared_current_is_taken_at_the_points_where_they_are_now(backend):
     np.testing.assert_allclose(s.evaluation_at(t, near).uf, u_kept - cur(x) + cur(near), rtol=1e-12, atol=1e-12)
 
 
+def test_rk45_shares_the_sea_between_its_two_stages_at_the_step_end():
+    """Dormand-Prince evaluates f twice at t + h (its sixth and seventh stages): the rule takes
+    them as any two f of one time, and the line's tensions stay within 1e-4 of the run without."""
+    runs = []
+    for reuse in (0.0, 0.01):
+        raw = tomllib.loads(load_scene("single_line").source)
+        raw["wave"] = dict(JONSWAP, **({"reuse_phase": reuse} if reuse else {}))
+        raw.setdefault("solver", {}).update(method="rk45", rtol=1e-4, atol=1e-6)
+        sim = Simulator(scene_from_dict(raw))
+        sim.initialize(0.0)
+        T = []
+        for k in range(20):
+            sim.advance(0.1 * k, 0.1)
+            T.append(sim.get("anchor[1].tension"))
+        runs.append((np.array(T), _counts(sim)))
+    (T0, (_, r0)), (T1, (n1, r1)) = runs
+    assert r0 == 0 and 0 < r1 < n1
+    assert np.abs(T1 - T0).max() <= 1e-4 * np.abs(T0).max()
+
+
 def test_no_reuse_by_default():
     sim = _sim(JONSWAP)
     for k in range(10):
@@ -152,25 +170,43 @@ def test_no_reuse_by_default():
     assert n > 0 and reused == 0
 
 
-def test_a_restored_state_repeats_its_run_bit_for_bit():
-    """Each advance starts without kept kinematics, so the run after a restore does not take
-    the sea kept by the run it replaces."""
-    sim = _sim(JONSWAP, reuse=0.01)
+@pytest.mark.parametrize("scene, output", [("test_problem", "anchor[1].tension"),
+                                           ("net_20x20", "net.drag[1]")])     # a net's drag reads the sea
+def test_a_restored_state_repeats_its_run_bit_for_bit(scene, output):
+    """Each advance starts without kept kinematics and its outputs are made from the sea at its
+    final state itself, so the outputs after a restore are the ones saved and the run after it
+    does not take the sea kept by the run it replaces."""
+    sim = _sim(JONSWAP, reuse=0.01, scene=scene)
     for k in range(10):
         sim.advance(0.1 * k, 0.1)
     state, outputs = sim.get_state(), sim.outputs()
     first = []
     for k in range(10, 15):
         sim.advance(0.1 * k, 0.1)
-        first.append(sim.get("anchor[1].tension"))
+        first.append(sim.get(output))
     assert _counts(sim)[1] > 0
     sim.set_state(state)
     assert sim.outputs() == outputs
     again = []
     for k in range(10, 15):
         sim.advance(0.1 * k, 0.1)
-        again.append(sim.get("anchor[1].tension"))
+        again.append(sim.get(output))
     assert again == first
+
+
+def test_a_nan_position_takes_no_kept_sea():
+    """Both paths evaluate the sea again at a non-finite point (its kinematics then non-finite
+    alike), rather than hand out the kept one."""
+    for kernel_f in (True, False):
+        sim = _sim(JONSWAP, reuse=0.01, kernel_f=kernel_f)
+        s, t, x = sim.system, 3.0, sim.solver.x.copy()
+        s.forget_evaluation()
+        s.fun(t, x)
+        n0 = _counts(sim)
+        bad = x.copy()
+        bad[0] = np.nan
+        s.fun(t, bad)
+        assert _counts(sim) == (n0[0] + 1, n0[1])
 
 
 def test_a_short_storm_with_reuse_stays_with_the_storm_without():

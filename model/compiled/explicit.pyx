@@ -308,7 +308,7 @@ cdef class LineRhs:
             dx = pos[3 * i] - p0[3 * i]
             dy = pos[3 * i + 1] - p0[3 * i + 1]
             dz = pos[3 * i + 2] - p0[3 * i + 2]
-            if dx * dx + dy * dy + dz * dz > self.reuse_d2:
+            if not dx * dx + dy * dy + dz * dz <= self.reuse_d2:     # (a NaN position: not kept)
                 return False
         return True
 

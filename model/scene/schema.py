@@ -205,14 +205,15 @@ WAVE = Section("wave", "[wave]", "Regular waves (airy, stokes2) and irregular se
     # a fidelity choice, measured (benchmarks/results/storm_tolerance.md): within one solver
     # stage (one time) Newton's iterates move little, so their f may share the sea's kinematics
     Field("reuse_phase", "real", "kinematics reuse within a solver stage: an f at the time of the "
-          "last kinematics evaluation reuses it while no fluid point has moved more than "
+          "last kinematics evaluation (a stage's Newton iterations; rk45's two stages at t + h) reuses it while no fluid point has moved more than "
           "reuse_phase / k_max from where it was evaluated (k_max the sea's largest wavenumber: each "
           "component's phase then moves by at most reuse_phase); 0 evaluates the sea at every f",
           "rad", 0.0, Range(0.0, 0.1), only="jonswap, pierson_moskowitz, measured",
           note="a bound on the phase error, see benchmarks/results/storm_tolerance.md; regular "
                "waves are evaluated at every f"),
 ))
-NET_WAVE = Section("wave", "[wave]", "Regular waves; as for a longline scene, plus `wavelength`.",
+NET_WAVE = Section("wave", "[wave]", "Regular waves and irregular seas, as for a longline scene, plus "
+                   "`wavelength`.",
                    WAVE.fields + (
     Field("wavelength", "real", "wave length, instead of period (the period then follows from the "
           "linear dispersion relation)", "m", NONE, POSITIVE, note="exactly one of period or wavelength"),
