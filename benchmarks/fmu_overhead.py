@@ -84,7 +84,7 @@ def per_step(scene: str, params: dict, unzipped: str, stop: float, dt: float, ou
     rec = [v for v in md.modelVariables if v.causality == "output" and (outputs is None or v.name in outputs)]
     reals = [v.valueReference for v in rec if v.type == "Real"]
     bools = [v.valueReference for v in rec if v.type == "Boolean"]
-    # a C master (libcosim, the FMI reference master) keeps its value-reference and value
+    # a C master (libcosim, the Open Simulation Platform's master) keeps its value-reference and value
     # arrays from step to step; fmpy's getReal builds both from Python lists at every call
     nr, nb = len(reals), len(bools)
     vr_r, val_r = (fmi2ValueReference * nr)(*reals), (fmi2Real * nr)()
