@@ -185,7 +185,7 @@ against, for the first instance, fmpy's `FMU2Slave.doStep` + `getReal`/`getBoole
 recorded outputs (the issue's "through fmpy": fmpy's Python methods, which build a ctypes array
 of the value references and a list of the values at every call), and for the second the same
 FMI C functions called through ctypes with those arrays built once, as a C master (libcosim,
-the FMI reference master) calls them: what the FMU itself costs a host. Both instances end
+the Open Simulation Platform's master) calls them: what the FMU itself costs a host. Both instances end
 on the same values as the bare model; the three take turns going first at each step. Ratios: median of {a.repeats} runs (all listed); per-step costs from the
 run with the cheapest bare steps.
 
