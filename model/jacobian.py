@@ -29,6 +29,15 @@ its read-only structure); the numpy code is their reference. The evaluation a Ja
 needs is the System's latest one when that was made at the same state
 (:meth:`model.system.System.jacobian_evaluation`: read-only views of the one-kernel f's buffers,
 not copies): sdirk refreshes J at the Newton iterate it has just evaluated.
+
+Where those buffers hold the state, the groups bind their compiled kernels to them and to block
+arrays they keep (``JacobianContext.bound``, ``ElementGroup.bound_blocks``), and the next
+Jacobian at a state the buffers hold is one compiled call (:class:`StepChainPlan`): the point
+maps', the groups', the pair sums', the body rows' and the quaternion columns' kernels run in
+order from C (``model.compiled.assembly.StepChain``), then the CSR gather. It is made again when
+the discrete state or the one-kernel f changes. A group whose blocks need its Python (a numpy
+product, a free surface's wet fractions) gives no steps (``jacobian_steps`` None), and so does
+a scene whose node masses change with the state: those assemble through the groups every time.
 """
 from __future__ import annotations
 
@@ -40,7 +49,18 @@ import scipy.sparse as sps
 from model import compiled
 from model.components.base import Evaluation
 from model.jacobian_blocks import MAX_PATTERNS, Blocks, JacobianContext, Pattern, csr_from_structure
+from model.line_kernel import kernel_evaluation
 from model.rigid import qrate_jacobian, xi_matrix
+
+
+class StepChainPlan:
+    """A Jacobian as one compiled call (``model.compiled.assembly.StepChain``): the groups'
+    kernels, the pair sums, the body rows and the quaternion columns, bound to the one-kernel
+    f ``rhs``'s buffers and to ``pattern``'s buffer, valid while ``rhs`` and the discrete state
+    ``key`` are the ones it was made in; ``row_scale`` the final gather's."""
+
+    def __init__(self, rhs: Any, key: bytes, pattern: Pattern, chain: Any, row_scale: np.ndarray) -> None:
+        self.rhs, self.key, self.pattern, self.chain, self.row_scale = rhs, key, pattern, chain, row_scale
 
 class Jacobian:
     """``jac(t, x)`` for a :class:`model.system.System` as a CSR matrix (n x n) of the state."""
@@ -61,6 +81,10 @@ class Jacobian:
         self._state_maps = self._maps_of_state()
         #: the compiled block sums, body accelerations and CSR gather, else numpy
         self.compiled = system.backend == "compiled" and compiled.assembly is not None
+        #: the Jacobian as one compiled call, where the scene allows (:meth:`_chain_of`)
+        self.chain: StepChainPlan | None = None
+        #: Jacobians made by that one call / through the groups' Python (``__call__``)
+        self.n_chained = self.n_assembled = 0
 
     # ---------------------------------------------------------------- layout tables
     def _dof_table(self) -> np.ndarray:
@@ -97,7 +121,9 @@ class Jacobian:
         return self._state_maps
 
     # ---------------------------------------------------------------- point maps
-    def _point_maps(self, ev: Evaluation, key: bytes | None = None) -> JacobianContext:
+    def _point_maps(self, ev: Evaluation, key: bytes | None = None, bound: Any = None) -> JacobianContext:
+        """The point maps at ``ev``; ``bound`` (``JacobianContext.bound``): in the maps kept for
+        this discrete state, which the groups' bound kernels read (else new arrays)."""
         sysm = self.sys
         if key is None:
             key = sysm.discrete_key()
@@ -110,25 +136,44 @@ class Jacobian:
             plain = np.ones(P, bool)
             for g in sysm.groups:
                 g.own_points(owner, G0, plain)
-            self._maps_key, self._maps = key, (owner, G0, plain)
-        owner, G0, plain = self._maps
-        G, Gw = G0.copy(), np.zeros_like(G0)
+            # the state-dependent entries (move_point_maps) are rewritten at every call
+            self._maps_key, self._maps = key, (owner, G0, plain, G0.copy(), np.zeros_like(G0))
+        owner, G0, plain, G, Gw = self._maps
+        if bound is None:
+            G, Gw = G0.copy(), np.zeros_like(G0)
         for g in sysm.groups:
-            g.move_point_maps(ev, G, Gw)
-        return JacobianContext(owner, G, Gw, plain, Blocks(key))
+            g.move_point_maps(ev, G, Gw, bound)
+        return JacobianContext(owner, G, Gw, plain, Blocks(key), bound)
+
+    def _evaluation(self, t: float, x: np.ndarray) -> tuple[Evaluation, Any]:
+        """(the evaluation at (t [s], x) a Jacobian reads, the one-kernel f whose buffers its
+        arrays are, or None): those buffers when they hold (t, x) (the solver's latest f is
+        often at this very state), else ``System.jacobian_evaluation``."""
+        rhs = self.sys.compiled_rhs() if self.compiled else None
+        x = np.ascontiguousarray(x, dtype=float)
+        if rhs is not None and rhs.holds(t, x):
+            return kernel_evaluation(rhs, t, x, self.sys.layout, self.sys.node_mass_eff, copy=False), rhs
+        return self.sys.jacobian_evaluation(t, x), None
 
     def collect(self, t: float, x: np.ndarray, ev: Evaluation | None = None,
                 general: bool = False) -> tuple[Blocks, Evaluation]:
         """(Blocks of dQ/dq and dQ/du in reduced coordinates, evaluation). ``general``: every
         point through its G maps, no shortcut for plain nodes (reference for the tests)."""
-        if ev is None:      # the solver's latest f is often at this very state
-            ev = self.sys.jacobian_evaluation(t, x)
-        jc = self._point_maps(ev, self.sys.discrete_key())
+        return self._collect(t, x, ev, general)[:2]
+
+    def _collect(self, t: float, x: np.ndarray, ev: Evaluation | None = None,
+                 general: bool = False) -> tuple[Blocks, Evaluation, Any]:
+        bound = None
+        if ev is None:
+            ev, bound = self._evaluation(t, x)
+        if general:
+            bound = None
+        jc = self._point_maps(ev, self.sys.discrete_key(), bound)
         if general:
             jc.plain = np.zeros_like(jc.plain)
         for g in self.sys.groups:
             g.add_jacobian(ev, jc)
-        return jc.blocks, ev
+        return jc.blocks, ev, bound
 
     # ---------------------------------------------------------------- summed blocks
     def _pattern(self, blk: Blocks) -> Pattern:
@@ -145,7 +190,11 @@ class Jacobian:
     def _sums(self, t: float, x: np.ndarray, ev: Evaluation | None = None):
         """(pattern, dQ/dq and dQ/du summed per component pair (U,w,w) each, evaluation).
         Compiled: views of the pattern's buffer ``work``, valid until the next call."""
-        blk, ev = self.collect(t, x, ev)
+        return self._sums_of(t, x, ev)[:4]
+
+    def _sums_of(self, t: float, x: np.ndarray, ev: Evaluation | None = None):
+        """``_sums`` and the Blocks and bound f (``_collect``) they came from."""
+        blk, ev, bound = self._collect(t, x, ev)
         pat = self._pattern(blk)
         w = self.w
         if self.compiled:
@@ -157,7 +206,7 @@ class Jacobian:
                 v *= pat.sign
             KC = np.bincount(pat.tgt, v, pat.nsum)
         KC = KC.reshape(2, pat.U, w, w)
-        return pat, KC[0], KC[1], ev
+        return pat, KC[0], KC[1], ev, blk, bound
 
     def reduced(self, t: float, x: np.ndarray, ev: Evaluation | None = None):
         """(dQ/dq, dQ/du): generalised-force Jacobians (nr x nr, CSR) in reduced coordinates."""
@@ -232,9 +281,20 @@ class Jacobian:
     def _compiled_call(self, t: float, x: np.ndarray) -> sps.csr_matrix:
         """``__call__`` on the compiled kernels, in the pattern's buffer ``work`` ([sums of
         dQ/dq | of dQ/du | quaternion columns | Om | Qm | 1]): the body rows made accelerations
-        in place, the node rows' 1/m applied in the final gather, row by row."""
-        lay, B = self.sys.layout, self.B
-        pat, Kb, Cb, ev = self._sums(t, x)
+        in place, the node rows' 1/m applied in the final gather, row by row. Where the scene
+        allows, all of it but the gather is one compiled call (``chain``), bound by the call
+        before through the groups to the one-kernel f's buffers."""
+        lay, B, ch = self.sys.layout, self.B, self.chain
+        x = np.ascontiguousarray(x, dtype=float)        # (a strided state: its copy)
+        if ch is not None and ch.rhs.holds(t, x) and ch.rhs is self.sys.compiled_rhs() \
+                and ch.key == self.sys.discrete_key():
+            ch.chain()
+            self.n_chained += 1
+            return self._gather(ch.pattern, ch.row_scale)
+        self.n_assembled += 1
+        pat, Kb, Cb, ev, blk, bound = self._sums_of(t, x)
+        if bound is not None:       # bound before the sums are made accelerations in place
+            self.chain = self._chain_of(pat, Kb, Cb, ev, blk, bound)
         if ev.node_mass_inv is None:
             if B:
                 self.sys.rigid.body_rows(ev, pat, Kb, Cb)
@@ -248,7 +308,39 @@ class Jacobian:
             omega = np.ascontiguousarray(x[lay.s_omega]).reshape(B, 3)
             compiled.assembly.quaternion_terms(Kb, quat, omega, pat.bcol, pat.bj,
                                                pat.work[pat.nsum:])
+        return self._gather(pat, rs)
+
+    @staticmethod
+    def _gather(pat: Pattern, rs: np.ndarray) -> sps.csr_matrix:
         indices, indptr, src = pat.csr[:3]
         data = np.empty(len(src))
         compiled.assembly.row_gather(pat.work, rs, indptr, src, data)
         return csr_from_structure(pat.csr, data)
+
+    def _chain_of(self, pat: Pattern, Kb: np.ndarray, Cb: np.ndarray, ev: Evaluation, blk: Blocks,
+                  rhs: Any) -> StepChainPlan | None:
+        """The Jacobian just made, as one compiled call bound to the one-kernel f ``rhs``'s
+        buffers, or None where it cannot be: a group's blocks need its Python (its
+        ``jacobian_steps`` None), a block array was copied, the node masses change with the
+        state (a free surface's wet added mass: the row scale) or are split."""
+        sysm, B = self.sys, self.B
+        if ev.node_mass_inv is not None or ev.mass is not sysm.node_mass_eff or pat.sums is None \
+                or blk.copied or (B and ev.body_mass is not None):
+            return None
+        steps: list = []
+        for g in sysm.groups:
+            steps += g.point_map_steps()
+        for g in sysm.groups:
+            s = g.jacobian_steps()
+            if s is None:
+                return None
+            steps += s
+        steps.append(pat.sums.bind(blk.values, pat.work[:pat.nsum]))
+        if B:
+            lay = sysm.layout
+            steps.append(sysm.rigid.body_rows_kernel(ev, pat, Kb, Cb))
+            steps.append(compiled.assembly.QuaternionTerms(
+                Kb, ev.x[lay.s_quat].reshape(B, 4), ev.x[lay.s_omega].reshape(B, 3), pat.bcol, pat.bj,
+                pat.work[pat.nsum:]))
+        return StepChainPlan(rhs, blk.discrete_key, pat, compiled.assembly.StepChain(steps),
+                             self._row_scale(ev))

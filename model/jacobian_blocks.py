@@ -38,6 +38,9 @@ class Blocks:
         self._keep: list[np.ndarray] = []       # the arrays as added: their ids stay unique
         self._offset: dict[int, int] = {}
         self.size = 0
+        #: whether an added array was copied to store it (not C-contiguous float64): the stored
+        #: values are then not the group's arrays (a compiled step chain needs them to be)
+        self.copied = False
         self.meta: list[tuple] = []
         self._pairs: list[tuple] = []           # (ci, cj) of each add, as given
 
@@ -48,7 +51,9 @@ class Blocks:
             off = self._offset[id(M)] = self.size
             # C-contiguous float64 as stored (the compiled sums read the arrays themselves);
             # ``_keep`` holds M itself, so its id stays unique while these blocks live
-            self.values.append(np.ascontiguousarray(M, dtype=float))
+            stored = np.ascontiguousarray(M, dtype=float)
+            self.copied |= stored is not M
+            self.values.append(stored)
             self._keep.append(M)
             self.size += M.size
         S, a, b = M.shape
@@ -85,12 +90,16 @@ class JacobianContext:
     """What a group's ``add_jacobian`` reads besides the evaluation: the point maps and the
     collector. ``owner`` (P,) component of each point (-1: a fixed point), ``G`` (P,3,w)
     position map (also the velocity map), ``Gw`` (P,3,w) rotation term of the velocity map,
-    ``plain`` (P,) a node or fixed point (G = [I 0], Gw = 0: no product needed)."""
+    ``plain`` (P,) a node or fixed point (G = [I 0], Gw = 0: no product needed). ``bound``:
+    the one-kernel f whose buffers the evaluation's arrays are (they stay in place, and so do
+    the maps: a group may keep compiled kernels bound to them, ``ElementGroup.jacobian_steps``),
+    else None (bind for this call only)."""
     owner: np.ndarray
     G: np.ndarray
     Gw: np.ndarray
     plain: np.ndarray
     blocks: Blocks
+    bound: Any = None
 
 
 class Pattern:

@@ -137,7 +137,8 @@ def kernel_evaluation(rhs: Any, t: float, x: np.ndarray, layout: Layout,
     ev = Evaluation(t, x_)
     ev.pos, ev.vel = x_[layout.s_pos].reshape(N, 3), x_[layout.s_vel].reshape(N, 3)
     ev.P, ev.V, ev.uf, ev.af, ev.hydro = P, V, U, A, hydro
-    ev.springs = SpringState(length, tangent, taut, tension, rel_vel, capped)
+    ev.springs = SpringState(length, tangent, taut, tension, rel_vel, capped,
+                             None if copy else rhs.capped_flags())
     ev.point_force, ev.node_force, ev.mass, ev.dx = pf, Fn, node_mass, dx
     if wet is not None:         # a free surface: the wet fractions, the elevation, m + phi A
         ev.wet, ev.dwet, ev.eta, ev.mass, body_mass = wet

@@ -6,6 +6,10 @@ with its own temporary): the groups' blocks summed into one w x w block per coup
 pair (into a buffer the pattern keeps: slots no entry targets stay as they are, zero), the
 quaternion columns and quaternion-rate blocks written after those sums, and the CSR data of
 df/dx gathered from that buffer with one scale per row (the nodes' 1/m).
+
+``PairSums.bind`` and ``QuaternionTerms`` are bound to their arrays once; with the groups' bound
+kernels they are the steps of a ``StepChain``, which runs a whole Jacobian's kernels in one call
+(``model.jacobian.StepChainPlan``).
 """
 
 
@@ -13,6 +17,8 @@ from libc.stdlib cimport malloc, free
 
 cimport numpy as cnp
 import numpy as np
+
+include "native.pxi"
 
 cnp.import_array()
 
@@ -113,68 +119,216 @@ cdef class PairSums:
                 base[a] = <const double*>cnp.PyArray_DATA(<cnp.ndarray>arr)
             o = &out[0] if out.shape[0] else NULL
             with nogil:
-                for e in range(n1):
-                    v = src[e]
-                    o[tgt[e]] = SIGN[flag[e * step] != 0] * base[v >> SHIFT][v & LOCAL]
-                for e in range(n1, E):
-                    v = src[e]
-                    o[tgt[e]] += SIGN[flag[e * step] != 0] * base[v >> SHIFT][v & LOCAL]
+                pair_sums(E, n1, src, tgt, flag, step, base, o)
         finally:
             free(base)
 
+    def bind(self, list arrays, double[::1] out):
+        """These sums on fixed ``arrays`` into a fixed ``out``, checked once (as a call checks
+        them): a step of a ``StepChain``."""
+        self(arrays, out)           # the checks (and one pass of the sums)
+        return BoundPairSums(self, arrays, out)
 
-def quaternion_terms(const double[:, :, ::1] Aq, const double[:, ::1] quat,
-                     const double[:, ::1] omega, const long[::1] bcol, const long[::1] bj,
-                     double[::1] out) -> None:
+
+cdef void pair_sums(Py_ssize_t E, Py_ssize_t n1, const int* src, const int* tgt,
+                    const signed char* flag, Py_ssize_t step, const double** base,
+                    double* o) noexcept nogil:
+    """The loops of ``PairSums.__call__`` (its first entries stored, the others added)."""
+    cdef Py_ssize_t e
+    cdef int v
+    for e in range(n1):
+        v = src[e]
+        o[tgt[e]] = SIGN[flag[e * step] != 0] * base[v >> SHIFT][v & LOCAL]
+    for e in range(n1, E):
+        v = src[e]
+        o[tgt[e]] += SIGN[flag[e * step] != 0] * base[v >> SHIFT][v & LOCAL]
+
+
+cdef class BoundPairSums:
+    """``PairSums`` bound to its block arrays and output (``PairSums.bind``, which checked
+    them): ``run`` or the C step ``native`` redo the sums from the arrays' present values."""
+    cdef PairSums sums
+    cdef list arrays
+    cdef object out_keep
+    cdef const double** base
+    cdef double* o
+    cdef signed char plus
+
+    def __cinit__(self):
+        self.base = NULL
+
+    def __init__(self, PairSums sums, list arrays, double[::1] out) -> None:
+        cdef Py_ssize_t a, A = len(arrays)
+        self.sums, self.arrays, self.out_keep = sums, list(arrays), out
+        self.base = <const double**>malloc((A + 1) * sizeof(double*))
+        if self.base == NULL:
+            raise MemoryError()
+        for a in range(A):
+            self.base[a] = <const double*>cnp.PyArray_DATA(<cnp.ndarray>self.arrays[a])
+        self.o = &out[0] if out.shape[0] else NULL
+        self.plus = 0
+
+    def __dealloc__(self):
+        free(self.base)
+
+    def run(self) -> None:
+        """The sums from the bound arrays' present values."""
+        self.run_c()
+
+    def native(self) -> tuple:
+        """(capsule of ``native.pxi``'s step, self): ``run`` for a compiled step chain."""
+        return PyCapsule_New(<void*>bound_pair_sums_step, NATIVE_STEP, NULL), self
+
+    cdef void run_c(self) noexcept:
+        cdef PairSums p = self.sums
+        cdef Py_ssize_t E = p.t.shape[0]
+        cdef bint signed = p.f.shape[0] > 0
+        if E == 0:
+            return
+        pair_sums(E, p.n_first, &p.s[0], &p.t[0], &p.f[0] if signed else &self.plus,
+                  1 if signed else 0, self.base, self.o)
+
+
+cdef void bound_pair_sums_step(void* obj) noexcept:
+    """``native_step_t`` of a BoundPairSums."""
+    (<BoundPairSums>obj).run_c()
+
+
+cdef class StepChain:
+    """Bound kernels (each with a ``native()`` step: ``native.pxi``) run in their order by one
+    call, without a Python frame between them: a Jacobian's blocks, sums and terms from the
+    present values of the arrays its steps were bound to."""
+    cdef native_step_t* fns
+    cdef void** objs
+    cdef Py_ssize_t n
+    cdef readonly list steps
+
+    def __cinit__(self):
+        self.fns, self.objs, self.n = NULL, NULL, 0
+
+    def __init__(self, list steps) -> None:
+        cdef Py_ssize_t i, n = len(steps)
+        self.steps = list(steps)            # alive while their pointers are held
+        self.fns = <native_step_t*>malloc((n + 1) * sizeof(native_step_t))
+        self.objs = <void**>malloc((n + 1) * sizeof(void*))
+        if self.fns == NULL or self.objs == NULL:
+            raise MemoryError()
+        for i in range(n):
+            cap, obj = self.steps[i].native()
+            if obj is not self.steps[i]:
+                raise ValueError(f"StepChain: step {i}'s native() names another object")
+            self.fns[i] = <native_step_t>PyCapsule_GetPointer(cap, NATIVE_STEP)
+            self.objs[i] = <void*>obj
+        self.n = n
+
+    def __dealloc__(self):
+        free(self.fns)
+        free(self.objs)
+
+    def __call__(self) -> None:
+        cdef Py_ssize_t i
+        for i in range(self.n):
+            self.fns[i](self.objs[i])
+
+
+def quaternion_terms(Aq, quat, omega, bcol, bj, out) -> None:
+    """``QuaternionTerms(...).run()``: once, on arrays bound for this call."""
+    QuaternionTerms(Aq, quat, omega, bcol, bj, out).run()
+
+
+cdef class QuaternionTerms:
     """The sources of df/dx after the pair sums, into ``out`` (K*w*4 + 28 B + 1): the quaternion
     columns ``Aq[bcol, :, 3:] @ Xi[bj]`` (K,w,4) with Xi (B,3,4) of ``model.rigid.xi_matrix``
     (dtheta = Xi dq), then ``Om`` (B,4,4) and ``Qm`` (B,4,3) of ``model.rigid.qrate_jacobian``
-    (d qdot/dq, d qdot/domega for qdot = 1/2 q (x) (0, omega)) and a 1 (the kinematic rows)."""
-    cdef Py_ssize_t U = Aq.shape[0], w = Aq.shape[1], K = bcol.shape[0], B = quat.shape[0]
-    cdef Py_ssize_t k, r, c, m, b, o
-    cdef double qw, qx, qy, qz, p, q, s
-    cdef double Xi[3][4]
-    if out.shape[0] != K * w * 4 + 28 * B + 1:
-        raise ValueError(f"quaternion_terms: out has {out.shape[0]} entries for "
-                         f"{K * w * 4 + 28 * B + 1}")
-    if K and w != 6:
-        raise ValueError(f"quaternion_terms: quaternion columns need w = 6 (got {w})")
-    if bj.shape[0] != K or omega.shape[0] != B or quat.shape[1] != 4 or omega.shape[1] != 3:
-        raise ValueError("quaternion_terms: bcol and bj of equal lengths, quat (B,4), omega (B,3)")
-    for k in range(K):
-        if not (0 <= bcol[k] < U and 0 <= bj[k] < B):
-            raise ValueError(f"quaternion_terms: quaternion column {k} names pair {bcol[k]} of "
-                             f"{U}, body {bj[k]} of {B}")
-    with nogil:
-        for k in range(K):
-            b = bj[k]
-            qw, qx, qy, qz = 2.0 * quat[b, 0], 2.0 * quat[b, 1], 2.0 * quat[b, 2], 2.0 * quat[b, 3]
-            Xi[0][0], Xi[0][1], Xi[0][2], Xi[0][3] = -qx, qw, qz, -qy
-            Xi[1][0], Xi[1][1], Xi[1][2], Xi[1][3] = -qy, -qz, qw, qx
-            Xi[2][0], Xi[2][1], Xi[2][2], Xi[2][3] = -qz, qy, -qx, qw
-            for r in range(w):
-                for c in range(4):
-                    s = 0.0
-                    for m in range(3):
-                        s = s + Aq[bcol[k], r, 3 + m] * Xi[m][c]
-                    out[(k * w + r) * 4 + c] = s
-        o = K * w * 4
-        for b in range(B):
-            p, q, s = 0.5 * omega[b, 0], 0.5 * omega[b, 1], 0.5 * omega[b, 2]
-            out[o + 0], out[o + 1], out[o + 2], out[o + 3] = 0.0, -p, -q, -s
-            out[o + 4], out[o + 5], out[o + 6], out[o + 7] = p, 0.0, s, -q
-            out[o + 8], out[o + 9], out[o + 10], out[o + 11] = q, -s, 0.0, p
-            out[o + 12], out[o + 13], out[o + 14], out[o + 15] = s, q, -p, 0.0
-            o += 16
-        for b in range(B):
-            qw, qx, qy, qz = 0.5 * quat[b, 0], 0.5 * quat[b, 1], 0.5 * quat[b, 2], 0.5 * quat[b, 3]
-            out[o + 0], out[o + 1], out[o + 2] = -qx, -qy, -qz
-            out[o + 3], out[o + 4], out[o + 5] = qw, -qz, qy
-            out[o + 6], out[o + 7], out[o + 8] = qz, qw, -qx
-            out[o + 9], out[o + 10], out[o + 11] = -qy, qx, qw
-            o += 12
-        out[o] = 1.0
+    (d qdot/dq, d qdot/domega for qdot = 1/2 q (x) (0, omega)) and a 1 (the kinematic rows).
 
+    Its arrays are bound once, here: ``run`` (or the C step ``native`` hands a
+    ``model.compiled.assembly.StepChain``) recomputes its outputs from their present values."""
+    cdef const double[:, :, ::1] Aq
+    cdef const double[:, ::1] quat
+    cdef const double[:, ::1] omega
+    cdef const long[::1] bcol
+    cdef const long[::1] bj
+    cdef double[::1] out
+
+    def __init__(self, const double[:, :, ::1] Aq, const double[:, ::1] quat,
+                     const double[:, ::1] omega, const long[::1] bcol, const long[::1] bj,
+                     double[::1] out) -> None:
+        cdef Py_ssize_t U = Aq.shape[0], w = Aq.shape[1], K = bcol.shape[0], B = quat.shape[0]
+        cdef Py_ssize_t k, r, c, m, b, o
+        cdef double qw, qx, qy, qz, p, q, s
+        cdef double Xi[3][4]
+        if out.shape[0] != K * w * 4 + 28 * B + 1:
+            raise ValueError(f"quaternion_terms: out has {out.shape[0]} entries for "
+                             f"{K * w * 4 + 28 * B + 1}")
+        if K and w != 6:
+            raise ValueError(f"quaternion_terms: quaternion columns need w = 6 (got {w})")
+        if bj.shape[0] != K or omega.shape[0] != B or quat.shape[1] != 4 or omega.shape[1] != 3:
+            raise ValueError("quaternion_terms: bcol and bj of equal lengths, quat (B,4), omega (B,3)")
+        for k in range(K):
+            if not (0 <= bcol[k] < U and 0 <= bj[k] < B):
+                raise ValueError(f"quaternion_terms: quaternion column {k} names pair {bcol[k]} of "
+                                 f"{U}, body {bj[k]} of {B}")
+        self.Aq = Aq
+        self.quat = quat
+        self.omega = omega
+        self.bcol = bcol
+        self.bj = bj
+        self.out = out
+
+    def run(self) -> None:
+        """Its outputs from the bound arrays' present values."""
+        self.run_c()
+
+    def native(self) -> tuple:
+        """(capsule of ``native.pxi``'s step, self): ``run`` for a compiled step chain."""
+        return PyCapsule_New(<void*>quaternion_terms_step, NATIVE_STEP, NULL), self
+
+    cdef void run_c(self) noexcept:
+        cdef const double[:, :, ::1] Aq = self.Aq
+        cdef const double[:, ::1] quat = self.quat
+        cdef const double[:, ::1] omega = self.omega
+        cdef const long[::1] bcol = self.bcol
+        cdef const long[::1] bj = self.bj
+        cdef double[::1] out = self.out
+        cdef Py_ssize_t U = Aq.shape[0], w = Aq.shape[1], K = bcol.shape[0], B = quat.shape[0]
+        cdef Py_ssize_t k, r, c, m, b, o
+        cdef double qw, qx, qy, qz, p, q, s
+        cdef double Xi[3][4]
+        with nogil:
+            for k in range(K):
+                b = bj[k]
+                qw, qx, qy, qz = 2.0 * quat[b, 0], 2.0 * quat[b, 1], 2.0 * quat[b, 2], 2.0 * quat[b, 3]
+                Xi[0][0], Xi[0][1], Xi[0][2], Xi[0][3] = -qx, qw, qz, -qy
+                Xi[1][0], Xi[1][1], Xi[1][2], Xi[1][3] = -qy, -qz, qw, qx
+                Xi[2][0], Xi[2][1], Xi[2][2], Xi[2][3] = -qz, qy, -qx, qw
+                for r in range(w):
+                    for c in range(4):
+                        s = 0.0
+                        for m in range(3):
+                            s = s + Aq[bcol[k], r, 3 + m] * Xi[m][c]
+                        out[(k * w + r) * 4 + c] = s
+            o = K * w * 4
+            for b in range(B):
+                p, q, s = 0.5 * omega[b, 0], 0.5 * omega[b, 1], 0.5 * omega[b, 2]
+                out[o + 0], out[o + 1], out[o + 2], out[o + 3] = 0.0, -p, -q, -s
+                out[o + 4], out[o + 5], out[o + 6], out[o + 7] = p, 0.0, s, -q
+                out[o + 8], out[o + 9], out[o + 10], out[o + 11] = q, -s, 0.0, p
+                out[o + 12], out[o + 13], out[o + 14], out[o + 15] = s, q, -p, 0.0
+                o += 16
+            for b in range(B):
+                qw, qx, qy, qz = 0.5 * quat[b, 0], 0.5 * quat[b, 1], 0.5 * quat[b, 2], 0.5 * quat[b, 3]
+                out[o + 0], out[o + 1], out[o + 2] = -qx, -qy, -qz
+                out[o + 3], out[o + 4], out[o + 5] = qw, -qz, qy
+                out[o + 6], out[o + 7], out[o + 8] = qz, qw, -qx
+                out[o + 9], out[o + 10], out[o + 11] = -qy, qx, qw
+                o += 12
+            out[o] = 1.0
+
+
+cdef void quaternion_terms_step(void* obj) noexcept:
+    """``native_step_t`` of a QuaternionTerms."""
+    (<QuaternionTerms>obj).run_c()
 
 def row_gather(const double[::1] values, const double[::1] row_scale, const int[::1] indptr,
                const int[::1] src, double[::1] out) -> None:

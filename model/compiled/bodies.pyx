@@ -13,6 +13,7 @@ import numpy as np
 include "arrays.pxi"
 include "surface_core.pxi"
 include "bodies_core.pxi"
+include "native.pxi"
 
 
 cdef inline void cylinder_drag_jacobian(const double* u, const double* t, double ct, double cn,
@@ -126,215 +127,413 @@ def rigid_rates(R, F, torque, inv_m, inertia, quat, omega, dv, domega, dquat) ->
         rigid_rates_core(Rp, f, t, im, J, q, w, B, a, dw, dq)
 
 
-def rigid_point_maps(const double[:, :, ::1] R, const double[:, ::1] omega,
-                     const double[:, ::1] attach, double[:, :, ::1] G, double[:, :, ::1] Gw) -> None:
+def rigid_point_maps(R, omega, attach, G, Gw) -> None:
+    """``RigidPointMaps(...).run()``: once, on arrays bound for this call."""
+    RigidPointMaps(R, omega, attach, G, Gw).run()
+
+
+cdef class RigidPointMaps:
     """Rotation columns of the attachment points' maps (B,3,w>=6): G[:, :, 3:] = -R [s]x,
-    Gw[:, :, 3:] = -R [w x s]x (``RigidBodies.move_point_maps``)."""
-    cdef Py_ssize_t b, B = R.shape[0], i, j, k
-    cdef double ws[3]
-    cdef double S[9]
-    cdef double Sw[9]
-    cdef double a, c
-    with nogil:
-        for b in range(B):
-            cross3(&omega[b, 0], &attach[b, 0], ws)
-            skew3(&attach[b, 0], S)
-            skew3(ws, Sw)
-            for i in range(3):
-                for k in range(3):
-                    a = 0.0
-                    c = 0.0
-                    for j in range(3):
-                        a += R[b, i, j] * S[3 * j + k]
-                        c += R[b, i, j] * Sw[3 * j + k]
-                    G[b, i, 3 + k] = -a
-                    Gw[b, i, 3 + k] = -c
+    Gw[:, :, 3:] = -R [w x s]x (``RigidBodies.move_point_maps``).
+
+    Its arrays are bound once, here: ``run`` (or the C step ``native`` hands a
+    ``model.compiled.assembly.StepChain``) recomputes its outputs from their present values."""
+    cdef const double[:, :, ::1] R
+    cdef const double[:, ::1] omega
+    cdef const double[:, ::1] attach
+    cdef double[:, :, ::1] G
+    cdef double[:, :, ::1] Gw
+
+    def __init__(self, const double[:, :, ::1] R, const double[:, ::1] omega,
+                     const double[:, ::1] attach, double[:, :, ::1] G,
+                     double[:, :, ::1] Gw) -> None:
+        self.R = R
+        self.omega = omega
+        self.attach = attach
+        self.G = G
+        self.Gw = Gw
+
+    def run(self) -> None:
+        """Its outputs from the bound arrays' present values."""
+        self.run_c()
+
+    def native(self) -> tuple:
+        """(capsule of ``native.pxi``'s step, self): ``run`` for a compiled step chain."""
+        return PyCapsule_New(<void*>rigid_point_maps_step, NATIVE_STEP, NULL), self
+
+    cdef void run_c(self) noexcept:
+        cdef const double[:, :, ::1] R = self.R
+        cdef const double[:, ::1] omega = self.omega
+        cdef const double[:, ::1] attach = self.attach
+        cdef double[:, :, ::1] G = self.G
+        cdef double[:, :, ::1] Gw = self.Gw
+        cdef Py_ssize_t b, B = R.shape[0], i, j, k
+        cdef double ws[3]
+        cdef double S[9]
+        cdef double Sw[9]
+        cdef double a, c
+        with nogil:
+            for b in range(B):
+                cross3(&omega[b, 0], &attach[b, 0], ws)
+                skew3(&attach[b, 0], S)
+                skew3(ws, Sw)
+                for i in range(3):
+                    for k in range(3):
+                        a = 0.0
+                        c = 0.0
+                        for j in range(3):
+                            a += R[b, i, j] * S[3 * j + k]
+                            c += R[b, i, j] * Sw[3 * j + k]
+                        G[b, i, 3 + k] = -a
+                        Gw[b, i, 3 + k] = -c
 
 
-def rigid_blocks(const double[:, :, ::1] R, const double[:, ::1] F_line, const double[:, ::1] vb,
-                 const double[:, ::1] uf, const double[:, ::1] af, const double[:, ::1] acc,
-                 const double[::1] ct, const double[::1] cn, const double[::1] c_sphere,
-                 const unsigned char[::1] sphere, const double[:, ::1] fluid_inertia,
-                 const double[:, ::1] added, const double[:, ::1] attach, const double[::1] phi,
-                 const double[::1] dphi, const double[::1] rho_g_volume, double[:, :, ::1] Kd,
-                 double[:, :, ::1] dFdu) -> None:
+cdef void rigid_point_maps_step(void* obj) noexcept:
+    """``native_step_t`` of a RigidPointMaps."""
+    (<RigidPointMaps>obj).run_c()
+
+def rigid_blocks(R, F_line, vb, uf, af, acc, ct, cn, c_sphere, sphere, fluid_inertia, added, attach,
+                 phi, dphi, rho_g_volume, Kd, dFdu) -> None:
+    """``RigidBlocks(...).run()``: once, on arrays bound for this call."""
+    RigidBlocks(R, F_line, vb, uf, af, acc, ct, cn, c_sphere, sphere, fluid_inertia, added, attach,
+                phi, dphi, rho_g_volume, Kd, dFdu).run()
+
+
+cdef class RigidBlocks:
     """Diagonal blocks of each body (``RigidBodies.add_jacobian``): Kd (B,6,6) of dQ/dq (the drag
     axis' rotation, the line's rotating arm, with a free surface the waterplane stiffness and
     the drag's, fluid inertia's and wet added mass' dphi/dz) and dFdu (B,3,3) of the drag
     (the caller adds it with sign -1 as dQ/du). ``phi``, ``dphi`` (B,) or empty (no free
-    surface); ``acc`` (B,3) the bodies' accelerations [m/s^2] (read with a free surface)."""
-    cdef Py_ssize_t b, B = R.shape[0], i, j, k
-    cdef bint waves = af.shape[0] > 0, surface = phi.shape[0] > 0
-    cdef double u[3]
-    cdef double e3[3]
-    cdef double Fd[3]
-    cdef double ab[3]
-    cdef double fb[3]
-    cdef double Du[9]
-    cdef double Dt[9]
-    cdef double Sa[9]
-    cdef double Sf[9]
-    cdef double de3[9]
-    cdef double ph, dp, s
-    with nogil:
-        for b in range(B):
-            for i in range(6):
-                for j in range(6):
-                    Kd[b, i, j] = 0.0
-            for i in range(3):
-                u[i] = uf[b, i] - vb[b, i]
-                e3[i] = R[b, i, 2]
-            if sphere[b]:
-                isotropic_drag_jacobian(u, c_sphere[b], Du)
-                for i in range(9):
-                    Dt[i] = 0.0
-            else:
-                cylinder_drag_jacobian(u, e3, ct[b], cn[b], Du, Dt)
-            if surface:
-                ph, dp = phi[b], dphi[b]
+    surface); ``acc`` (B,3) the bodies' accelerations [m/s^2] (read with a free surface).
+
+    Its arrays are bound once, here: ``run`` (or the C step ``native`` hands a
+    ``model.compiled.assembly.StepChain``) recomputes its outputs from their present values."""
+    cdef const double[:, :, ::1] R
+    cdef const double[:, ::1] F_line
+    cdef const double[:, ::1] vb
+    cdef const double[:, ::1] uf
+    cdef const double[:, ::1] af
+    cdef const double[:, ::1] acc
+    cdef const double[::1] ct
+    cdef const double[::1] cn
+    cdef const double[::1] c_sphere
+    cdef const unsigned char[::1] sphere
+    cdef const double[:, ::1] fluid_inertia
+    cdef const double[:, ::1] added
+    cdef const double[:, ::1] attach
+    cdef const double[::1] phi
+    cdef const double[::1] dphi
+    cdef const double[::1] rho_g_volume
+    cdef double[:, :, ::1] Kd
+    cdef double[:, :, ::1] dFdu
+
+    def __init__(self, const double[:, :, ::1] R, const double[:, ::1] F_line,
+                     const double[:, ::1] vb, const double[:, ::1] uf, const double[:, ::1] af,
+                     const double[:, ::1] acc, const double[::1] ct, const double[::1] cn,
+                     const double[::1] c_sphere, const unsigned char[::1] sphere,
+                     const double[:, ::1] fluid_inertia, const double[:, ::1] added,
+                     const double[:, ::1] attach, const double[::1] phi, const double[::1] dphi,
+                     const double[::1] rho_g_volume, double[:, :, ::1] Kd,
+                     double[:, :, ::1] dFdu) -> None:
+        self.R = R
+        self.F_line = F_line
+        self.vb = vb
+        self.uf = uf
+        self.af = af
+        self.acc = acc
+        self.ct = ct
+        self.cn = cn
+        self.c_sphere = c_sphere
+        self.sphere = sphere
+        self.fluid_inertia = fluid_inertia
+        self.added = added
+        self.attach = attach
+        self.phi = phi
+        self.dphi = dphi
+        self.rho_g_volume = rho_g_volume
+        self.Kd = Kd
+        self.dFdu = dFdu
+
+    def run(self) -> None:
+        """Its outputs from the bound arrays' present values."""
+        self.run_c()
+
+    def native(self) -> tuple:
+        """(capsule of ``native.pxi``'s step, self): ``run`` for a compiled step chain."""
+        return PyCapsule_New(<void*>rigid_blocks_step, NATIVE_STEP, NULL), self
+
+    cdef void run_c(self) noexcept:
+        cdef const double[:, :, ::1] R = self.R
+        cdef const double[:, ::1] F_line = self.F_line
+        cdef const double[:, ::1] vb = self.vb
+        cdef const double[:, ::1] uf = self.uf
+        cdef const double[:, ::1] af = self.af
+        cdef const double[:, ::1] acc = self.acc
+        cdef const double[::1] ct = self.ct
+        cdef const double[::1] cn = self.cn
+        cdef const double[::1] c_sphere = self.c_sphere
+        cdef const unsigned char[::1] sphere = self.sphere
+        cdef const double[:, ::1] fluid_inertia = self.fluid_inertia
+        cdef const double[:, ::1] added = self.added
+        cdef const double[:, ::1] attach = self.attach
+        cdef const double[::1] phi = self.phi
+        cdef const double[::1] dphi = self.dphi
+        cdef const double[::1] rho_g_volume = self.rho_g_volume
+        cdef double[:, :, ::1] Kd = self.Kd
+        cdef double[:, :, ::1] dFdu = self.dFdu
+        cdef Py_ssize_t b, B = R.shape[0], i, j, k
+        cdef bint waves = af.shape[0] > 0, surface = phi.shape[0] > 0
+        cdef double u[3]
+        cdef double e3[3]
+        cdef double Fd[3]
+        cdef double ab[3]
+        cdef double fb[3]
+        cdef double Du[9]
+        cdef double Dt[9]
+        cdef double Sa[9]
+        cdef double Sf[9]
+        cdef double de3[9]
+        cdef double ph, dp, s
+        with nogil:
+            for b in range(B):
+                for i in range(6):
+                    for j in range(6):
+                        Kd[b, i, j] = 0.0
+                for i in range(3):
+                    u[i] = uf[b, i] - vb[b, i]
+                    e3[i] = R[b, i, 2]
                 if sphere[b]:
-                    sphere_drag(u, c_sphere[b], Fd)
+                    isotropic_drag_jacobian(u, c_sphere[b], Du)
+                    for i in range(9):
+                        Dt[i] = 0.0
                 else:
-                    cylinder_drag(u, e3, ct[b], cn[b], Fd)
-                for i in range(3):
-                    Kd[b, i, 2] = Fd[i] * dp
-                Kd[b, 2, 2] += rho_g_volume[b] * dp
-                if waves:
+                    cylinder_drag_jacobian(u, e3, ct[b], cn[b], Du, Dt)
+                if surface:
+                    ph, dp = phi[b], dphi[b]
+                    if sphere[b]:
+                        sphere_drag(u, c_sphere[b], Fd)
+                    else:
+                        cylinder_drag(u, e3, ct[b], cn[b], Fd)
                     for i in range(3):
-                        ab[i] = fluid_inertia[b, i] * (R[b, 0, i] * af[b, 0] + R[b, 1, i] * af[b, 1]
-                                                       + R[b, 2, i] * af[b, 2])
+                        Kd[b, i, 2] = Fd[i] * dp
+                    Kd[b, 2, 2] += rho_g_volume[b] * dp
+                    if waves:
+                        for i in range(3):
+                            ab[i] = fluid_inertia[b, i] * (R[b, 0, i] * af[b, 0] + R[b, 1, i] * af[b, 1]
+                                                           + R[b, 2, i] * af[b, 2])
+                        for i in range(3):
+                            Kd[b, i, 2] += (R[b, i, 0] * ab[0] + R[b, i, 1] * ab[1] + R[b, i, 2] * ab[2]) * dp
+                    for i in range(3):       # the wet added mass: -R diag(A dphi/dz) R^T acc
+                        ab[i] = added[b, i] * dp * (R[b, 0, i] * acc[b, 0] + R[b, 1, i] * acc[b, 1]
+                                                    + R[b, 2, i] * acc[b, 2])
                     for i in range(3):
-                        Kd[b, i, 2] += (R[b, i, 0] * ab[0] + R[b, i, 1] * ab[1] + R[b, i, 2] * ab[2]) * dp
-                for i in range(3):       # the wet added mass: -R diag(A dphi/dz) R^T acc
-                    ab[i] = added[b, i] * dp * (R[b, 0, i] * acc[b, 0] + R[b, 1, i] * acc[b, 1]
-                                                + R[b, 2, i] * acc[b, 2])
+                        Kd[b, i, 2] -= R[b, i, 0] * ab[0] + R[b, i, 1] * ab[1] + R[b, i, 2] * ab[2]
+                    for i in range(9):
+                        Du[i] = Du[i] * ph
+                        Dt[i] = Dt[i] * ph
                 for i in range(3):
-                    Kd[b, i, 2] -= R[b, i, 0] * ab[0] + R[b, i, 1] * ab[1] + R[b, i, 2] * ab[2]
-                for i in range(9):
-                    Du[i] = Du[i] * ph
-                    Dt[i] = Dt[i] * ph
-            for i in range(3):
-                for j in range(3):
-                    dFdu[b, i, j] = Du[3 * i + j]
-            # d e3 / dtheta = -R [e3]x: columns -R[:, 1], R[:, 0], 0
-            for i in range(3):
-                de3[3 * i + 0] = -R[b, i, 1]
-                de3[3 * i + 1] = R[b, i, 0]
-                de3[3 * i + 2] = 0.0
-            for i in range(3):
-                for j in range(3):
-                    s = 0.0
-                    for k in range(3):
-                        s += Dt[3 * i + k] * de3[3 * k + j]
-                    Kd[b, i, 3 + j] = s
-            # rotating arm: d(s x R^T F)/dtheta = [s]x [R^T F]x, F held fixed
-            for i in range(3):
-                fb[i] = R[b, 0, i] * F_line[b, 0] + R[b, 1, i] * F_line[b, 1] + R[b, 2, i] * F_line[b, 2]
-            skew3(&attach[b, 0], Sa)
-            skew3(fb, Sf)
-            for i in range(3):
-                for j in range(3):
-                    s = 0.0
-                    for k in range(3):
-                        s += Sa[3 * i + k] * Sf[3 * k + j]
-                    Kd[b, 3 + i, 3 + j] += s
+                    for j in range(3):
+                        dFdu[b, i, j] = Du[3 * i + j]
+                # d e3 / dtheta = -R [e3]x: columns -R[:, 1], R[:, 0], 0
+                for i in range(3):
+                    de3[3 * i + 0] = -R[b, i, 1]
+                    de3[3 * i + 1] = R[b, i, 0]
+                    de3[3 * i + 2] = 0.0
+                for i in range(3):
+                    for j in range(3):
+                        s = 0.0
+                        for k in range(3):
+                            s += Dt[3 * i + k] * de3[3 * k + j]
+                        Kd[b, i, 3 + j] = s
+                # rotating arm: d(s x R^T F)/dtheta = [s]x [R^T F]x, F held fixed
+                for i in range(3):
+                    fb[i] = R[b, 0, i] * F_line[b, 0] + R[b, 1, i] * F_line[b, 1] + R[b, 2, i] * F_line[b, 2]
+                skew3(&attach[b, 0], Sa)
+                skew3(fb, Sf)
+                for i in range(3):
+                    for j in range(3):
+                        s = 0.0
+                        for k in range(3):
+                            s += Sa[3 * i + k] * Sf[3 * k + j]
+                        Kd[b, 3 + i, 3 + j] += s
 
 
-def rigid_body_rows(const long[::1] ci, const long[::1] brow, const long[::1] bdiag,
-                    long n_nodes, const double[:, ::1] Jinv, double[:, :, ::1] Aq,
-                    double[:, :, ::1] Au, const double[:, :, ::1] R, const double[:, ::1] Dinv,
-                    const double[:, ::1] acc, const double[:, ::1] omega,
-                    const double[:, ::1] inertia) -> None:
+cdef void rigid_blocks_step(void* obj) noexcept:
+    """``native_step_t`` of a RigidBlocks."""
+    (<RigidBlocks>obj).run_c()
+
+def rigid_body_rows(ci, brow, bdiag, n_nodes, Jinv, Aq, Au, R, Dinv, acc, omega, inertia) -> None:
+    """``RigidBodyRows(...).run()``: once, on arrays bound for this call."""
+    RigidBodyRows(ci, brow, bdiag, n_nodes, Jinv, Aq, Au, R, Dinv, acc, omega, inertia).run()
+
+
+cdef class RigidBodyRows:
     """In place, the rows of the bodies in the generalised-force sums Aq, Au (U,6,6) -> dacc/dq,
     dacc/du (``RigidBodies.accelerations``): on the pairs ``brow`` (those of a body row,
     ``ci[p] - n_nodes`` the body) the translation rows times R D^-1 R^T (Dinv (B,3) [1/kg]),
     the rotation rows times Jinv (B,3) [1/(kg m^2)]; on each body's diagonal pair ``bdiag`` the
-    rotation derivative of M^-1 F and the gyroscopic term. Other pairs are not touched."""
-    cdef Py_ssize_t U = ci.shape[0], B = R.shape[0], P = brow.shape[0], b, p, q, i, j, k
-    cdef double fb[3]
-    cdef double Sf[9]
-    cdef double Sd[9]
-    cdef double T[9]
-    cdef double d[3]
-    cdef double Sw[9]
-    cdef double SJ[9]
-    cdef double Jw[3]
-    cdef double kt[18]
-    cdef double ct[18]
-    cdef double s, t, m
-    cdef double* aq
-    cdef double* au
-    cdef const double* M
-    cdef double[:, ::1] Minv = np.empty((B, 9))        # R D^-1 R^T per body
-    if Aq.shape[0] != U or Au.shape[0] != U or (U and (Aq.shape[1] != 6 or Aq.shape[2] != 6
-                                                      or Au.shape[1] != 6 or Au.shape[2] != 6)):
-        raise ValueError("rigid_body_rows: Aq and Au must be (U, 6, 6), one per pair of ci")
-    if bdiag.shape[0] != B or Jinv.shape[0] != B or Dinv.shape[0] != B:
-        raise ValueError("rigid_body_rows: bdiag, Jinv and Dinv need one row per body")
-    for q in range(P):
-        if not (0 <= brow[q] < U and 0 <= ci[brow[q]] - n_nodes < B):
-            raise ValueError(f"rigid_body_rows: pair {brow[q]} is not a body row")
-    for b in range(B):
-        if not (0 <= bdiag[b] < U and ci[bdiag[b]] == n_nodes + b):
-            raise ValueError(f"rigid_body_rows: bdiag[{b}] is not body {b}'s diagonal pair")
-    with nogil:
-        for b in range(B):
-            for i in range(3):
-                for k in range(3):
-                    s = 0.0
-                    for j in range(3):
-                        s += R[b, i, j] * Dinv[b, j] * R[b, k, j]
-                    Minv[b, 3 * i + k] = s
-        for q in range(P):
-            p = brow[q]
-            b = ci[p] - n_nodes
-            aq, au = &Aq[p, 0, 0], &Au[p, 0, 0]
-            M = &Minv[b, 0]
-            for j in range(18):
-                kt[j] = aq[j]
-                ct[j] = au[j]
-            for i in range(3):
-                for j in range(6):
-                    s = 0.0
-                    t = 0.0
-                    for k in range(3):
-                        s += M[3 * i + k] * kt[6 * k + j]
-                        t += M[3 * i + k] * ct[6 * k + j]
-                    aq[6 * i + j] = s
-                    au[6 * i + j] = t
-            for i in range(3, 6):
-                m = Jinv[b, i - 3]
-                for j in range(6 * i, 6 * i + 6):
-                    aq[j] = m * aq[j]
-                    au[j] = m * au[j]
-        for b in range(B):
-            p = bdiag[b]
-            # d(M^-1 F)/dtheta = R (D^-1 [f_b]x - [D^-1 f_b]x), f_b = D R^T acc
-            for i in range(3):
-                fb[i] = (R[b, 0, i] * acc[b, 0] + R[b, 1, i] * acc[b, 1]
-                         + R[b, 2, i] * acc[b, 2]) / Dinv[b, i]
-                d[i] = Dinv[b, i] * fb[i]
-            skew3(fb, Sf)
-            skew3(d, Sd)
-            for i in range(3):
-                for j in range(3):
-                    T[3 * i + j] = Dinv[b, i] * Sf[3 * i + j] - Sd[3 * i + j]
-            for i in range(3):
-                for j in range(3):
-                    s = 0.0
-                    for k in range(3):
-                        s += R[b, i, k] * T[3 * k + j]
-                    Aq[p, i, 3 + j] += s
-            # gyroscopic: d(-J^-1 w x J w)/dw = -J^-1 ([w]x J - [J w]x)
-            for i in range(3):
-                Jw[i] = inertia[b, i] * omega[b, i]
-            skew3(&omega[b, 0], Sw)
-            skew3(Jw, SJ)
-            for i in range(3):
-                for j in range(3):
-                    Au[p, 3 + i, 3 + j] += -(1.0 / inertia[b, i]) * (Sw[3 * i + j] * inertia[b, j]
-                                                                      - SJ[3 * i + j])
+    rotation derivative of M^-1 F and the gyroscopic term. Other pairs are not touched.
 
+    Its arrays are bound once, here: ``run`` (or the C step ``native`` hands a
+    ``model.compiled.assembly.StepChain``) recomputes its outputs from their present values."""
+    cdef const long[::1] ci
+    cdef const long[::1] brow
+    cdef const long[::1] bdiag
+    cdef long n_nodes
+    cdef const double[:, ::1] Jinv
+    cdef double[:, :, ::1] Aq
+    cdef double[:, :, ::1] Au
+    cdef const double[:, :, ::1] R
+    cdef const double[:, ::1] Dinv
+    cdef const double[:, ::1] acc
+    cdef const double[:, ::1] omega
+    cdef const double[:, ::1] inertia
+    cdef double[:, ::1] Minv
+
+    def __init__(self, const long[::1] ci, const long[::1] brow, const long[::1] bdiag,
+                     long n_nodes, const double[:, ::1] Jinv, double[:, :, ::1] Aq,
+                     double[:, :, ::1] Au, const double[:, :, ::1] R, const double[:, ::1] Dinv,
+                     const double[:, ::1] acc, const double[:, ::1] omega,
+                     const double[:, ::1] inertia) -> None:
+        cdef Py_ssize_t U = ci.shape[0], B = R.shape[0], P = brow.shape[0], b, p, q, i, j, k
+        cdef double fb[3]
+        cdef double Sf[9]
+        cdef double Sd[9]
+        cdef double T[9]
+        cdef double d[3]
+        cdef double Sw[9]
+        cdef double SJ[9]
+        cdef double Jw[3]
+        cdef double kt[18]
+        cdef double ct[18]
+        cdef double s, t, m
+        cdef double* aq
+        cdef double* au
+        cdef const double* M
+        if Aq.shape[0] != U or Au.shape[0] != U or (U and (Aq.shape[1] != 6 or Aq.shape[2] != 6
+                                                          or Au.shape[1] != 6 or Au.shape[2] != 6)):
+            raise ValueError("rigid_body_rows: Aq and Au must be (U, 6, 6), one per pair of ci")
+        if bdiag.shape[0] != B or Jinv.shape[0] != B or Dinv.shape[0] != B:
+            raise ValueError("rigid_body_rows: bdiag, Jinv and Dinv need one row per body")
+        for q in range(P):
+            if not (0 <= brow[q] < U and 0 <= ci[brow[q]] - n_nodes < B):
+                raise ValueError(f"rigid_body_rows: pair {brow[q]} is not a body row")
+        for b in range(B):
+            if not (0 <= bdiag[b] < U and ci[bdiag[b]] == n_nodes + b):
+                raise ValueError(f"rigid_body_rows: bdiag[{b}] is not body {b}'s diagonal pair")
+        self.ci = ci
+        self.brow = brow
+        self.bdiag = bdiag
+        self.n_nodes = n_nodes
+        self.Jinv = Jinv
+        self.Aq = Aq
+        self.Au = Au
+        self.R = R
+        self.Dinv = Dinv
+        self.acc = acc
+        self.omega = omega
+        self.inertia = inertia
+        self.Minv = np.empty((B, 9))
+
+    def run(self) -> None:
+        """Its outputs from the bound arrays' present values."""
+        self.run_c()
+
+    def native(self) -> tuple:
+        """(capsule of ``native.pxi``'s step, self): ``run`` for a compiled step chain."""
+        return PyCapsule_New(<void*>rigid_body_rows_step, NATIVE_STEP, NULL), self
+
+    cdef void run_c(self) noexcept:
+        cdef const long[::1] ci = self.ci
+        cdef const long[::1] brow = self.brow
+        cdef const long[::1] bdiag = self.bdiag
+        cdef long n_nodes = self.n_nodes
+        cdef const double[:, ::1] Jinv = self.Jinv
+        cdef double[:, :, ::1] Aq = self.Aq
+        cdef double[:, :, ::1] Au = self.Au
+        cdef const double[:, :, ::1] R = self.R
+        cdef const double[:, ::1] Dinv = self.Dinv
+        cdef const double[:, ::1] acc = self.acc
+        cdef const double[:, ::1] omega = self.omega
+        cdef const double[:, ::1] inertia = self.inertia
+        cdef Py_ssize_t U = ci.shape[0], B = R.shape[0], P = brow.shape[0], b, p, q, i, j, k
+        cdef double fb[3]
+        cdef double Sf[9]
+        cdef double Sd[9]
+        cdef double T[9]
+        cdef double d[3]
+        cdef double Sw[9]
+        cdef double SJ[9]
+        cdef double Jw[3]
+        cdef double kt[18]
+        cdef double ct[18]
+        cdef double s, t, m
+        cdef double* aq
+        cdef double* au
+        cdef const double* M
+        cdef double[:, ::1] Minv = self.Minv        # R D^-1 R^T per body
+        with nogil:
+            for b in range(B):
+                for i in range(3):
+                    for k in range(3):
+                        s = 0.0
+                        for j in range(3):
+                            s += R[b, i, j] * Dinv[b, j] * R[b, k, j]
+                        Minv[b, 3 * i + k] = s
+            for q in range(P):
+                p = brow[q]
+                b = ci[p] - n_nodes
+                aq, au = &Aq[p, 0, 0], &Au[p, 0, 0]
+                M = &Minv[b, 0]
+                for j in range(18):
+                    kt[j] = aq[j]
+                    ct[j] = au[j]
+                for i in range(3):
+                    for j in range(6):
+                        s = 0.0
+                        t = 0.0
+                        for k in range(3):
+                            s += M[3 * i + k] * kt[6 * k + j]
+                            t += M[3 * i + k] * ct[6 * k + j]
+                        aq[6 * i + j] = s
+                        au[6 * i + j] = t
+                for i in range(3, 6):
+                    m = Jinv[b, i - 3]
+                    for j in range(6 * i, 6 * i + 6):
+                        aq[j] = m * aq[j]
+                        au[j] = m * au[j]
+            for b in range(B):
+                p = bdiag[b]
+                # d(M^-1 F)/dtheta = R (D^-1 [f_b]x - [D^-1 f_b]x), f_b = D R^T acc
+                for i in range(3):
+                    fb[i] = (R[b, 0, i] * acc[b, 0] + R[b, 1, i] * acc[b, 1]
+                             + R[b, 2, i] * acc[b, 2]) / Dinv[b, i]
+                    d[i] = Dinv[b, i] * fb[i]
+                skew3(fb, Sf)
+                skew3(d, Sd)
+                for i in range(3):
+                    for j in range(3):
+                        T[3 * i + j] = Dinv[b, i] * Sf[3 * i + j] - Sd[3 * i + j]
+                for i in range(3):
+                    for j in range(3):
+                        s = 0.0
+                        for k in range(3):
+                            s += R[b, i, k] * T[3 * k + j]
+                        Aq[p, i, 3 + j] += s
+                # gyroscopic: d(-J^-1 w x J w)/dw = -J^-1 ([w]x J - [J w]x)
+                for i in range(3):
+                    Jw[i] = inertia[b, i] * omega[b, i]
+                skew3(&omega[b, 0], Sw)
+                skew3(Jw, SJ)
+                for i in range(3):
+                    for j in range(3):
+                        Au[p, 3 + i, 3 + j] += -(1.0 / inertia[b, i]) * (Sw[3 * i + j] * inertia[b, j]
+                                                                          - SJ[3 * i + j])
+
+
+cdef void rigid_body_rows_step(void* obj) noexcept:
+    """``native_step_t`` of a RigidBodyRows."""
+    (<RigidBodyRows>obj).run_c()
 
 cdef class RigidKernels:
     """``rigid_place``, ``rigid_forces`` and ``rigid_rates`` with the bodies' constant arrays
@@ -487,47 +686,89 @@ cdef class TouchdownKernels:
         return touched
 
 
-def touchdown_blocks(const double[:, :, ::1] R, const double[:, ::1] bottom,
+def touchdown_blocks(R, bottom, contact, socks, kE, K) -> None:
+    """``TouchdownBlocks(...).run()``: once, on arrays bound for this call."""
+    TouchdownBlocks(R, bottom, contact, socks, kE, K).run()
+
+
+cdef class TouchdownBlocks:
+    """Blocks (S,6,6) of the socks ``socks`` (``SockTouchdown.add_jacobian``):
+    G_Q^T (-k_E e_z e_z^T) G_Q + [Q]x [R^T F_c]x where in contact, zero elsewhere.
+
+    Its arrays are bound once, here: ``run`` (or the C step ``native`` hands a
+    ``model.compiled.assembly.StepChain``) recomputes its outputs from their present values."""
+    cdef const double[:, :, ::1] R
+    cdef const double[:, ::1] bottom
+    cdef const double[::1] contact
+    cdef const long[::1] socks
+    cdef double kE
+    cdef double[:, :, ::1] K
+
+    def __init__(self, const double[:, :, ::1] R, const double[:, ::1] bottom,
                      const double[::1] contact, const long[::1] socks, double kE,
                      double[:, :, ::1] K) -> None:
-    """Blocks (S,6,6) of the socks ``socks`` (``SockTouchdown.add_jacobian``):
-    G_Q^T (-k_E e_z e_z^T) G_Q + [Q]x [R^T F_c]x where in contact, zero elsewhere."""
-    cdef Py_ssize_t n, S = socks.shape[0], b, i, j, k
-    cdef double g[6]
-    cdef double RB[9]
-    cdef double Sq[9]
-    cdef double Sf[9]
-    cdef double fb[3]
-    cdef double s
-    with nogil:
-        for n in range(S):
-            b = socks[n]
-            for i in range(6):
-                for j in range(6):
-                    K[n, i, j] = 0.0
-            if not contact[b] > 0:
-                continue
-            skew3(&bottom[b, 0], Sq)
-            # row z of G_Q = [e_z^T, -(R [Q]x)[2, :]]
-            g[0], g[1], g[2] = 0.0, 0.0, 1.0
-            for j in range(3):
-                s = 0.0
-                for k in range(3):
-                    s += R[b, 2, k] * Sq[3 * k + j]
-                g[3 + j] = -s
-            for i in range(6):
-                for j in range(6):
-                    K[n, i, j] = -kE * g[i] * g[j]
-            for i in range(3):
-                fb[i] = R[b, 2, i] * contact[b]
-            skew3(fb, Sf)
-            for i in range(3):
+        self.R = R
+        self.bottom = bottom
+        self.contact = contact
+        self.socks = socks
+        self.kE = kE
+        self.K = K
+
+    def run(self) -> None:
+        """Its outputs from the bound arrays' present values."""
+        self.run_c()
+
+    def native(self) -> tuple:
+        """(capsule of ``native.pxi``'s step, self): ``run`` for a compiled step chain."""
+        return PyCapsule_New(<void*>touchdown_blocks_step, NATIVE_STEP, NULL), self
+
+    cdef void run_c(self) noexcept:
+        cdef const double[:, :, ::1] R = self.R
+        cdef const double[:, ::1] bottom = self.bottom
+        cdef const double[::1] contact = self.contact
+        cdef const long[::1] socks = self.socks
+        cdef double kE = self.kE
+        cdef double[:, :, ::1] K = self.K
+        cdef Py_ssize_t n, S = socks.shape[0], b, i, j, k
+        cdef double g[6]
+        cdef double RB[9]
+        cdef double Sq[9]
+        cdef double Sf[9]
+        cdef double fb[3]
+        cdef double s
+        with nogil:
+            for n in range(S):
+                b = socks[n]
+                for i in range(6):
+                    for j in range(6):
+                        K[n, i, j] = 0.0
+                if not contact[b] > 0:
+                    continue
+                skew3(&bottom[b, 0], Sq)
+                # row z of G_Q = [e_z^T, -(R [Q]x)[2, :]]
+                g[0], g[1], g[2] = 0.0, 0.0, 1.0
                 for j in range(3):
                     s = 0.0
                     for k in range(3):
-                        s += Sq[3 * i + k] * Sf[3 * k + j]
-                    K[n, 3 + i, 3 + j] += s
+                        s += R[b, 2, k] * Sq[3 * k + j]
+                    g[3 + j] = -s
+                for i in range(6):
+                    for j in range(6):
+                        K[n, i, j] = -kE * g[i] * g[j]
+                for i in range(3):
+                    fb[i] = R[b, 2, i] * contact[b]
+                skew3(fb, Sf)
+                for i in range(3):
+                    for j in range(3):
+                        s = 0.0
+                        for k in range(3):
+                            s += Sq[3 * i + k] * Sf[3 * k + j]
+                        K[n, 3 + i, 3 + j] += s
 
+
+cdef void touchdown_blocks_step(void* obj) noexcept:
+    """``native_step_t`` of a TouchdownBlocks."""
+    (<TouchdownBlocks>obj).run_c()
 
 # ---------------------------------------------------------------------------- point bodies
 cdef inline double axis_of(const double[:, ::1] pos, Py_ssize_t i, Py_ssize_t j, double* t) noexcept nogil:
@@ -564,57 +805,125 @@ def point_forces(pos, vel, uf, node, parent, ct, cn, c_sphere, sphere, wet, node
         point_forces_core(p, v, u, nd, pa, t, n, cs, sp, w, B, surface, f)
 
 
-def point_blocks(const double[:, ::1] pos, const double[:, ::1] vel, const double[:, ::1] uf,
-                 const long[::1] node, const long[::1] parent, const double[::1] ct,
-                 const double[::1] cn, const double[::1] c_sphere, const unsigned char[::1] sphere,
-                 const double[::1] wet, const double[::1] dwet, double[:, :, ::1] dFdu,
-                 double[:, :, ::1] K, double[:, :, ::1] Kwet) -> None:
+def point_blocks(pos, vel, uf, node, parent, ct, cn, c_sphere, sphere, wet, dwet, dFdu, K,
+                 Kwet) -> None:
+    """``PointBlocks(...).run()``: once, on arrays bound for this call."""
+    PointBlocks(pos, vel, uf, node, parent, ct, cn, c_sphere, sphere, wet, dwet, dFdu, K,
+                Kwet).run()
+
+
+cdef class PointBlocks:
     """Blocks of each point body (``PointBodies.add_jacobian``): dFdu (B,3,3) of the drag
     (added with sign -1 as dQ/du), K (B,3,3) = dF/dt (I - t t^T)/L of the axis' dependence on the
     node (-K on the parent; zero for a sphere) and, with ``wet``/``dwet`` (N,) given, Kwet
-    (B,3,3) = F dphi/dz in the z column; dFdu and K are scaled by phi."""
-    cdef Py_ssize_t b, B = node.shape[0], i, j, k, n
-    cdef bint surface = wet.shape[0] > 0
-    cdef double u[3]
-    cdef double t[3]
-    cdef double F[3]
-    cdef double Du[9]
-    cdef double Dt[9]
-    cdef double L, ph, s
-    with nogil:
-        for b in range(B):
-            n = node[b]
-            for i in range(3):
-                u[i] = uf[n, i] - vel[n, i]
-            L = axis_of(pos, n, parent[b], t)
-            if sphere[b]:
-                isotropic_drag_jacobian(u, c_sphere[b], Du)
-                for i in range(9):
-                    Dt[i] = 0.0
-            else:
-                cylinder_drag_jacobian(u, t, ct[b], cn[b], Du, Dt)
-            ph = 1.0
-            if surface:
-                ph = wet[n]
-                if sphere[b]:
-                    sphere_drag(u, c_sphere[b], F)
-                else:
-                    cylinder_drag(u, t, ct[b], cn[b], F)
-                for i in range(3):
-                    Kwet[b, i, 0] = 0.0
-                    Kwet[b, i, 1] = 0.0
-                    Kwet[b, i, 2] = F[i] * dwet[n]
-                for i in range(9):
-                    Du[i] = Du[i] * ph
-                    Dt[i] = Dt[i] * ph
-            for i in range(3):
-                for j in range(3):
-                    dFdu[b, i, j] = Du[3 * i + j]
-                    s = 0.0
-                    for k in range(3):
-                        s += Dt[3 * i + k] * ((1.0 if k == j else 0.0) - t[k] * t[j])
-                    K[b, i, j] = s / L
+    (B,3,3) = F dphi/dz in the z column; dFdu and K are scaled by phi.
 
+    Its arrays are bound once, here: ``run`` (or the C step ``native`` hands a
+    ``model.compiled.assembly.StepChain``) recomputes its outputs from their present values."""
+    cdef const double[:, ::1] pos
+    cdef const double[:, ::1] vel
+    cdef const double[:, ::1] uf
+    cdef const long[::1] node
+    cdef const long[::1] parent
+    cdef const double[::1] ct
+    cdef const double[::1] cn
+    cdef const double[::1] c_sphere
+    cdef const unsigned char[::1] sphere
+    cdef const double[::1] wet
+    cdef const double[::1] dwet
+    cdef double[:, :, ::1] dFdu
+    cdef double[:, :, ::1] K
+    cdef double[:, :, ::1] Kwet
+
+    def __init__(self, const double[:, ::1] pos, const double[:, ::1] vel, const double[:, ::1] uf,
+                     const long[::1] node, const long[::1] parent, const double[::1] ct,
+                     const double[::1] cn, const double[::1] c_sphere,
+                     const unsigned char[::1] sphere, const double[::1] wet, const double[::1] dwet,
+                     double[:, :, ::1] dFdu, double[:, :, ::1] K, double[:, :, ::1] Kwet) -> None:
+        self.pos = pos
+        self.vel = vel
+        self.uf = uf
+        self.node = node
+        self.parent = parent
+        self.ct = ct
+        self.cn = cn
+        self.c_sphere = c_sphere
+        self.sphere = sphere
+        self.wet = wet
+        self.dwet = dwet
+        self.dFdu = dFdu
+        self.K = K
+        self.Kwet = Kwet
+
+    def run(self) -> None:
+        """Its outputs from the bound arrays' present values."""
+        self.run_c()
+
+    def native(self) -> tuple:
+        """(capsule of ``native.pxi``'s step, self): ``run`` for a compiled step chain."""
+        return PyCapsule_New(<void*>point_blocks_step, NATIVE_STEP, NULL), self
+
+    cdef void run_c(self) noexcept:
+        cdef const double[:, ::1] pos = self.pos
+        cdef const double[:, ::1] vel = self.vel
+        cdef const double[:, ::1] uf = self.uf
+        cdef const long[::1] node = self.node
+        cdef const long[::1] parent = self.parent
+        cdef const double[::1] ct = self.ct
+        cdef const double[::1] cn = self.cn
+        cdef const double[::1] c_sphere = self.c_sphere
+        cdef const unsigned char[::1] sphere = self.sphere
+        cdef const double[::1] wet = self.wet
+        cdef const double[::1] dwet = self.dwet
+        cdef double[:, :, ::1] dFdu = self.dFdu
+        cdef double[:, :, ::1] K = self.K
+        cdef double[:, :, ::1] Kwet = self.Kwet
+        cdef Py_ssize_t b, B = node.shape[0], i, j, k, n
+        cdef bint surface = wet.shape[0] > 0
+        cdef double u[3]
+        cdef double t[3]
+        cdef double F[3]
+        cdef double Du[9]
+        cdef double Dt[9]
+        cdef double L, ph, s
+        with nogil:
+            for b in range(B):
+                n = node[b]
+                for i in range(3):
+                    u[i] = uf[n, i] - vel[n, i]
+                L = axis_of(pos, n, parent[b], t)
+                if sphere[b]:
+                    isotropic_drag_jacobian(u, c_sphere[b], Du)
+                    for i in range(9):
+                        Dt[i] = 0.0
+                else:
+                    cylinder_drag_jacobian(u, t, ct[b], cn[b], Du, Dt)
+                ph = 1.0
+                if surface:
+                    ph = wet[n]
+                    if sphere[b]:
+                        sphere_drag(u, c_sphere[b], F)
+                    else:
+                        cylinder_drag(u, t, ct[b], cn[b], F)
+                    for i in range(3):
+                        Kwet[b, i, 0] = 0.0
+                        Kwet[b, i, 1] = 0.0
+                        Kwet[b, i, 2] = F[i] * dwet[n]
+                    for i in range(9):
+                        Du[i] = Du[i] * ph
+                        Dt[i] = Dt[i] * ph
+                for i in range(3):
+                    for j in range(3):
+                        dFdu[b, i, j] = Du[3 * i + j]
+                        s = 0.0
+                        for k in range(3):
+                            s += Dt[3 * i + k] * ((1.0 if k == j else 0.0) - t[k] * t[j])
+                        K[b, i, j] = s / L
+
+
+cdef void point_blocks_step(void* obj) noexcept:
+    """``native_step_t`` of a PointBlocks."""
+    (<PointBlocks>obj).run_c()
 
 # ---------------------------------------------------------------------------- lumped bodies
 def lumped_forces(vel, uf, node, c, wet, node_force) -> None:

@@ -634,6 +634,26 @@ cdef class LineRhs:
                 (a(self.wet), a(self.dwet), a(self.eta), a(self.mass_eff),
                  r(self.body_mass, 3) if self.r_surface else None) if self.surface else None)
 
+    def holds(self, double t, x) -> bool:
+        """Whether the latest evaluation (not forgotten) was made at exactly (t [s], x): its
+        buffers (``last_evaluation(copy=False)``) hold it."""
+        cdef const double* xs = rd(x, self.n, 0, "x")
+        cdef Py_ssize_t j
+        if not self.evaluated or t != self.t_last:
+            return False
+        for j in range(self.n):
+            if xs[j] != self.x_last[j]:
+                return False
+        return True
+
+    def capped_flags(self):
+        """The buffer behind the latest evaluation's held segments, (S,) uint8, read-only: 1
+        where a lift block's line is held at its weight, all zero when none is (``capped`` is
+        then None). It stays in place: a kernel bound to it reads every evaluation's."""
+        v = np.asarray(self.capped)
+        v.flags.writeable = False
+        return v
+
     def forget(self) -> None:
         """Drop the record of the latest evaluation (``last_evaluation`` gives None until the
         next) and the kept kinematics (``set_reuse``)."""

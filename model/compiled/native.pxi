@@ -11,3 +11,8 @@ ctypedef void (*native_solve_t)(void* obj, const double* rhs, double* out) noexc
 
 cdef const char* NATIVE_F = b"aquasim.native_f"
 cdef const char* NATIVE_SOLVE = b"aquasim.native_solve"
+
+# step(obj): a bound kernel's computation from its arrays' present values (a Jacobian's blocks:
+# ``model.compiled.assembly.StepChain`` runs a list of them); checked when bound, cannot fail
+ctypedef void (*native_step_t)(void* obj) noexcept
+cdef const char* NATIVE_STEP = b"aquasim.native_step"

@@ -7,6 +7,7 @@ include "arrays.pxi"
 
 
 include "springs_core.pxi"
+include "native.pxi"
 
 
 cdef class _State:
@@ -120,94 +121,143 @@ cdef inline void segment_blocks(Py_ssize_t s, const double[::1] length,
             Kv[3 * r + q] = cs * tangent[s, r] * tangent[s, q]
 
 
-def spring_jacobian(const double[::1] length, const double[:, ::1] tangent,
-                    const unsigned char[::1] taut, const double[::1] tension,
-                    const double[:, ::1] rel_vel, const double[::1] k, const double[::1] c,
-                    const unsigned char[::1] capped, const long[::1] order, Py_ssize_t n_plain,
-                    const long[::1] a, const long[::1] b, const unsigned char[::1] plain,
-                    const double[:, :, ::1] G, const double[:, :, ::1] Gw, double[:, :, ::1] Kp,
-                    double[:, :, ::1] Kv, double[:, :, :, ::1] XK,
-                    double[:, :, :, ::1] XC) -> None:
+def spring_jacobian(length, tangent, taut, tension, rel_vel, k, c, capped, order, Py_ssize_t n_plain,
+                    a, b, plain, G, Gw, Kp, Kv, XK, XC) -> None:
+    """``SpringBlocks(...).run()``: the blocks once, from arrays bound for this call."""
+    SpringBlocks(length, tangent, taut, tension, rel_vel, k, c, capped, order, n_plain, a, b, plain, G,
+                 Gw, Kp, Kv, XK, XC).run()
+
+
+cdef class SpringBlocks:
     """The Jacobian blocks of ``AxialSprings.add_jacobian``, in one loop over the segments
     ``order``: for the first ``n_plain`` (both ends plain: a node or a fixed point) the blocks
     dF_a/dp_b and dF_a/dv_b (n_plain,3,3) (``model.components.springs.axial_springs_jacobian``,
     ``capped`` (S,) or empty: a capped segment keeps only its geometric term); for the others
     (M = len(order) - n_plain) the four component blocks (end pairs aa, ab, ba, bb, signs -, +,
     +, -) through their ends' point maps G, Gw (P,3,w): XK[q, m] = +-G_i^T (K G_j + C Gw_j),
-    XC[q, m] = +-G_i^T C G_j (4, M, w, w); a ``plain`` (P,) end's map is [I 0] (no product)."""
-    cdef Py_ssize_t S = length.shape[0], N = order.shape[0], M = N - n_plain, P = G.shape[0]
-    cdef Py_ssize_t w = G.shape[2], m, q, i, j, r, cc, e, e2, s, nr, nc
-    cdef bint has_cap = capped.shape[0] > 0
-    cdef long ends[2]
-    cdef double sgn, acc_k, acc_c, kg, cg
-    cdef double K3[9]
-    cdef double C3[9]
-    cdef double KG[3][6]
-    cdef double CG[3][6]
-    if w > 6 or not 0 <= n_plain <= N:
-        raise ValueError(f"spring_jacobian: point maps of width {w} (at most 6), n_plain "
-                         f"{n_plain} of {N}")
-    if (tangent.shape[0] != S or taut.shape[0] != S or tension.shape[0] != S
-            or rel_vel.shape[0] != S or k.shape[0] != S or c.shape[0] != S
-            or a.shape[0] != S or b.shape[0] != S or (has_cap and capped.shape[0] != S)):
-        raise ValueError(f"spring_jacobian: every segment array needs {S} rows")
-    if (Kp.shape[0] != n_plain or Kv.shape[0] != n_plain or XK.shape[0] != 4 or XC.shape[0] != 4
-            or XK.shape[1] != M or XC.shape[1] != M or XK.shape[2] != w or XK.shape[3] != w
-            or XC.shape[2] != w or XC.shape[3] != w or plain.shape[0] != P
-            or Gw.shape[0] != P or Gw.shape[2] != w):
-        raise ValueError("spring_jacobian: Kp, Kv (n_plain,3,3), XK, XC (4,M,w,w), plain (P,), "
-                         "G and Gw (P,3,w)")
-    for m in range(N):
-        s = order[m]
-        if not 0 <= s < S:
-            raise ValueError(f"spring_jacobian: order[{m}] = {s} is not a segment of {S}")
-        if m >= n_plain and not (0 <= a[s] < P and 0 <= b[s] < P):
-            raise ValueError(f"spring_jacobian: segment {s}'s ends are not points of {P}")
-    with nogil:
-        for m in range(n_plain):
-            segment_blocks(order[m], length, tangent, taut, tension, rel_vel, k, c, capped,
-                           has_cap, &Kp[m, 0, 0], &Kv[m, 0, 0])
-        for m in range(M):
-            s = order[n_plain + m]
-            segment_blocks(s, length, tangent, taut, tension, rel_vel, k, c, capped, has_cap, K3,
-                           C3)
-            ends[0], ends[1] = a[s], b[s]
-            for e in range(2):          # column end j: K G_j + C Gw_j and C G_j (3 x w)
-                j = ends[e]
-                nc = 3 if plain[j] else w
-                for r in range(3):
-                    for cc in range(w):
-                        if cc >= nc:
-                            KG[r][cc] = 0.0
-                            CG[r][cc] = 0.0
-                        elif plain[j]:
-                            KG[r][cc] = K3[3 * r + cc]
-                            CG[r][cc] = C3[3 * r + cc]
-                        else:
-                            kg = 0.0
-                            cg = 0.0
-                            for q in range(3):
-                                kg = kg + K3[3 * r + q] * G[j, q, cc] + C3[3 * r + q] * Gw[j, q, cc]
-                                cg = cg + C3[3 * r + q] * G[j, q, cc]
-                            KG[r][cc] = kg
-                            CG[r][cc] = cg
-                for q in range(2):      # row end i: G_i^T (.) with the pair's sign
-                    i = ends[q]
-                    sgn = -1.0 if q == e else 1.0
-                    nr = 3 if plain[i] else w
-                    for r in range(w):
+    XC[q, m] = +-G_i^T C G_j (4, M, w, w); a ``plain`` (P,) end's map is [I 0] (no product).
+
+    Its arrays are bound and checked once, here: ``run`` (or the C step ``native`` hands a
+    ``model.compiled.assembly.StepChain``) recomputes its outputs from their present values."""
+    cdef const double[::1] length, tension, k, c
+    cdef const double[:, ::1] tangent, rel_vel
+    cdef const unsigned char[::1] taut, capped, plain
+    cdef const long[::1] order, a, b
+    cdef const double[:, :, ::1] G, Gw
+    cdef double[:, :, ::1] Kp, Kv
+    cdef double[:, :, :, ::1] XK, XC
+    cdef Py_ssize_t n_plain
+
+    def __init__(self, const double[::1] length, const double[:, ::1] tangent,
+                 const unsigned char[::1] taut, const double[::1] tension,
+                 const double[:, ::1] rel_vel, const double[::1] k, const double[::1] c,
+                 const unsigned char[::1] capped, const long[::1] order, Py_ssize_t n_plain,
+                 const long[::1] a, const long[::1] b, const unsigned char[::1] plain,
+                 const double[:, :, ::1] G, const double[:, :, ::1] Gw, double[:, :, ::1] Kp,
+                 double[:, :, ::1] Kv, double[:, :, :, ::1] XK, double[:, :, :, ::1] XC) -> None:
+        cdef Py_ssize_t S = length.shape[0], N = order.shape[0], M = N - n_plain, P = G.shape[0]
+        cdef Py_ssize_t w = G.shape[2], m, s
+        cdef bint has_cap = capped.shape[0] > 0
+        if w > 6 or not 0 <= n_plain <= N:
+            raise ValueError(f"spring_jacobian: point maps of width {w} (at most 6), n_plain "
+                             f"{n_plain} of {N}")
+        if (tangent.shape[0] != S or taut.shape[0] != S or tension.shape[0] != S
+                or rel_vel.shape[0] != S or k.shape[0] != S or c.shape[0] != S
+                or a.shape[0] != S or b.shape[0] != S or (has_cap and capped.shape[0] != S)):
+            raise ValueError(f"spring_jacobian: every segment array needs {S} rows")
+        if (Kp.shape[0] != n_plain or Kv.shape[0] != n_plain or XK.shape[0] != 4 or XC.shape[0] != 4
+                or XK.shape[1] != M or XC.shape[1] != M or XK.shape[2] != w or XK.shape[3] != w
+                or XC.shape[2] != w or XC.shape[3] != w or plain.shape[0] != P
+                or Gw.shape[0] != P or Gw.shape[2] != w):
+            raise ValueError("spring_jacobian: Kp, Kv (n_plain,3,3), XK, XC (4,M,w,w), plain (P,), "
+                             "G and Gw (P,3,w)")
+        for m in range(N):
+            s = order[m]
+            if not 0 <= s < S:
+                raise ValueError(f"spring_jacobian: order[{m}] = {s} is not a segment of {S}")
+            if m >= n_plain and not (0 <= a[s] < P and 0 <= b[s] < P):
+                raise ValueError(f"spring_jacobian: segment {s}'s ends are not points of {P}")
+        self.length, self.tangent, self.taut, self.tension = length, tangent, taut, tension
+        self.rel_vel, self.k, self.c, self.capped = rel_vel, k, c, capped
+        self.order, self.n_plain, self.a, self.b, self.plain = order, n_plain, a, b, plain
+        self.G, self.Gw, self.Kp, self.Kv, self.XK, self.XC = G, Gw, Kp, Kv, XK, XC
+
+    def run(self) -> None:
+        """Its outputs from the bound arrays' present values."""
+        self.run_c()
+
+    def native(self) -> tuple:
+        """(capsule of ``native.pxi``'s step, self): ``run`` for a compiled step chain."""
+        return PyCapsule_New(<void*>spring_blocks_step, NATIVE_STEP, NULL), self
+
+    cdef void run_c(self) noexcept:
+        cdef const double[::1] length = self.length, tension = self.tension, k = self.k, c = self.c
+        cdef const double[:, ::1] tangent = self.tangent, rel_vel = self.rel_vel
+        cdef const unsigned char[::1] taut = self.taut, capped = self.capped, plain = self.plain
+        cdef const long[::1] order = self.order, a = self.a, b = self.b
+        cdef const double[:, :, ::1] G = self.G, Gw = self.Gw
+        cdef double[:, :, ::1] Kp = self.Kp, Kv = self.Kv
+        cdef double[:, :, :, ::1] XK = self.XK, XC = self.XC
+        cdef Py_ssize_t n_plain = self.n_plain
+        cdef Py_ssize_t N = order.shape[0], M = N - n_plain
+        cdef Py_ssize_t w = G.shape[2], m, q, i, j, r, cc, e, e2, s, nr, nc
+        cdef bint has_cap = capped.shape[0] > 0
+        cdef long ends[2]
+        cdef double sgn, acc_k, acc_c, kg, cg
+        cdef double K3[9]
+        cdef double C3[9]
+        cdef double KG[3][6]
+        cdef double CG[3][6]
+        with nogil:
+            for m in range(n_plain):
+                segment_blocks(order[m], length, tangent, taut, tension, rel_vel, k, c, capped,
+                               has_cap, &Kp[m, 0, 0], &Kv[m, 0, 0])
+            for m in range(M):
+                s = order[n_plain + m]
+                segment_blocks(s, length, tangent, taut, tension, rel_vel, k, c, capped, has_cap, K3,
+                               C3)
+                ends[0], ends[1] = a[s], b[s]
+                for e in range(2):          # column end j: K G_j + C Gw_j and C G_j (3 x w)
+                    j = ends[e]
+                    nc = 3 if plain[j] else w
+                    for r in range(3):
                         for cc in range(w):
-                            if r >= nr:
-                                XK[2 * q + e, m, r, cc] = 0.0
-                                XC[2 * q + e, m, r, cc] = 0.0
-                            elif plain[i]:
-                                XK[2 * q + e, m, r, cc] = sgn * KG[r][cc]
-                                XC[2 * q + e, m, r, cc] = sgn * CG[r][cc]
+                            if cc >= nc:
+                                KG[r][cc] = 0.0
+                                CG[r][cc] = 0.0
+                            elif plain[j]:
+                                KG[r][cc] = K3[3 * r + cc]
+                                CG[r][cc] = C3[3 * r + cc]
                             else:
-                                acc_k = 0.0
-                                acc_c = 0.0
-                                for e2 in range(3):
-                                    acc_k = acc_k + G[i, e2, r] * KG[e2][cc]
-                                    acc_c = acc_c + G[i, e2, r] * CG[e2][cc]
-                                XK[2 * q + e, m, r, cc] = sgn * acc_k
-                                XC[2 * q + e, m, r, cc] = sgn * acc_c
+                                kg = 0.0
+                                cg = 0.0
+                                for q in range(3):
+                                    kg = kg + K3[3 * r + q] * G[j, q, cc] + C3[3 * r + q] * Gw[j, q, cc]
+                                    cg = cg + C3[3 * r + q] * G[j, q, cc]
+                                KG[r][cc] = kg
+                                CG[r][cc] = cg
+                    for q in range(2):      # row end i: G_i^T (.) with the pair's sign
+                        i = ends[q]
+                        sgn = -1.0 if q == e else 1.0
+                        nr = 3 if plain[i] else w
+                        for r in range(w):
+                            for cc in range(w):
+                                if r >= nr:
+                                    XK[2 * q + e, m, r, cc] = 0.0
+                                    XC[2 * q + e, m, r, cc] = 0.0
+                                elif plain[i]:
+                                    XK[2 * q + e, m, r, cc] = sgn * KG[r][cc]
+                                    XC[2 * q + e, m, r, cc] = sgn * CG[r][cc]
+                                else:
+                                    acc_k = 0.0
+                                    acc_c = 0.0
+                                    for e2 in range(3):
+                                        acc_k = acc_k + G[i, e2, r] * KG[e2][cc]
+                                        acc_c = acc_c + G[i, e2, r] * CG[e2][cc]
+                                    XK[2 * q + e, m, r, cc] = sgn * acc_k
+                                    XC[2 * q + e, m, r, cc] = sgn * acc_c
+
+
+cdef void spring_blocks_step(void* obj) noexcept:
+    """``native_step_t`` of a SpringBlocks."""
+    (<SpringBlocks>obj).run_c()

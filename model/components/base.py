@@ -75,6 +75,10 @@ class ElementGroup:
     has_compiled = False
     #: whether it uses them: set by the System from ``solver.backend`` (:meth:`use_compiled`)
     compiled = False
+    #: the compiled block kernel kept bound to the one-kernel f's buffers (:meth:`bound_blocks`)
+    bound_cache: tuple | None = None
+    #: the kernels the last ``add_jacobian`` ran with a bound context (:meth:`jacobian_steps`)
+    steps: list | None = None
 
     def use_compiled(self, on: bool) -> None:
         """Select the compiled kernels (True, where the group has them) or the numpy reference."""
@@ -92,13 +96,42 @@ class ElementGroup:
     def add_jacobian(self, ev: Evaluation, jc: "JacobianContext") -> None:
         """Add the blocks of d(force)/d(q, u) of this effect."""
 
+    def jacobian_steps(self) -> list | None:
+        """The compiled kernels that recompute the blocks of this group's last ``add_jacobian``
+        in the same arrays, in their order (each with ``run`` and a C-level ``native`` step,
+        ``model.compiled``), when that call had a bound context (``jc.bound``: the evaluation's
+        arrays are the one-kernel f's buffers, which stay in place); [] for a group that adds no
+        blocks; None where its blocks need its Python code (the numpy path, or a group that
+        has not said: the Jacobian then calls ``add_jacobian`` every time, :mod:`model.jacobian`)."""
+        return self.steps if self.compiled else None
+
+    def bound_blocks(self, jc: "JacobianContext", make, key: object = None) -> tuple:
+        """Run this group's compiled block kernel and return its block arrays: ``make()`` ->
+        (kernel, arrays) binds one to this evaluation's arrays; with a bound context
+        (``jc.bound``) it is kept, and recorded as the group's step, while ``jc.bound`` and
+        ``key`` (compared by identity: what else the binding depends on) stay the same."""
+        c = self.bound_cache
+        if c is None or jc.bound is None or c[0] is not jc.bound or c[1] is not key:
+            kernel, arrays = make()
+            c = (jc.bound, key, kernel, arrays)
+            self.bound_cache = c if jc.bound is not None else None
+        c[2].run()
+        self.steps = [c[2]] if jc.bound is not None else None
+        return c[3]
+
+    def point_map_steps(self) -> list:
+        """As :meth:`jacobian_steps` for the last ``move_point_maps`` (a group that overrides
+        that overrides this too)."""
+        return []
+
     def own_points(self, owner: np.ndarray, G0: np.ndarray, plain: np.ndarray) -> None:
         """Jacobian point maps of the points this group moves with a component (depends on the
         discrete state only): ``owner`` (P,) component, ``G0`` (P,3,w) its constant part,
         ``plain`` (P,) False where the map is not the identity of a node."""
 
-    def move_point_maps(self, ev: Evaluation, G: np.ndarray, Gw: np.ndarray) -> None:
-        """The state-dependent part of those maps (a body's rotation)."""
+    def move_point_maps(self, ev: Evaluation, G: np.ndarray, Gw: np.ndarray, bound: object = None) -> None:
+        """The state-dependent part of those maps (a body's rotation), in place; ``bound`` as
+        ``JacobianContext.bound`` (G and Gw then stay in place too)."""
 
     def couplings(self) -> list[tuple[np.ndarray, np.ndarray]]:
         """Pairs of components (arrays of component indices) this effect couples beyond its

@@ -55,6 +55,9 @@ class CoulombBlocks(ElementGroup):
     def couplings(self) -> list[tuple[np.ndarray, np.ndarray]]:
         return [(self.component0 + np.arange(len(self.idx)), self.blocks.node[self.idx])]
 
+    def jacobian_steps(self) -> list:
+        return []           # no Jacobian blocks (the sliding law is neglected there)
+
     def tree_leaves(self) -> list[tuple[np.ndarray, np.ndarray]]:
         m = np.arange(len(self.idx))[:, None]
         return [(self.s_z.start + 2 * m + np.arange(2), self.blocks.node[self.idx].copy())]

@@ -70,6 +70,9 @@ class PaperBlocks(ElementGroup):
     def pattern_key(self) -> bytes:
         return self.blocks.slipped[self.idx].tobytes()
 
+    def jacobian_steps(self) -> list:
+        return []           # no Jacobian blocks
+
     def discrete_state(self) -> dict[str, np.ndarray]:
         return {f"{self.name}.slipped": self.blocks.slipped[self.idx].copy()}
 

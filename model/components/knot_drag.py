@@ -50,11 +50,13 @@ class KnotDrag(ElementGroup):
         nodes = self.nodes
         if self.compiled:
             surface = ev.wet is not None
-            dFdu = np.empty((self.N, 3, 3))
-            Kw = np.empty((self.N, 3, 3)) if surface else _NONE3
-            kernels.knot_drag_blocks(np.ascontiguousarray(ev.uf), ev.vel, self.c,
-                                     ev.wet if surface else _NONE, ev.dwet if surface else _NONE,
-                                     dFdu, Kw)
+
+            def make():
+                out = np.empty((self.N, 3, 3)), np.empty((self.N, 3, 3)) if surface else _NONE3
+                return kernels.KnotDragBlocks(np.ascontiguousarray(ev.uf), ev.vel, self.c,
+                                              ev.wet if surface else _NONE,
+                                              ev.dwet if surface else _NONE, *out), out
+            dFdu, Kw = self.bound_blocks(jc, make)
             if surface:
                 jc.blocks.add(K_, nodes, nodes, Kw)
             jc.blocks.add(C_, nodes, nodes, dFdu, -1.0)

@@ -108,12 +108,14 @@ class PointBodies(ElementGroup):
         """The blocks of :meth:`add_jacobian` from ``model.compiled.bodies.point_blocks``."""
         nb, B = self.data, len(self.data.node)
         wet = ev.wet is not None
-        dFdu, K = np.empty((B, 3, 3)), np.empty((B, 3, 3))
-        Kwet = np.empty((B, 3, 3)) if wet else np.empty((0, 3, 3))
-        kernels.point_blocks(np.ascontiguousarray(ev.pos), np.ascontiguousarray(ev.vel), ev.uf,
-                             nb.node, nb.parent, self.ct, self.cn, self.c_sphere, self.sphere_u8,
-                             ev.wet if wet else np.empty(0), ev.dwet if wet else np.empty(0), dFdu, K,
-                             Kwet)
+
+        def make():
+            out = np.empty((B, 3, 3)), np.empty((B, 3, 3)), np.empty((B, 3, 3)) if wet else np.empty((0, 3, 3))
+            return kernels.PointBlocks(np.ascontiguousarray(ev.pos), np.ascontiguousarray(ev.vel), ev.uf,
+                                       nb.node, nb.parent, self.ct, self.cn, self.c_sphere, self.sphere_u8,
+                                       ev.wet if wet else np.empty(0), ev.dwet if wet else np.empty(0),
+                                       *out), out
+        dFdu, K, Kwet = self.bound_blocks(jc, make)
         if wet:
             jc.blocks.add(K_, nb.node, nb.node, Kwet)
         jc.blocks.add(C_, nb.node, nb.node, dFdu, -1.0)
@@ -122,6 +124,7 @@ class PointBodies(ElementGroup):
             node, parent = nb.node, nb.parent
             if not cyl.all():
                 K, node, parent = K[cyl], node[cyl], parent[cyl]
+                self.steps = None       # a copy of some rows: not the kernel's array
             jc.blocks.add(K_, node, node, K, 1.0)
             jc.blocks.add(K_, node, parent, K, -1.0)
 

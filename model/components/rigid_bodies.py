@@ -83,6 +83,9 @@ class RigidBodies(ElementGroup):
         self.component0 = layout.n_nodes                        # first body component
         self.weight = (rho * b.volume - b.mass) * g
         self.inv_m = 1.0 / (b.mass[:, None] + b.added)
+        self.inv_inertia = 1.0 / b.inertia                      # (B,3) [1/(kg m^2)]
+        self.maps_cache: tuple | None = None     # the point maps' kernel, kept while bound
+        self.map_steps: list = []                # it, when bound (point_map_steps)
         self.ct = 0.5 * rho * b.Cdt * np.pi * b.diameter * b.length
         self.cn = 0.5 * rho * b.Cdn * b.diameter * b.length
         self.c_sphere = 0.5 * rho * b.Cdn * np.pi * b.diameter ** 2 / 4.0
@@ -244,11 +247,16 @@ class RigidBodies(ElementGroup):
         G0[self.pts, :, :3] = np.eye(3)
         plain[self.pts] = False
 
-    def move_point_maps(self, ev: Evaluation, G: np.ndarray, Gw: np.ndarray) -> None:
+    def move_point_maps(self, ev: Evaluation, G: np.ndarray, Gw: np.ndarray, bound: object = None) -> None:
         b = self.data
         omega = self.state_rows(ev.x)[3]
         if self.compiled:
-            kernels.rigid_point_maps(ev.R, omega, b.attach, G[self.pts], Gw[self.pts])
+            c = self.maps_cache
+            if c is None or bound is None or c[0] is not bound or c[1] is not G:
+                c = (bound, G, kernels.RigidPointMaps(ev.R, omega, b.attach, G[self.pts], Gw[self.pts]))
+                self.maps_cache = c if bound is not None else None
+            c[2].run()
+            self.map_steps = [c[2]] if bound is not None else []
             return
         G[self.pts, :, 3:] = -ev.R @ self.skew_attach
         # velocity of the point depends on the rotation too: d(R (w x s))/dtheta
@@ -259,13 +267,22 @@ class RigidBodies(ElementGroup):
         vb = self.state_rows(ev.x)[2]
         comp = self.component0 + np.arange(B)
         if self.compiled:
-            phi, dphi = self.wet(ev) if self.surface else (self.no_values, self.no_values)
-            af = ev.af[self.fluid_rows] if ev.af is not None else self.no_rows
-            Kd, dFdu = np.empty((B, 6, 6)), np.empty((B, 3, 3))
-            kernels.rigid_blocks(R, ev.point_force[self.pts], vb, ev.uf[self.fluid_rows], af,
-                                 ev.dx[self.layout.s_vb].reshape(B, 3), self.ct, self.cn,
-                                 self.c_sphere, self.sphere_u8, self.fluid_inertia, b.added,
-                                 b.attach, phi, dphi, self.rho_g_volume, Kd, dFdu)
+            if self.surface:        # phi, dphi computed for this evaluation: bound each time
+                self.bound_cache = None
+                phi, dphi = self.wet(ev)
+            else:
+                phi, dphi = self.no_values, self.no_values
+
+            def make():
+                af = ev.af[self.fluid_rows] if ev.af is not None else self.no_rows
+                out = np.empty((B, 6, 6)), np.empty((B, 3, 3))
+                return kernels.RigidBlocks(R, ev.point_force[self.pts], vb, ev.uf[self.fluid_rows], af,
+                                           ev.dx[self.layout.s_vb].reshape(B, 3), self.ct, self.cn,
+                                           self.c_sphere, self.sphere_u8, self.fluid_inertia, b.added,
+                                           b.attach, phi, dphi, self.rho_g_volume, *out), out
+            Kd, dFdu = self.bound_blocks(jc, make)
+            if self.surface:
+                self.steps = None
             jc.blocks.add(K_, comp, comp, Kd)
             jc.blocks.add(C_, comp, comp, dFdu, -1.0)
             return
@@ -305,11 +322,18 @@ class RigidBodies(ElementGroup):
     def body_rows(self, ev: Evaluation, pat: "Pattern", Kb: np.ndarray, Cb: np.ndarray) -> None:
         """In place, compiled: the body rows of the generalised-force sums Kb, Cb (U,6,6)
         become those of dacc/dq, dacc/du (:meth:`accelerations`); node rows are not touched."""
+        self.body_rows_kernel(ev, pat, Kb, Cb).run()
+
+    def body_rows_kernel(self, ev: Evaluation, pat: "Pattern", Kb: np.ndarray, Cb: np.ndarray):
+        """:meth:`body_rows` as a compiled kernel bound to these arrays (``run`` it)."""
         B = self.B
         Dinv = self.inv_m if ev.body_mass is None else 1.0 / ev.body_mass    # (B,3) [1/kg]
-        kernels.rigid_body_rows(pat.ci, pat.brow, pat.bdiag, self.component0, 1.0 / self.data.inertia,
-                                Kb, Cb, ev.R, Dinv, ev.dx[self.layout.s_vb].reshape(B, 3),
-                                self.state_rows(ev.x)[3], self.data.inertia)
+        return kernels.RigidBodyRows(pat.ci, pat.brow, pat.bdiag, self.component0, self.inv_inertia,
+                                     Kb, Cb, ev.R, Dinv, ev.dx[self.layout.s_vb].reshape(B, 3),
+                                     self.state_rows(ev.x)[3], self.data.inertia)
+
+    def point_map_steps(self) -> list:
+        return self.map_steps
 
     def accelerations(self, ev: Evaluation, pat: "Pattern", Kb: np.ndarray, Cb: np.ndarray,
                       scale: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

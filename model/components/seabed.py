@@ -46,8 +46,10 @@ class SeabedContact(ElementGroup):
         if not len(idx):
             return
         if self.compiled:
-            kz, cz = np.empty((len(idx), 1, 1)), np.empty((len(idx), 1, 1))
-            kernels.seabed_blocks(ev.pos, idx, self.k, self.c, self.depth, kz, cz)
+            def make():
+                out = np.empty((len(idx), 1, 1)), np.empty((len(idx), 1, 1))
+                return kernels.SeabedBlocks(ev.pos, idx, self.k, self.c, self.depth, *out), out
+            kz, cz = self.bound_blocks(jc, make)
         else:
             on = -self.depth - ev.pos[idx, 2] > 0
             kz = np.where(on, -self.k, 0.0)[:, None, None]

@@ -74,14 +74,16 @@ class SegmentDrag(ElementGroup):
             return
         sg, springs, blk, s, nodes = self.seg, ev.springs, jc.blocks, self.sel, self.node
         if self.compiled:
-            E = len(s)
-            dF_dpb, dFdu = np.empty((E, 3, 3)), np.empty((E, 3, 3))
             surface = ev.wet is not None
-            Kw = np.empty((E, 3, 3)) if surface else _NONE3
-            kernels.segment_drag_blocks(np.ascontiguousarray(ev.uf), ev.vel, nodes, s, springs.length,
-                                        springs.tangent, self.ct, self.cn,
-                                        ev.wet if surface else _NONE, ev.dwet if surface else _NONE,
-                                        dF_dpb, dFdu, Kw)
+
+            def make():
+                E = len(s)
+                out = np.empty((E, 3, 3)), np.empty((E, 3, 3)), np.empty((E, 3, 3)) if surface else _NONE3
+                return kernels.SegmentDragBlocks(
+                    np.ascontiguousarray(ev.uf), ev.vel, nodes, s, springs.length, springs.tangent,
+                    self.ct, self.cn, ev.wet if surface else _NONE, ev.dwet if surface else _NONE,
+                    *out), out
+            dF_dpb, dFdu, Kw = self.bound_blocks(jc, make)
             if surface:
                 blk.add(K_, nodes, nodes, Kw)
         else:
@@ -105,6 +107,7 @@ class SegmentDrag(ElementGroup):
                 blk.add(K_, nodes[plain], jc.owner[pts[plain]], dF_dpb[plain], sgn)
             o = ~plain
             blk.add(K_, nodes[o], jc.owner[pts[o]], dF_dpb[o] @ jc.G[pts[o]], sgn)
+            self.steps = None       # a product in numpy: not a compiled step
         blk.add(C_, nodes, nodes, dFdu, -1.0)
 
 

@@ -35,6 +35,9 @@ class SpringState:
     tension: np.ndarray    # (S,) axial force, positive in tension [N]
     rel_vel: np.ndarray    # (S, 3) velocity of b relative to a [m/s]
     capped: np.ndarray | None = None   # (S,) bool: tension held at a limit (cap_tension)
+    #: (S,) uint8: the one-kernel f's buffer behind ``capped`` (all zero when it is None), which
+    #: stays in place (``model.line_kernel.kernel_evaluation`` without copies); None elsewhere
+    cap_flags: np.ndarray | None = None
 
 
 def axial_springs(pa: np.ndarray, pb: np.ndarray, va: np.ndarray, vb: np.ndarray,
@@ -115,6 +118,7 @@ class AxialSprings(ElementGroup):
         self._scatter = np.concatenate([(3 * seg.a[:, None] + ar3).ravel(),
                                         (3 * seg.b[:, None] + ar3).ravel()])
         self._jac_cache: tuple | None = None      # the compiled Jacobian's segment selection
+        self._steps: list | None = None           # its kernel, when bound (jacobian_steps)
 
     def add_forces(self, ev: Evaluation) -> None:
         sg, P, V = self.seg, ev.P, ev.V
@@ -173,33 +177,43 @@ class AxialSprings(ElementGroup):
         """As the numpy path: segments with two plain ends add +-K directly, the others their
         four end-pair blocks through the point maps, from one compiled loop; each set in one
         batched add per kind. Which segments are plain depends on the point maps' discrete
-        state only: the selection and the components are kept while jc.plain is the same."""
+        state only: the selection, the components and, with a bound context, the kernel bound
+        to the evaluation's buffers and its block arrays are kept while jc.plain is the same."""
         sg, s, S = self.seg, ev.springs, len(self.seg.L0)
         c = self._jac_cache
-        if c is None or c[0] is not jc.plain or c[1] is not jc.owner:
+        if c is None or jc.bound is None or c[9] is not jc.bound or c[0] is not jc.plain \
+                or c[1] is not jc.owner:
             plain, owner = jc.plain, jc.owner
             both = plain[sg.a] & plain[sg.b]
             sel, rest = np.flatnonzero(both), np.flatnonzero(~both)
             pa, pb, ra, rb = owner[sg.a[sel]], owner[sg.b[sel]], owner[sg.a[rest]], owner[sg.b[rest]]
-            c = self._jac_cache = (plain, owner, np.r_[sel, rest], len(sel),
-                                   np.ascontiguousarray(plain, np.uint8),
-                                   np.r_[pa, pa, pb, pb], np.r_[pa, pb, pa, pb],
-                                   np.r_[ra, ra, rb, rb], np.r_[ra, rb, ra, rb])
-        _, _, order, n_plain, plain_u8, pi, pj, ri, rj = c
-        w, M = jc.G.shape[2], S - n_plain
-        Kp, Kv = np.empty((n_plain, 3, 3)), np.empty((n_plain, 3, 3))
-        XK, XC = np.empty((4 * M, w, w)), np.empty((4 * M, w, w))
-        capped = s.capped.view(np.uint8) if s.capped is not None else _NO_CAP
-        kernels.spring_jacobian(s.length, s.tangent, s.taut.view(np.uint8), s.tension, s.rel_vel,
-                                sg.k, sg.c, capped, order, n_plain, sg.a, sg.b, plain_u8, jc.G,
-                                jc.Gw, Kp, Kv, XK.reshape(4, M, w, w), XC.reshape(4, M, w, w))
+            order, n_plain = np.r_[sel, rest], len(sel)
+            w, M = jc.G.shape[2], S - n_plain
+            Kp, Kv = np.empty((n_plain, 3, 3)), np.empty((n_plain, 3, 3))
+            XK, XC = np.empty((4 * M, w, w)), np.empty((4 * M, w, w))
+            capped = s.cap_flags if jc.bound is not None and s.cap_flags is not None else \
+                s.capped.view(np.uint8) if s.capped is not None else _NO_CAP
+            kernel = kernels.SpringBlocks(s.length, s.tangent, s.taut.view(np.uint8), s.tension,
+                                          s.rel_vel, sg.k, sg.c, capped, order, n_plain, sg.a, sg.b,
+                                          np.ascontiguousarray(plain, np.uint8), jc.G, jc.Gw, Kp, Kv,
+                                          XK.reshape(4, M, w, w), XC.reshape(4, M, w, w))
+            c = (plain, owner, np.r_[pa, pa, pb, pb], np.r_[pa, pb, pa, pb], np.r_[ra, ra, rb, rb],
+                 np.r_[ra, rb, ra, rb], kernel, (Kp, Kv, XK, XC), n_plain, jc.bound)
+            # kept when bound only: otherwise the kernel reads this one evaluation's arrays
+            self._jac_cache = c if jc.bound is not None else None
+        pi, pj, ri, rj, kernel, (Kp, Kv, XK, XC), n_plain = c[2:9]
+        kernel.run()
+        self._steps = [kernel] if jc.bound is not None else None
         blk = jc.blocks
         if n_plain:     # dF_a/dp_a = -K, dF_a/dp_b = K, dF_b/dp_a = K, dF_b/dp_b = -K
             blk.add(K_, pi, pj, Kp, _PLAIN_SIGNS)
             blk.add(C_, pi, pj, Kv, _PLAIN_SIGNS)
-        if M:
+        if len(XK):
             blk.add(K_, ri, rj, XK)
             blk.add(C_, ri, rj, XC)
+
+    def jacobian_steps(self) -> list | None:
+        return self._steps if self.compiled else None
 
 
 _NO_CAP = np.empty(0, np.uint8)

@@ -143,6 +143,9 @@ class Supports(ElementGroup):
         P, V = self.points_at(ev.t)
         ev.P[self.rows], ev.V[self.rows] = P, V
 
+    def jacobian_steps(self) -> list:
+        return []           # fixed or driven points: no Jacobian blocks
+
     def discrete_state(self) -> dict[str, np.ndarray]:
         d0, v0, t0 = self.driven_ref
         return {"supports.d0": d0.copy(), "supports.v0": v0.copy(), "supports.t0": np.array(t0)}

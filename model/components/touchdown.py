@@ -66,8 +66,10 @@ class SockTouchdown(ElementGroup):
         B, R, bottom = b.B, ev.R, b.data.bottom
         socks = self.socks
         if self.compiled:
-            K = np.empty((len(socks), 6, 6))
-            kernels.touchdown_blocks(R, bottom, ev.contact, socks, self.kE, K)
+            def make():
+                K = np.empty((len(socks), 6, 6))
+                return kernels.TouchdownBlocks(R, bottom, ev.contact, socks, self.kE, K), K
+            K = self.bound_blocks(jc, make)
             jc.blocks.add(K_, b.component0 + socks, b.component0 + socks, K)
             return
         on = ev.contact > 0
