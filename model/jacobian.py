@@ -27,7 +27,7 @@ bodies' M^-1 (``RigidBodies.body_rows``, in place) and the CSR data of df/dx run
 row in the final gather; the CSR matrix is built from the pattern's checked template, sharing
 its read-only structure); the numpy code is their reference. The evaluation a Jacobian
 needs is the System's latest one when that was made at the same state
-(:meth:`model.system.System.jacobian_evaluation`: read-only views of the one-kernel f's buffers,
+(:meth:`model.system.System.evaluation_view`: read-only views of the one-kernel f's buffers,
 not copies): sdirk refreshes J at the Newton iterate it has just evaluated.
 
 Where those buffers hold the state, the groups bind their compiled kernels to them and to block
@@ -148,12 +148,12 @@ class Jacobian:
     def _evaluation(self, t: float, x: np.ndarray) -> tuple[Evaluation, Any]:
         """(the evaluation at (t [s], x) a Jacobian reads, the one-kernel f whose buffers its
         arrays are, or None): those buffers when they hold (t, x) (the solver's latest f is
-        often at this very state), else ``System.jacobian_evaluation``."""
+        often at this very state), else ``System.evaluation_view``."""
         rhs = self.sys.compiled_rhs() if self.compiled else None
         x = np.ascontiguousarray(x, dtype=float)
         if rhs is not None and rhs.holds(t, x):
             return kernel_evaluation(rhs, t, x, self.sys.layout, self.sys.node_mass_eff, copy=False), rhs
-        return self.sys.jacobian_evaluation(t, x), None
+        return self.sys.evaluation_view(t, x), None
 
     def collect(self, t: float, x: np.ndarray, ev: Evaluation | None = None,
                 general: bool = False) -> tuple[Blocks, Evaluation]:

@@ -92,7 +92,7 @@ def compute_outputs(system: System, x: np.ndarray, t: float) -> OutputValues:
     """All output variables (names as in ``model.variables.output_specs``), in the order of
     the system's output index (``_OutputConstants.index``)."""
     line = system.structure.builder
-    ev = system.evaluation_at(t, x)       # the same values as a fresh evaluate(t, x)
+    ev = system.evaluation_view(t, x)     # the same values as a fresh evaluate(t, x), read now
     c = _constants(system)
     vals: list = []
     half_w = support_half_weights(system, x)

@@ -255,11 +255,12 @@ class System(FluidEnvironment, OdeProblem):
         Callers read an evaluation, never change it: the next caller may get the same one."""
         return self._evaluation(t, x, copy=True)
 
-    def jacobian_evaluation(self, t: float, x: np.ndarray) -> Evaluation:
-        """The evaluation at (t [s], x) for a Jacobian made right away: ``evaluation_at``'s, but
-        on a scene with the one-kernel f, when it is not the latest evaluation already, read-only
-        views of the kernel's buffers (no copies, valid until the next f; not kept as the
-        latest evaluation). A solver refreshes J at the Newton iterate it has just evaluated."""
+    def evaluation_view(self, t: float, x: np.ndarray) -> Evaluation:
+        """The evaluation at (t [s], x) for a caller that reads it right away (a Jacobian, the
+        discrete update after a step, the outputs): ``evaluation_at``'s, but on a scene with
+        the one-kernel f, when it is not the latest evaluation already, read-only views of the
+        kernel's buffers (no copies, valid until the next f; not kept as the latest
+        evaluation). A solver refreshes J at the Newton iterate it has just evaluated."""
         return self._evaluation(t, x, copy=False)
 
     def _evaluation(self, t: float, x: np.ndarray, copy: bool) -> Evaluation:
@@ -426,7 +427,7 @@ class System(FluidEnvironment, OdeProblem):
         movers = [g for g in self._others if g.may_change()]
         if not movers:
             return False
-        ev = self.evaluation_at(t, x)
+        ev = self.evaluation_view(t, x)       # read right away: no copies
         changed = False
         for g in movers:
             changed |= g.after_step(ev)

@@ -291,7 +291,7 @@ def test_jacobian_from_a_reused_evaluation_equals_a_fresh_one():
 
 def test_jacobian_on_the_kernels_views_equals_one_on_copies():
     """A Jacobian at the state the one-kernel f has just evaluated reads that evaluation as
-    read-only views of the kernel's buffers (``System.jacobian_evaluation``), not kept as the
+    read-only views of the kernel's buffers (``System.evaluation_view``), not kept as the
     System's latest evaluation: the same Jacobian, bit for bit, as one from the copied
     evaluation (``evaluation_at``), in waves with rigid bodies."""
     s = _jacobian("compiled", waves=True)
@@ -301,7 +301,7 @@ def test_jacobian_on_the_kernels_views_equals_one_on_copies():
     assert rhs is not None
     s.forget_evaluation()
     rhs.fun(0.3, x)                     # as the solver's f at a Newton iterate
-    ev = s.jacobian_evaluation(0.3, x)
+    ev = s.evaluation_view(0.3, x)
     assert not ev.dx.flags.writeable and not ev.springs.tension.flags.writeable
     assert np.shares_memory(ev.dx, rhs.last_evaluation(0.3, x, False)[1])
     J_views = s.jac(0.3, x)
@@ -309,7 +309,7 @@ def test_jacobian_on_the_kernels_views_equals_one_on_copies():
     assert copied is not ev and copied.dx.flags.writeable and not np.shares_memory(copied.dx, ev.dx)
     J_copies = s.jac(0.3, x)            # from the kept, copied evaluation
     assert np.array_equal(J_views.data, J_copies.data)
-    assert s.jacobian_evaluation(0.3, x) is copied
+    assert s.evaluation_view(0.3, x) is copied
     # the views follow the kernel's next evaluation: they are for a Jacobian made right away
     x2 = x.copy()
     x2[s.layout.s_vel] += 0.1
@@ -324,29 +324,28 @@ def test_outputs_after_advance_equal_a_fresh_evaluation_bitwise():
     sim = Simulator(scene_from_dict(raw))
     sim.initialize(0.0)
     s = sim.system
-    reused, made = [], []
-    evaluation_at, evaluate = s.evaluation_at, s.evaluate
+    reused = []
+    evaluation_view = s.evaluation_view
 
-    def counted(t, x):
-        made.append(t)
-        return evaluate(t, x)
-
-    def spy(t, x):          # reused: no new evaluation (the latest one, or the kernel f's record)
-        n = len(made)
-        ev = evaluation_at(t, x)
-        reused.append(len(made) == n)
-        return ev
-    s.evaluate, s.evaluation_at = counted, spy
+    def spy(t, x):          # reused: the one-kernel f's buffers hold (t, x), no new evaluation
+        if s.evaluation_view is spy:
+            reused.append(s.compiled_rhs().holds(t, x))
+        return evaluation_view(t, x)
+    s.evaluation_view = spy
     t = 0.0
     for _ in range(3):
         sim.advance(t, 0.1)
         t = sim.t
         out = sim.outputs()
         s.forget_evaluation()
+        s.evaluation_view = evaluation_view
         fresh = sim.kind.compute_outputs(s, sim.x, sim.t)
+        s.evaluation_view = spy
         assert out.keys() == fresh.keys()
         assert all(out[k] == fresh[k] and type(out[k]) is type(fresh[k]) for k in out)
-    assert any(reused)      # Cascapedia projects its quaternions: the outputs took the solver's f
+    # Cascapedia projects its quaternions: the solver's f at the projected state, which the
+    # blocks' discrete update and the outputs read
+    assert reused and all(reused)
 
 
 def test_index32_refuses_indices_beyond_int32():

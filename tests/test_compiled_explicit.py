@@ -355,7 +355,7 @@ def test_jacobian_on_the_kernels_free_surface_evaluation(rigid):
         t = 1.3 + 0.7 * j
         sy.forget_evaluation()
         rhs.fun(t, x)
-        ev = sy.jacobian_evaluation(t, x)
+        ev = sy.evaluation_view(t, x)
         assert (getattr(ev, "body_mass", None) is not None) == rigid
         if rigid:       # the floats are rigid spheres, partly wet: m + phi A below m + A
             fully = next(g for g in sy.groups if type(g).__name__ == "RigidBodies").inv_m

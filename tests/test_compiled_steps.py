@@ -140,27 +140,31 @@ def test_a_block_slip_during_the_run_is_taken_alike():
 
 def test_failures_alike():
     """Newton allowed one iteration and no refresh never converges from the last stage value:
-    h halves below the minimum. And an ``after_step`` that leaves a NaN in the state: f is not
-    finite at the accepted state. The same StepFailure after the same work on both paths."""
+    h halves below the minimum. And a discrete update (``after_step``) that leaves a NaN in the
+    state: f is not finite at the accepted state; one that does so without saying it changed
+    anything: the next step's Newton iterates are not finite (a StepFailure, not a crash in the
+    Jacobian). The same StepFailure after the same work on both paths."""
     raw = cascapedia()
-    for case in ("h_min", "nan"):
+    for case in ("h_min", "nan", "silent nan"):
         got = {}
         for loop in ("python", "compiled"):
             system = make_system(scene_from_dict(raw))
             x0, _ = static_equilibrium(system, 0.0, system.initial_state())
             opts = dict(max_newton=1, newton_refresh=0) if case == "h_min" else {}
             s = make_solver("sdirk", system, 0.0, x0, step_loop=loop, **{**OPTS, **opts})
-            if case == "nan":
+            if case != "h_min":
                 def poison(t, x, s=s):
                     if s.naccepted == 3:
                         x[7] = np.nan
+                        return case == "nan"      # changed: f at the new discrete state
                     return False
                 system.after_step = poison
             with pytest.raises(StepFailure) as info:
                 s.advance(1.0)
             got[loop] = (str(info.value), tuple(getattr(s, c) for c in COUNTERS), s.t)
         assert got["compiled"] == got["python"]
-        assert ("below the minimum" if case == "h_min" else "not finite") in got["python"][0]
+        assert {"h_min": "below the minimum", "nan": "not finite",
+                "silent nan": "non-finite Newton iterate"}[case] in got["python"][0]
 
 
 def test_the_compiled_steps_run_by_default_without_python_steps_or_f():

@@ -213,6 +213,17 @@ cdef class StageLoop:
         self.x_stage, self.eta = np.array(Yarr), eta
         return True, rate_max
 
+    cdef bint accepted_f(self, solver) except -1:
+        """``solver.f`` = f at the solver's (t, x); False (``solver._worst`` set) if not finite."""
+        cdef const double[::1] x = solver.x
+        cdef const double[::1] fv = self.f_at(solver, solver.t, solver.x, &x[0])
+        cdef Py_ssize_t bad = first_nonfinite(&fv[0], self.n)
+        if bad >= 0:
+            solver._worst = bad
+            return False
+        solver.f = np.array(fv)
+        return True
+
     def advance(self, solver, problem, double t_end, e_in, Py_ssize_t q_start, Py_ssize_t n_quat):
         """``Solver.advance(t_end)`` of ``model.solvers.sdirk.SDIRK`` with every step here: its
         ``_step_impl`` (equal steps, clipping, the Jacobian and LU reuse rules, the stages, the
@@ -378,15 +389,14 @@ cdef class StageLoop:
                         changed = changed or xp[j] != xn[j]
                 if changed:
                     solver.x = xp_obj
+            # f at the projected state before the discrete update, which then reads that
+            # evaluation, and again if the discrete state changed (Solver.step's order)
+            if changed and not self.accepted_f(solver):
+                return 2, 0.0
             changed_d = bool(problem.after_step(solver.t, solver.x))
+            if changed_d and not self.accepted_f(solver):
+                return 2, 0.0
             if changed or changed_d:
-                x = solver.x
-                fv = self.f_at(solver, solver.t, solver.x, &x[0])
-                bad = first_nonfinite(&fv[0], n)
-                if bad >= 0:
-                    solver._worst = bad
-                    return 2, 0.0
-                solver.f = np.array(fv)
                 solver._invalidate(changed_d)
                 if changed_d:           # the discrete state's f and solve
                     self.set_native(solver.native_f(), None if self.s_fn == NULL else solver.native_solve())

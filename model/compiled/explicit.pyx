@@ -18,7 +18,7 @@ both BLAS sum alike
 (tests/test_compiled_explicit.py).
 """
 from libc.math cimport sin, cos, pow, fabs, isfinite, INFINITY, NAN
-from libc.string cimport memcpy
+from libc.string cimport memcpy, memcmp
 from scipy.linalg.cython_blas cimport dgemv
 
 import numpy as np
@@ -608,12 +608,9 @@ cdef class LineRhs:
         loop's last evaluation is the FSAL one at its accepted state: the outputs there need no
         new f."""
         cdef const double* xs = rd(x, self.n, 0, "x")
-        cdef Py_ssize_t j
-        if not self.evaluated or t != self.t_last:
-            return None
-        for j in range(self.n):
-            if xs[j] != self.x_last[j]:
-                return None
+        if not self.evaluated or t != self.t_last \
+                or memcmp(xs, &self.x_last[0], self.n * sizeof(double)) != 0:
+            return None     # compared bit for bit, as ``holds``
         if copy:
             a = np.array
         else:
@@ -638,13 +635,9 @@ cdef class LineRhs:
         """Whether the latest evaluation (not forgotten) was made at exactly (t [s], x): its
         buffers (``last_evaluation(copy=False)``) hold it."""
         cdef const double* xs = rd(x, self.n, 0, "x")
-        cdef Py_ssize_t j
-        if not self.evaluated or t != self.t_last:
-            return False
-        for j in range(self.n):
-            if xs[j] != self.x_last[j]:
-                return False
-        return True
+        # bit for bit (a NaN state is the one evaluated: its f and J are not finite, and say so)
+        return self.evaluated and t == self.t_last and \
+            memcmp(xs, &self.x_last[0], self.n * sizeof(double)) == 0
 
     def capped_flags(self):
         """The buffer behind the latest evaluation's held segments, (S,) uint8, read-only: 1

@@ -86,7 +86,7 @@ def compute_outputs(system, x: np.ndarray, t: float) -> OutputValues:
     """All output variables (names as in ``output_specs``), in the order of the system's output
     index (built by the first call)."""
     net = system.structure.builder
-    ev = system.evaluation_at(t, x)       # the same values as a fresh evaluate(t, x)
+    ev = system.evaluation_view(t, x)     # the same values as a fresh evaluate(t, x), read now
     vals: list = []
     total = np.zeros(3)
     for e in system.supports.sets:

@@ -246,11 +246,14 @@ class Solver(ABC):
         xp = self.problem.project(self.x)
         changed_x = xp is not self.x and not np.array_equal(xp, self.x)
         if changed_x:
+            # the FSAL derivative belongs to the unprojected state: f at the projected one,
+            # made before the discrete update, which then reads that evaluation (no second f)
             self.x = np.asarray(xp, dtype=float)
-        changed_d = bool(self.problem.after_step(self.t, self.x))
-        if changed_x or changed_d:
-            # the FSAL derivative belongs to the unprojected state / the old discrete state
             self.f = self._checked_fun(self.t, self.x)
+        changed_d = bool(self.problem.after_step(self.t, self.x))
+        if changed_d:           # and to the old discrete state
+            self.f = self._checked_fun(self.t, self.x)
+        if changed_x or changed_d:
             self._invalidate(changed_d)
 
     def target(self, t_end: float) -> float:
