@@ -40,6 +40,11 @@ class _BodyTables:
         self.any = bool(kinds)
         if self.any:
             self.kinds, self.ks = np.concatenate(kinds), np.concatenate(ks).astype(int)
+        self.n_rigid = b.n
+        if b.n:
+            self.bottom = np.asarray(b.bottom, float)
+        #: (B, 8) [centre, axis, clearance, tilt] of every body, rewritten by each body_rows
+        self.rows = np.zeros((len(self.ks) if self.any else 0, 8))
 
 
 _TABLES: "weakref.WeakKeyDictionary[System, _BodyTables]" = weakref.WeakKeyDictionary()
@@ -49,25 +54,42 @@ def body_arrays(system: System, x: np.ndarray, ev: Evaluation):
     """Every body (rigid first, then point-mass / lumped) as arrays: kinds (B,), node numbers
     k (B,), centres (B, 3) [m], unit axes (B, 3) from the attachment end toward the free end
     (down for a hanging sock) and bottom heights above the seabed (B,) [m]."""
+    tab = _tables(system)
+    if not tab.any:
+        return np.zeros(0, str), np.zeros(0, int), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0)
+    rows = body_rows(system, x, ev).copy()
+    return tab.kinds, tab.ks, rows[:, :3], rows[:, 3:6], rows[:, 6]
+
+
+def _tables(system: System) -> _BodyTables:
     tab = _TABLES.get(system)
     if tab is None:
         tab = _TABLES[system] = _BodyTables(system)
-    if not tab.any:
-        return np.zeros(0, str), np.zeros(0, int), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0)
-    b = system.structure.builder.bodies
-    cs, axs, cl = [], [], []
-    if b.n:
+    return tab
+
+
+def body_rows(system: System, x: np.ndarray, ev: Evaluation) -> np.ndarray:
+    """(B, 8) per body, in :func:`body_arrays`'s order: centre [m], axis, bottom height above
+    the seabed [m] and tilt from the vertical [deg]; one buffer per system, rewritten by each
+    call (read it before the next)."""
+    tab = _tables(system)
+    rows, Br = tab.rows, tab.n_rigid
+    if Br:
         rb = x[system.layout.s_rb].reshape(-1, 3)
-        bottom = rb + np.einsum("bij,bj->bi", ev.R, b.bottom)
-        cs.append(rb); axs.append(ev.R[:, :, 2]); cl.append(bottom[:, 2] + system.depth)
+        rows[:Br, :3] = rb
+        rows[:Br, 3:6] = ev.R[:, :, 2]
+        # bottom height: the centre's plus the third row of R times the body-frame bottom
+        rows[:Br, 6] = rb[:, 2] + np.einsum("bj,bj->b", ev.R[:, 2, :], tab.bottom) + system.depth
     if tab.nodal:
         pos = x[system.layout.s_pos].reshape(-1, 3)
         d = pos[tab.node] - pos[tab.parent]
         ax = np.where(tab.point, d / np.maximum(np.linalg.norm(d, axis=1), 1e-12)[:, None], tab.hanging)
         # point mass: at its own node; lumped: hangs straight from its node
         c = np.where(tab.point, pos[tab.node], pos[tab.parent] + ax * tab.reach)
-        cs.append(c); axs.append(ax); cl.append(c[:, 2] + tab.half * ax[:, 2] + system.depth)
-    return tab.kinds, tab.ks, np.vstack(cs), np.vstack(axs), np.concatenate(cl)
+        rows[Br:, :3], rows[Br:, 3:6] = c, ax
+        rows[Br:, 6] = c[:, 2] + tab.half * ax[:, 2] + system.depth
+    np.degrees(np.arccos(np.clip(-rows[:, 5], -1.0, 1.0)), out=rows[:, 7])
+    return rows
 
 
 def body_frames(system: System, x: np.ndarray, ev: Evaluation) -> dict[tuple[str, int], tuple]:
@@ -107,11 +129,8 @@ def compute_outputs(system: System, x: np.ndarray, t: float) -> OutputValues:
     body_names, gather = _output_layout(system, x, ev)
     pos = ev.pos[:line.n_main]
     if len(gather):
-        kinds, ks, cs, axs, cl = body_arrays(system, x, ev)
-        tilt = np.degrees(np.arccos(np.clip(-axs[:, 2], -1.0, 1.0)))
-        rows = np.column_stack([cs, axs, cl, tilt])          # (B, 8) per body
         vals += pos.ravel().tolist()
-        vals += rows.ravel()[gather].tolist()
+        vals += body_rows(system, x, ev).ravel()[gather].tolist()
     else:       # a line without bodies: the node positions only
         vals += pos.ravel().tolist()
     blk = line.blocks
