@@ -19,6 +19,7 @@ cimport numpy as cnp
 import numpy as np
 
 include "native.pxi"
+include "bound.pxi"
 
 cnp.import_array()
 
@@ -144,7 +145,7 @@ cdef void pair_sums(Py_ssize_t E, Py_ssize_t n1, const int* src, const int* tgt,
         o[tgt[e]] += SIGN[flag[e * step] != 0] * base[v >> SHIFT][v & LOCAL]
 
 
-cdef class BoundPairSums:
+cdef class BoundPairSums(BoundKernel):
     """``PairSums`` bound to its block arrays and output (``PairSums.bind``, which checked
     them): ``run`` or the C step ``native`` redo the sums from the arrays' present values."""
     cdef PairSums sums
@@ -171,13 +172,6 @@ cdef class BoundPairSums:
     def __dealloc__(self):
         free(self.base)
 
-    def run(self) -> None:
-        """The sums from the bound arrays' present values."""
-        self.run_c()
-
-    def native(self) -> tuple:
-        """(capsule of ``native.pxi``'s step, self): ``run`` for a compiled step chain."""
-        return PyCapsule_New(<void*>bound_pair_sums_step, NATIVE_STEP, NULL), self
 
     cdef void run_c(self) noexcept:
         cdef PairSums p = self.sums
@@ -187,11 +181,6 @@ cdef class BoundPairSums:
             return
         pair_sums(E, p.n_first, &p.s[0], &p.t[0], &p.f[0] if signed else &self.plus,
                   1 if signed else 0, self.base, self.o)
-
-
-cdef void bound_pair_sums_step(void* obj) noexcept:
-    """``native_step_t`` of a BoundPairSums."""
-    (<BoundPairSums>obj).run_c()
 
 
 cdef class StepChain:
@@ -236,7 +225,7 @@ def quaternion_terms(Aq, quat, omega, bcol, bj, out) -> None:
     QuaternionTerms(Aq, quat, omega, bcol, bj, out).run()
 
 
-cdef class QuaternionTerms:
+cdef class QuaternionTerms(BoundKernel):
     """The sources of df/dx after the pair sums, into ``out`` (K*w*4 + 28 B + 1): the quaternion
     columns ``Aq[bcol, :, 3:] @ Xi[bj]`` (K,w,4) with Xi (B,3,4) of ``model.rigid.xi_matrix``
     (dtheta = Xi dq), then ``Om`` (B,4,4) and ``Qm`` (B,4,3) of ``model.rigid.qrate_jacobian``
@@ -276,13 +265,6 @@ cdef class QuaternionTerms:
         self.bj = bj
         self.out = out
 
-    def run(self) -> None:
-        """Its outputs from the bound arrays' present values."""
-        self.run_c()
-
-    def native(self) -> tuple:
-        """(capsule of ``native.pxi``'s step, self): ``run`` for a compiled step chain."""
-        return PyCapsule_New(<void*>quaternion_terms_step, NATIVE_STEP, NULL), self
 
     cdef void run_c(self) noexcept:
         cdef const double[:, :, ::1] Aq = self.Aq
@@ -325,10 +307,6 @@ cdef class QuaternionTerms:
                 o += 12
             out[o] = 1.0
 
-
-cdef void quaternion_terms_step(void* obj) noexcept:
-    """``native_step_t`` of a QuaternionTerms."""
-    (<QuaternionTerms>obj).run_c()
 
 def row_gather(const double[::1] values, const double[::1] row_scale, const int[::1] indptr,
                const int[::1] src, double[::1] out) -> None:

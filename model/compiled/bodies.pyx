@@ -14,6 +14,7 @@ include "arrays.pxi"
 include "surface_core.pxi"
 include "bodies_core.pxi"
 include "native.pxi"
+include "bound.pxi"
 
 
 cdef inline void cylinder_drag_jacobian(const double* u, const double* t, double ct, double cn,
@@ -132,7 +133,7 @@ def rigid_point_maps(R, omega, attach, G, Gw) -> None:
     RigidPointMaps(R, omega, attach, G, Gw).run()
 
 
-cdef class RigidPointMaps:
+cdef class RigidPointMaps(BoundKernel):
     """Rotation columns of the attachment points' maps (B,3,w>=6): G[:, :, 3:] = -R [s]x,
     Gw[:, :, 3:] = -R [w x s]x (``RigidBodies.move_point_maps``).
 
@@ -153,13 +154,6 @@ cdef class RigidPointMaps:
         self.G = G
         self.Gw = Gw
 
-    def run(self) -> None:
-        """Its outputs from the bound arrays' present values."""
-        self.run_c()
-
-    def native(self) -> tuple:
-        """(capsule of ``native.pxi``'s step, self): ``run`` for a compiled step chain."""
-        return PyCapsule_New(<void*>rigid_point_maps_step, NATIVE_STEP, NULL), self
 
     cdef void run_c(self) noexcept:
         cdef const double[:, :, ::1] R = self.R
@@ -188,10 +182,6 @@ cdef class RigidPointMaps:
                         Gw[b, i, 3 + k] = -c
 
 
-cdef void rigid_point_maps_step(void* obj) noexcept:
-    """``native_step_t`` of a RigidPointMaps."""
-    (<RigidPointMaps>obj).run_c()
-
 def rigid_blocks(R, F_line, vb, uf, af, acc, ct, cn, c_sphere, sphere, fluid_inertia, added, attach,
                  phi, dphi, rho_g_volume, Kd, dFdu) -> None:
     """``RigidBlocks(...).run()``: once, on arrays bound for this call."""
@@ -199,7 +189,7 @@ def rigid_blocks(R, F_line, vb, uf, af, acc, ct, cn, c_sphere, sphere, fluid_ine
                 phi, dphi, rho_g_volume, Kd, dFdu).run()
 
 
-cdef class RigidBlocks:
+cdef class RigidBlocks(BoundKernel):
     """Diagonal blocks of each body (``RigidBodies.add_jacobian``): Kd (B,6,6) of dQ/dq (the drag
     axis' rotation, the line's rotating arm, with a free surface the waterplane stiffness and
     the drag's, fluid inertia's and wet added mass' dphi/dz) and dFdu (B,3,3) of the drag
@@ -254,13 +244,6 @@ cdef class RigidBlocks:
         self.Kd = Kd
         self.dFdu = dFdu
 
-    def run(self) -> None:
-        """Its outputs from the bound arrays' present values."""
-        self.run_c()
-
-    def native(self) -> tuple:
-        """(capsule of ``native.pxi``'s step, self): ``run`` for a compiled step chain."""
-        return PyCapsule_New(<void*>rigid_blocks_step, NATIVE_STEP, NULL), self
 
     cdef void run_c(self) noexcept:
         cdef const double[:, :, ::1] R = self.R
@@ -358,16 +341,12 @@ cdef class RigidBlocks:
                         Kd[b, 3 + i, 3 + j] += s
 
 
-cdef void rigid_blocks_step(void* obj) noexcept:
-    """``native_step_t`` of a RigidBlocks."""
-    (<RigidBlocks>obj).run_c()
-
 def rigid_body_rows(ci, brow, bdiag, n_nodes, Jinv, Aq, Au, R, Dinv, acc, omega, inertia) -> None:
     """``RigidBodyRows(...).run()``: once, on arrays bound for this call."""
     RigidBodyRows(ci, brow, bdiag, n_nodes, Jinv, Aq, Au, R, Dinv, acc, omega, inertia).run()
 
 
-cdef class RigidBodyRows:
+cdef class RigidBodyRows(BoundKernel):
     """In place, the rows of the bodies in the generalised-force sums Aq, Au (U,6,6) -> dacc/dq,
     dacc/du (``RigidBodies.accelerations``): on the pairs ``brow`` (those of a body row,
     ``ci[p] - n_nodes`` the body) the translation rows times R D^-1 R^T (Dinv (B,3) [1/kg]),
@@ -435,13 +414,6 @@ cdef class RigidBodyRows:
         self.inertia = inertia
         self.Minv = np.empty((B, 9))
 
-    def run(self) -> None:
-        """Its outputs from the bound arrays' present values."""
-        self.run_c()
-
-    def native(self) -> tuple:
-        """(capsule of ``native.pxi``'s step, self): ``run`` for a compiled step chain."""
-        return PyCapsule_New(<void*>rigid_body_rows_step, NATIVE_STEP, NULL), self
 
     cdef void run_c(self) noexcept:
         cdef const long[::1] ci = self.ci
@@ -530,10 +502,6 @@ cdef class RigidBodyRows:
                         Au[p, 3 + i, 3 + j] += -(1.0 / inertia[b, i]) * (Sw[3 * i + j] * inertia[b, j]
                                                                           - SJ[3 * i + j])
 
-
-cdef void rigid_body_rows_step(void* obj) noexcept:
-    """``native_step_t`` of a RigidBodyRows."""
-    (<RigidBodyRows>obj).run_c()
 
 cdef class RigidKernels:
     """``rigid_place``, ``rigid_forces`` and ``rigid_rates`` with the bodies' constant arrays
@@ -691,7 +659,7 @@ def touchdown_blocks(R, bottom, contact, socks, kE, K) -> None:
     TouchdownBlocks(R, bottom, contact, socks, kE, K).run()
 
 
-cdef class TouchdownBlocks:
+cdef class TouchdownBlocks(BoundKernel):
     """Blocks (S,6,6) of the socks ``socks`` (``SockTouchdown.add_jacobian``):
     G_Q^T (-k_E e_z e_z^T) G_Q + [Q]x [R^T F_c]x where in contact, zero elsewhere.
 
@@ -714,13 +682,6 @@ cdef class TouchdownBlocks:
         self.kE = kE
         self.K = K
 
-    def run(self) -> None:
-        """Its outputs from the bound arrays' present values."""
-        self.run_c()
-
-    def native(self) -> tuple:
-        """(capsule of ``native.pxi``'s step, self): ``run`` for a compiled step chain."""
-        return PyCapsule_New(<void*>touchdown_blocks_step, NATIVE_STEP, NULL), self
 
     cdef void run_c(self) noexcept:
         cdef const double[:, :, ::1] R = self.R
@@ -766,10 +727,6 @@ cdef class TouchdownBlocks:
                         K[n, 3 + i, 3 + j] += s
 
 
-cdef void touchdown_blocks_step(void* obj) noexcept:
-    """``native_step_t`` of a TouchdownBlocks."""
-    (<TouchdownBlocks>obj).run_c()
-
 # ---------------------------------------------------------------------------- point bodies
 cdef inline double axis_of(const double[:, ::1] pos, Py_ssize_t i, Py_ssize_t j, double* t) noexcept nogil:
     """Unit axis from node j (parent) to node i, and the distance |p_i - p_j| floored at 1e-12."""
@@ -812,7 +769,7 @@ def point_blocks(pos, vel, uf, node, parent, ct, cn, c_sphere, sphere, wet, dwet
                 Kwet).run()
 
 
-cdef class PointBlocks:
+cdef class PointBlocks(BoundKernel):
     """Blocks of each point body (``PointBodies.add_jacobian``): dFdu (B,3,3) of the drag
     (added with sign -1 as dQ/du), K (B,3,3) = dF/dt (I - t t^T)/L of the axis' dependence on the
     node (-K on the parent; zero for a sphere) and, with ``wet``/``dwet`` (N,) given, Kwet
@@ -855,13 +812,6 @@ cdef class PointBlocks:
         self.K = K
         self.Kwet = Kwet
 
-    def run(self) -> None:
-        """Its outputs from the bound arrays' present values."""
-        self.run_c()
-
-    def native(self) -> tuple:
-        """(capsule of ``native.pxi``'s step, self): ``run`` for a compiled step chain."""
-        return PyCapsule_New(<void*>point_blocks_step, NATIVE_STEP, NULL), self
 
     cdef void run_c(self) noexcept:
         cdef const double[:, ::1] pos = self.pos
@@ -920,10 +870,6 @@ cdef class PointBlocks:
                             s += Dt[3 * i + k] * ((1.0 if k == j else 0.0) - t[k] * t[j])
                         K[b, i, j] = s / L
 
-
-cdef void point_blocks_step(void* obj) noexcept:
-    """``native_step_t`` of a PointBlocks."""
-    (<PointBlocks>obj).run_c()
 
 # ---------------------------------------------------------------------------- lumped bodies
 def lumped_forces(vel, uf, node, c, wet, node_force) -> None:

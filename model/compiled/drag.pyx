@@ -13,6 +13,7 @@ surface), an empty ``hydro`` no drag output.
 include "arrays.pxi"
 include "drag_core.pxi"
 include "native.pxi"
+include "bound.pxi"
 
 
 def segment_drag_forces(uf, vel, node, sel, length, tangent, ct, cn, wet, node_force, hydro) -> None:
@@ -46,7 +47,7 @@ def segment_drag_blocks(uf, vel, node, sel, length, tangent, ct, cn, wet, dwet, 
     SegmentDragBlocks(uf, vel, node, sel, length, tangent, ct, cn, wet, dwet, Kb, Cu, Kw).run()
 
 
-cdef class SegmentDragBlocks:
+cdef class SegmentDragBlocks(BoundKernel):
     """Jacobian blocks of :func:`segment_drag_forces` for each end e (E,3,3): ``Kb`` dF/dp_b of
     the far end b of the segment (the axis and the length as functions of p_b; dF/dp_a = -Kb),
     ``Cu`` dF/du (so dF/dv_node = -Cu), both times the node's wet fraction, and with a free
@@ -87,13 +88,6 @@ cdef class SegmentDragBlocks:
         self.Cu = Cu
         self.Kw = Kw
 
-    def run(self) -> None:
-        """Its outputs from the bound arrays' present values."""
-        self.run_c()
-
-    def native(self) -> tuple:
-        """(capsule of ``native.pxi``'s step, self): ``run`` for a compiled step chain."""
-        return PyCapsule_New(<void*>segment_drag_blocks_step, NATIVE_STEP, NULL), self
 
     cdef void run_c(self) noexcept:
         cdef const double[:, ::1] uf = self.uf
@@ -152,10 +146,6 @@ cdef class SegmentDragBlocks:
                         Kw[e, r, 2] = fl[r] * L * dwet[n]
 
 
-cdef void segment_drag_blocks_step(void* obj) noexcept:
-    """``native_step_t`` of a SegmentDragBlocks."""
-    (<SegmentDragBlocks>obj).run_c()
-
 def knot_drag_forces(uf, vel, c, wet, node_force, hydro) -> None:
     """Sphere drag c |u| u [N], u = uf - vel, on nodes 0..N-1 (N = len(c), ``c`` [kg/m]) times
     their wet fraction, added to ``node_force`` and ``hydro`` (N,3)
@@ -179,7 +169,7 @@ def knot_drag_blocks(uf, vel, c, wet, dwet, Cu, Kw) -> None:
     KnotDragBlocks(uf, vel, c, wet, dwet, Cu, Kw).run()
 
 
-cdef class KnotDragBlocks:
+cdef class KnotDragBlocks(BoundKernel):
     """Jacobian blocks of :func:`knot_drag_forces` (N,3,3): ``Cu`` d(c |u| u)/du times the wet
     fraction (dF/dv = -Cu) and, with a free surface, ``Kw`` F dphi/dz in the z column.
 
@@ -204,13 +194,6 @@ cdef class KnotDragBlocks:
         self.Cu = Cu
         self.Kw = Kw
 
-    def run(self) -> None:
-        """Its outputs from the bound arrays' present values."""
-        self.run_c()
-
-    def native(self) -> tuple:
-        """(capsule of ``native.pxi``'s step, self): ``run`` for a compiled step chain."""
-        return PyCapsule_New(<void*>knot_drag_blocks_step, NATIVE_STEP, NULL), self
 
     cdef void run_c(self) noexcept:
         cdef const double[:, ::1] uf = self.uf
@@ -242,10 +225,6 @@ cdef class KnotDragBlocks:
                         Kw[n, r, 2] = c[n] * mag * u[r] * dwet[n]
 
 
-cdef void knot_drag_blocks_step(void* obj) noexcept:
-    """``native_step_t`` of a KnotDragBlocks."""
-    (<KnotDragBlocks>obj).run_c()
-
 def seabed_forces(pos, vel, nodes, k, c, double depth, node_force) -> None:
     """Penalty seabed at z = -depth [m] (``model.components.seabed.SeabedContact.add_forces``):
     k pen - c z' [N] on the z of each node below it, k [N/m], c [N s/m]."""
@@ -265,7 +244,7 @@ def seabed_blocks(pos, nodes, k, c, depth, Kz, Cz) -> None:
     SeabedBlocks(pos, nodes, k, c, depth, Kz, Cz).run()
 
 
-cdef class SeabedBlocks:
+cdef class SeabedBlocks(BoundKernel):
     """dF_z/dz = -k and dF_z/dz' = -c (M,1,1) on the nodes below the seabed, zero elsewhere.
 
     Its arrays are bound once, here: ``run`` (or the C step ``native`` hands a
@@ -289,13 +268,6 @@ cdef class SeabedBlocks:
         self.Kz = Kz
         self.Cz = Cz
 
-    def run(self) -> None:
-        """Its outputs from the bound arrays' present values."""
-        self.run_c()
-
-    def native(self) -> tuple:
-        """(capsule of ``native.pxi``'s step, self): ``run`` for a compiled step chain."""
-        return PyCapsule_New(<void*>seabed_blocks_step, NATIVE_STEP, NULL), self
 
     cdef void run_c(self) noexcept:
         cdef const double[:, ::1] pos = self.pos
@@ -315,7 +287,3 @@ cdef class SeabedBlocks:
                     Kz[i, 0, 0] = 0.0
                     Cz[i, 0, 0] = 0.0
 
-
-cdef void seabed_blocks_step(void* obj) noexcept:
-    """``native_step_t`` of a SeabedBlocks."""
-    (<SeabedBlocks>obj).run_c()

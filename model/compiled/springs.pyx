@@ -8,6 +8,7 @@ include "arrays.pxi"
 
 include "springs_core.pxi"
 include "native.pxi"
+include "bound.pxi"
 
 
 cdef class _State:
@@ -128,7 +129,7 @@ def spring_jacobian(length, tangent, taut, tension, rel_vel, k, c, capped, order
                  Gw, Kp, Kv, XK, XC).run()
 
 
-cdef class SpringBlocks:
+cdef class SpringBlocks(BoundKernel):
     """The Jacobian blocks of ``AxialSprings.add_jacobian``, in one loop over the segments
     ``order``: for the first ``n_plain`` (both ends plain: a node or a fixed point) the blocks
     dF_a/dp_b and dF_a/dv_b (n_plain,3,3) (``model.components.springs.axial_springs_jacobian``,
@@ -182,13 +183,6 @@ cdef class SpringBlocks:
         self.order, self.n_plain, self.a, self.b, self.plain = order, n_plain, a, b, plain
         self.G, self.Gw, self.Kp, self.Kv, self.XK, self.XC = G, Gw, Kp, Kv, XK, XC
 
-    def run(self) -> None:
-        """Its outputs from the bound arrays' present values."""
-        self.run_c()
-
-    def native(self) -> tuple:
-        """(capsule of ``native.pxi``'s step, self): ``run`` for a compiled step chain."""
-        return PyCapsule_New(<void*>spring_blocks_step, NATIVE_STEP, NULL), self
 
     cdef void run_c(self) noexcept:
         cdef const double[::1] length = self.length, tension = self.tension, k = self.k, c = self.c
@@ -257,7 +251,3 @@ cdef class SpringBlocks:
                                     XK[2 * q + e, m, r, cc] = sgn * acc_k
                                     XC[2 * q + e, m, r, cc] = sgn * acc_c
 
-
-cdef void spring_blocks_step(void* obj) noexcept:
-    """``native_step_t`` of a SpringBlocks."""
-    (<SpringBlocks>obj).run_c()
