@@ -243,10 +243,7 @@ cdef class QuaternionTerms(BoundKernel):
     def __init__(self, const double[:, :, ::1] Aq, const double[:, ::1] quat,
                      const double[:, ::1] omega, const long[::1] bcol, const long[::1] bj,
                      double[::1] out) -> None:
-        cdef Py_ssize_t U = Aq.shape[0], w = Aq.shape[1], K = bcol.shape[0], B = quat.shape[0]
-        cdef Py_ssize_t k, r, c, m, b, o
-        cdef double qw, qx, qy, qz, p, q, s
-        cdef double Xi[3][4]
+        cdef Py_ssize_t U = Aq.shape[0], w = Aq.shape[1], K = bcol.shape[0], B = quat.shape[0], k
         if out.shape[0] != K * w * 4 + 28 * B + 1:
             raise ValueError(f"quaternion_terms: out has {out.shape[0]} entries for "
                              f"{K * w * 4 + 28 * B + 1}")

@@ -374,21 +374,7 @@ cdef class RigidBodyRows(BoundKernel):
                      double[:, :, ::1] Au, const double[:, :, ::1] R, const double[:, ::1] Dinv,
                      const double[:, ::1] acc, const double[:, ::1] omega,
                      const double[:, ::1] inertia) -> None:
-        cdef Py_ssize_t U = ci.shape[0], B = R.shape[0], P = brow.shape[0], b, p, q, i, j, k
-        cdef double fb[3]
-        cdef double Sf[9]
-        cdef double Sd[9]
-        cdef double T[9]
-        cdef double d[3]
-        cdef double Sw[9]
-        cdef double SJ[9]
-        cdef double Jw[3]
-        cdef double kt[18]
-        cdef double ct[18]
-        cdef double s, t, m
-        cdef double* aq
-        cdef double* au
-        cdef const double* M
+        cdef Py_ssize_t U = ci.shape[0], B = R.shape[0], P = brow.shape[0], b, q
         if Aq.shape[0] != U or Au.shape[0] != U or (U and (Aq.shape[1] != 6 or Aq.shape[2] != 6
                                                           or Au.shape[1] != 6 or Au.shape[2] != 6)):
             raise ValueError("rigid_body_rows: Aq and Au must be (U, 6, 6), one per pair of ci")
