@@ -1,4 +1,5 @@
-"""Speed of the component redesign against the code before it, side by side in one run.
+"""Speed of the component redesign against the code before it, side by side in one run (or of
+any change: ``--before`` the tree before it, ``--title`` and ``-o`` its report).
 
 Each measurement runs in a fresh subprocess on one source tree (``--before DIR``: a checkout of
 the commit before the redesign, e.g. ``git worktree add /tmp/before 75a435e``; the current tree
@@ -85,6 +86,8 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--before", type=Path, required=True, help="checkout of the code before the redesign")
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--title", default="Component redesign: speed against the code before it")
+    ap.add_argument("-o", "--output", type=Path, default=OUT)
     a = ap.parse_args()
     trees = {"before": a.before.resolve(), "after": REPO}
     load0 = os.getloadavg()
@@ -98,7 +101,9 @@ def main() -> None:
                         key = (label, side, k)
                         best[key] = v if k == "tension" else min(best.get(key, float("inf")), v)
                 print(f"round {r + 1}: {label} done", flush=True)
-    lines = ["# Component redesign: speed against the code before it\n",
+    rev = lambda tree: subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=tree,  # noqa: E731
+                                      capture_output=True, text=True).stdout.strip()
+    lines = [f"# {a.title}\n", f"Before: git {rev(trees['before'])}; after: git {rev(REPO)}.\n",
              f"Side by side in one run, alternating trees, best of {a.repeats} rounds in process CPU time "
              f"({machine()}; load average {load0[0]:.1f} at the start, {os.getloadavg()[0]:.1f} at the end). f and J per call at a perturbed state (best of 5 x 200 / 5 x 40 calls); init = "
              "static initialization (`Simulator.initialize`); run = the dynamics over the stated duration "
@@ -113,8 +118,8 @@ def main() -> None:
             lines.append(f"| {label} | {name} [{unit}] | {b * scale:.3g} | {f * scale:.3g} | {f / b:.2f} |")
         lines.append(f"| {label} | tension at the end [N] | {best[(label, 'before', 'tension')]:.6g} | "
                      f"{best[(label, 'after', 'tension')]:.6g} | |")
-    OUT.write_text("\n".join(lines) + "\n")
-    print(OUT.read_text())
+    a.output.write_text("\n".join(lines) + "\n")
+    print(a.output.read_text())
 
 
 if __name__ == "__main__":
