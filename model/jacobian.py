@@ -148,12 +148,19 @@ class Jacobian:
     def _evaluation(self, t: float, x: np.ndarray) -> tuple[Evaluation, Any]:
         """(the evaluation at (t [s], x) a Jacobian reads, the one-kernel f whose buffers its
         arrays are, or None): those buffers when they hold (t, x) (the solver's latest f is
-        often at this very state), else ``System.evaluation_view``."""
-        rhs = self.sys.compiled_rhs() if self.compiled else None
+        often at this very state) or, unless the System kept an evaluation there, after a new
+        f; else ``System.evaluation_view``."""
+        sysm = self.sys
+        rhs = sysm.compiled_rhs() if self.compiled else None
+        if rhs is None:
+            return sysm.evaluation_view(t, x), None
         x = np.ascontiguousarray(x, dtype=float)
-        if rhs is not None and rhs.holds(t, x):
-            return kernel_evaluation(rhs, t, x, self.sys.layout, self.sys.node_mass_eff, copy=False), rhs
-        return self.sys.evaluation_view(t, x), None
+        if not rhs.holds(t, x):
+            kept = sysm.kept_evaluation(t, x)
+            if kept is not None:        # its values, no new f (a copy: not bound)
+                return kept, None
+            rhs.fun(t, x)
+        return kernel_evaluation(rhs, t, x, sysm.layout, sysm.node_mass_eff, copy=False), rhs
 
     def collect(self, t: float, x: np.ndarray, ev: Evaluation | None = None,
                 general: bool = False) -> tuple[Blocks, Evaluation]:
@@ -284,13 +291,16 @@ class Jacobian:
         in place, the node rows' 1/m applied in the final gather, row by row. Where the scene
         allows, all of it but the gather is one compiled call (``chain``), bound by the call
         before through the groups to the one-kernel f's buffers."""
-        lay, B, ch = self.sys.layout, self.B, self.chain
+        sysm, B, ch = self.sys, self.B, self.chain
+        lay = sysm.layout
         x = np.ascontiguousarray(x, dtype=float)        # (a strided state: its copy)
-        if ch is not None and ch.rhs.holds(t, x) and ch.rhs is self.sys.compiled_rhs() \
-                and ch.key == self.sys.discrete_key():
-            ch.chain()
-            self.n_chained += 1
-            return self._gather(ch.pattern, ch.row_scale)
+        if ch is not None and ch.rhs is sysm.compiled_rhs() and ch.key == sysm.discrete_key():
+            if not ch.rhs.holds(t, x) and sysm.kept_evaluation(t, x) is None:
+                ch.rhs.fun(t, x)        # the f there, as ``_evaluation`` makes it
+            if ch.rhs.holds(t, x):
+                ch.chain()
+                self.n_chained += 1
+                return self._gather(ch.pattern, ch.row_scale)
         self.n_assembled += 1
         pat, Kb, Cb, ev, blk, bound = self._sums_of(t, x)
         if bound is not None:       # bound before the sums are made accelerations in place

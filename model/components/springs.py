@@ -118,7 +118,6 @@ class AxialSprings(ElementGroup):
         self._scatter = np.concatenate([(3 * seg.a[:, None] + ar3).ravel(),
                                         (3 * seg.b[:, None] + ar3).ravel()])
         self._jac_cache: tuple | None = None      # the compiled Jacobian's segment selection
-        self._steps: list | None = None           # its kernel, when bound (jacobian_steps)
 
     def add_forces(self, ev: Evaluation) -> None:
         sg, P, V = self.seg, ev.P, ev.V
@@ -181,29 +180,29 @@ class AxialSprings(ElementGroup):
         to the evaluation's buffers and its block arrays are kept while jc.plain is the same."""
         sg, s, S = self.seg, ev.springs, len(self.seg.L0)
         c = self._jac_cache
-        if c is None or jc.bound is None or c[9] is not jc.bound or c[0] is not jc.plain \
-                or c[1] is not jc.owner:
+        if c is None or c[0] is not jc.plain or c[1] is not jc.owner:
             plain, owner = jc.plain, jc.owner
             both = plain[sg.a] & plain[sg.b]
             sel, rest = np.flatnonzero(both), np.flatnonzero(~both)
             pa, pb, ra, rb = owner[sg.a[sel]], owner[sg.b[sel]], owner[sg.a[rest]], owner[sg.b[rest]]
-            order, n_plain = np.r_[sel, rest], len(sel)
+            c = self._jac_cache = (plain, owner, np.r_[sel, rest], len(sel),
+                                   np.ascontiguousarray(plain, np.uint8),
+                                   np.r_[pa, pa, pb, pb], np.r_[pa, pb, pa, pb],
+                                   np.r_[ra, ra, rb, rb], np.r_[ra, rb, ra, rb])
+        _, _, order, n_plain, plain_u8, pi, pj, ri, rj = c
+
+        def make():
             w, M = jc.G.shape[2], S - n_plain
-            Kp, Kv = np.empty((n_plain, 3, 3)), np.empty((n_plain, 3, 3))
-            XK, XC = np.empty((4 * M, w, w)), np.empty((4 * M, w, w))
+            out = np.empty((n_plain, 3, 3)), np.empty((n_plain, 3, 3)), np.empty((4 * M, w, w)), \
+                np.empty((4 * M, w, w))
             capped = s.cap_flags if jc.bound is not None and s.cap_flags is not None else \
                 s.capped.view(np.uint8) if s.capped is not None else _NO_CAP
-            kernel = kernels.SpringBlocks(s.length, s.tangent, s.taut.view(np.uint8), s.tension,
-                                          s.rel_vel, sg.k, sg.c, capped, order, n_plain, sg.a, sg.b,
-                                          np.ascontiguousarray(plain, np.uint8), jc.G, jc.Gw, Kp, Kv,
-                                          XK.reshape(4, M, w, w), XC.reshape(4, M, w, w))
-            c = (plain, owner, np.r_[pa, pa, pb, pb], np.r_[pa, pb, pa, pb], np.r_[ra, ra, rb, rb],
-                 np.r_[ra, rb, ra, rb], kernel, (Kp, Kv, XK, XC), n_plain, jc.bound)
-            # kept when bound only: otherwise the kernel reads this one evaluation's arrays
-            self._jac_cache = c if jc.bound is not None else None
-        pi, pj, ri, rj, kernel, (Kp, Kv, XK, XC), n_plain = c[2:9]
-        kernel.run()
-        self._steps = [kernel] if jc.bound is not None else None
+            return kernels.SpringBlocks(s.length, s.tangent, s.taut.view(np.uint8), s.tension, s.rel_vel,
+                                        sg.k, sg.c, capped, order, n_plain, sg.a, sg.b, plain_u8, jc.G,
+                                        jc.Gw, out[0], out[1], out[2].reshape(4, M, w, w),
+                                        out[3].reshape(4, M, w, w)), out
+        # bound (jc.bound): the kernel and its block arrays kept while the selection is the same
+        Kp, Kv, XK, XC = self.bound_blocks(jc, make, key=c)
         blk = jc.blocks
         if n_plain:     # dF_a/dp_a = -K, dF_a/dp_b = K, dF_b/dp_a = K, dF_b/dp_b = -K
             blk.add(K_, pi, pj, Kp, _PLAIN_SIGNS)
@@ -212,8 +211,6 @@ class AxialSprings(ElementGroup):
             blk.add(K_, ri, rj, XK)
             blk.add(C_, ri, rj, XC)
 
-    def jacobian_steps(self) -> list | None:
-        return self._steps if self.compiled else None
 
 
 _NO_CAP = np.empty(0, np.uint8)
