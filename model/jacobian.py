@@ -147,18 +147,16 @@ class Jacobian:
 
     def _evaluation(self, t: float, x: np.ndarray) -> tuple[Evaluation, Any]:
         """(the evaluation at (t [s], x) a Jacobian reads, the one-kernel f whose buffers its
-        arrays are, or None): those buffers when they hold (t, x) (the solver's latest f is
-        often at this very state) or, unless the System kept an evaluation there, after a new
-        f; else ``System.evaluation_view``."""
+        arrays are, or None): those buffers, after a new f there unless they hold (t, x)
+        already (the solver's latest f is often at this very state; an evaluation the System
+        kept there would save that f, but its copies are not the buffers the groups' kernels
+        and the chain stay bound to); without the one-kernel f, ``System.evaluation_view``."""
         sysm = self.sys
         rhs = sysm.compiled_rhs() if self.compiled else None
         if rhs is None:
             return sysm.evaluation_view(t, x), None
         x = np.ascontiguousarray(x, dtype=float)
         if not rhs.holds(t, x):
-            kept = sysm.kept_evaluation(t, x)
-            if kept is not None:        # its values, no new f (a copy: not bound)
-                return kept, None
             rhs.fun(t, x)
         return kernel_evaluation(rhs, t, x, sysm.layout, sysm.node_mass_eff, copy=False), rhs
 
@@ -295,7 +293,7 @@ class Jacobian:
         lay = sysm.layout
         x = np.ascontiguousarray(x, dtype=float)        # (a strided state: its copy)
         if ch is not None and ch.rhs is sysm.compiled_rhs() and ch.key == sysm.discrete_key():
-            if not ch.rhs.holds(t, x) and sysm.kept_evaluation(t, x) is None:
+            if not ch.rhs.holds(t, x):
                 ch.rhs.fun(t, x)        # the f there, as ``_evaluation`` makes it
             if ch.rhs.holds(t, x):
                 ch.chain()
