@@ -275,7 +275,12 @@ def test_sinusoidal_top_edge_reaction_follows_quasi_static_limit():
     amp, lag = math.hypot(c[1], c[2]), math.atan2(-c[2], c[1])
     assert amp == pytest.approx(M * A * w ** 2, rel=2e-3)
     assert abs(math.degrees(lag)) < 0.5
-    assert s.supports.displacement[0][2] == pytest.approx(A * math.sin(w * t + math.radians(phase)), abs=1e-12)
+    # the support points where the f of the last state put them (the one-kernel f moves them
+    # in C: the Python supports' displacement is the group-by-group f's)
+    ev = s.evaluation_view(t, sim.x)
+    top = s.supports.sets[0].points
+    np.testing.assert_allclose(ev.P[top, 2] - s.supports.sets[0].home[:, 2],
+                               A * math.sin(w * t + math.radians(phase)), rtol=0, atol=1e-12)
 
 
 def test_table_and_driven_edges():

@@ -165,7 +165,9 @@ class StaticSolver:
     def residual(self, x: np.ndarray) -> np.ndarray:
         lay = self.layout
         self.nfev += 1
-        dx = self.sys.evaluate(self.t, x).dx
+        # the one-kernel f where the scene has one (evaluate's values, bit for bit), whose
+        # buffers the Jacobian at this iterate then reads without a new f
+        dx = self.sys.fun(self.t, x)
         return np.concatenate([dx[lay.s_vel], dx[lay.s_vb], dx[lay.s_omega]])
 
     def jacobian(self, x: np.ndarray, r0: np.ndarray) -> sps.csc_matrix:
