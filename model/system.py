@@ -131,7 +131,7 @@ class System(FluidEnvironment, OdeProblem):
         self._analytic = all(g.analytic_jacobian for g in self.groups)
         # the latest evaluation and what it was made of (``evaluation_at``)
         self._last: tuple | None = None
-        self._line_rhs: tuple | None = None     # (inputs, kernel) of ``compiled_rhs``
+        self._line_rhs: list | None = None      # [inputs, kernel, driven hold it has] of ``compiled_rhs``
         #: False: no one-kernel f (``compiled_rhs`` None), the groups one by one: the reference
         #: that kernel is tested and measured against
         self.kernel_f = True
@@ -413,20 +413,25 @@ class System(FluidEnvironment, OdeProblem):
         """f as one compiled kernel (``model.line_kernel`` says for which groups), in still water
         or a uniform current, with a regular wave, an irregular sea or none, on the compiled
         backend; None otherwise (f calls the groups one by one, the solvers keep their Python
-        loops). Kept while its inputs are the same: the driven supports' hold, the current, the
-        segments' stiffness (the static solver's continuation replaces it) and the waves (off in
-        ``steady()``)."""
+        loops). Kept while its inputs are the same: the current, the segments' stiffness (the
+        static solver's continuation replaces it) and the waves (off in ``steady()``); a new
+        hold of the driven supports (a master's input at each communication point) is handed
+        to the kept kernel (``LineRhs.set_driven``: its Jacobian chain stays bound)."""
         if not self.kernel_f or compiled.explicit is None or self.backend != "compiled" \
                 or self.line_added is not None or self._fluid_at_points or self._uniform_current is None:
             return None
-        key = (self.supports.driven_ref, self._uniform_current, self.springs.seg.k, self._has_waves)
-        kept = self._line_rhs
+        key = (self._uniform_current, self.springs.seg.k, self._has_waves)
+        kept, driven = self._line_rhs, self.supports.driven_ref
         if kept is None or any(a is not b for a, b in zip(kept[0], key)):
             rhs = line_rhs(self.layout, self.springs, self.supports, self._others, self.force_groups,
                            self._weight_rows, self._mass_rows, self._fluid_inertia_rows,
                            self._uniform_current, self.wave if self._has_waves else None,
                            self._records_hydro, self.reuse_distance)
-            kept = self._line_rhs = (key, rhs)
+            kept = self._line_rhs = [key, rhs, driven]
+        elif kept[2] is not driven:
+            kept[1].set_driven(np.ascontiguousarray(driven[0], float), np.ascontiguousarray(driven[1], float),
+                               float(driven[2]))
+            kept[2] = driven
         return kept[1]
 
     # ------------------------------------------------------------------ discrete state

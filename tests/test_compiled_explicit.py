@@ -116,9 +116,14 @@ def test_line_rhs_follows_the_driven_inputs():
     sy = sim.system
     first = sy.compiled_rhs()
     assert sy.compiled_rhs() is first           # same inputs: the same kernel
+    x0 = next(iter(_states(sim)))
+    first.fun(2.0, x0)
+    assert first.holds(2.0, x0)
     sy.set_driven(0 if sy.supports.sets[0].driven else 1, [111.5, 0.8, -1.6], [0.4, -0.2, 0.3], 2.0)
     rhs = sy.compiled_rhs()
-    assert rhs is not first
+    # a new hold goes into the same kernel (whose Jacobian chain stays bound), which forgets
+    # the evaluation it made with the old one
+    assert rhs is first and not rhs.holds(2.0, x0)
     for j, x in enumerate(_states(sim)):
         t = 2.0 + 0.3 * j
         assert np.array_equal(rhs.fun(t, x), sy.evaluate(t, x).dx)

@@ -226,6 +226,8 @@ cdef class LineRhs:
                 self.comp_single = <const float*>cnp.PyArray_DATA(<cnp.ndarray>single)
         elif wave_kind != 0:
             raise ValueError(f"wave_kind: a code of WAVE_CODES, got {wave_kind}")
+        # the driven hold in arrays of its own: ``set_driven`` changes it in place
+        d0, v0 = np.array(d0, dtype=float), np.array(v0, dtype=float)
         self.keep = (home, set_of_point, motion, amplitude, omega, phase, d0, v0, a, b, L0, k, c,
                      drag_node, drag_seg, ct, cn, seabed_nodes, seabed_k, seabed_c, weight_rows,
                      mass_rows, inertia_rows, knot_c, U, wave, single)
@@ -283,6 +285,17 @@ cdef class LineRhs:
         self.surface, self.r_surface = False, False
         self.wet = self.dwet = self.mass_eff = np.zeros(1)
         self.r_phi = self.r_dphi = self.body_mass = self.inv_mb = np.zeros(1)
+
+    def set_driven(self, d0, v0, double t0) -> None:
+        """A new hold of the driven supports: displacement d0 [m] and velocity v0 [m/s] (sets,3)
+        from t0 [s] (``Supports.set_driven``); the latest evaluation is forgotten."""
+        cdef const double* a = rd(d0, self.n_sets, 3, "d0")
+        cdef const double* b = rd(v0, self.n_sets, 3, "v0")
+        if self.n_sets:
+            memcpy(<double*>self.d0, a, 3 * self.n_sets * sizeof(double))
+            memcpy(<double*>self.v0, b, 3 * self.n_sets * sizeof(double))
+        self.t0 = t0
+        self.forget()
 
     def set_reuse(self, double distance) -> None:
         """Reuse the sea's kinematics (the fluid velocity and acceleration and the elevation at
