@@ -163,7 +163,9 @@ class Jacobian:
     def collect(self, t: float, x: np.ndarray, ev: Evaluation | None = None,
                 general: bool = False) -> tuple[Blocks, Evaluation]:
         """(Blocks of dQ/dq and dQ/du in reduced coordinates, evaluation). ``general``: every
-        point through its G maps, no shortcut for plain nodes (reference for the tests)."""
+        point through its G maps, no shortcut for plain nodes (reference for the tests).
+        Without ``ev``, on a scene with the one-kernel f, the block arrays are the groups' bound
+        ones: valid until the next Jacobian (copy them to keep them)."""
         return self._collect(t, x, ev, general)[:2]
 
     def _collect(self, t: float, x: np.ndarray, ev: Evaluation | None = None,

@@ -304,11 +304,11 @@ def test_jacobian_on_the_kernels_views_equals_one_on_copies():
     ev = s.evaluation_view(0.3, x)
     assert not ev.dx.flags.writeable and not ev.springs.tension.flags.writeable
     assert np.shares_memory(ev.dx, rhs.last_evaluation(0.3, x, False)[1])
-    J_views = s.jac(0.3, x)
+    K_views, C_views, _ = s.jacobian.reduced(0.3, x, ev)
     copied = s.evaluation_at(0.3, x)     # a new, copied evaluation: the views were not kept
     assert copied is not ev and copied.dx.flags.writeable and not np.shares_memory(copied.dx, ev.dx)
-    J_copies = s.jac(0.3, x)            # from the kept, copied evaluation
-    assert np.array_equal(J_views.data, J_copies.data)
+    K_copies, C_copies, _ = s.jacobian.reduced(0.3, x, copied)     # from the copies
+    assert np.array_equal(K_views.data, K_copies.data) and np.array_equal(C_views.data, C_copies.data)
     assert s.evaluation_view(0.3, x) is copied
     # the views follow the kernel's next evaluation: they are for a Jacobian made right away
     x2 = x.copy()
