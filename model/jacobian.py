@@ -25,17 +25,17 @@ changes when blocks slip. With ``solver.backend = "compiled"`` the block sums, t
 bodies' M^-1 (``RigidBodies.body_rows``, in place) and the CSR data of df/dx run in
 :mod:`model.compiled.assembly` in one buffer per pattern (the nodes' 1/m is applied row by
 row in the final gather; the CSR matrix is built from the pattern's checked template, sharing
-its read-only structure); the numpy code is their reference. The evaluation a Jacobian
-needs is the System's latest one when that was made at the same state
-(:meth:`model.system.System.evaluation_view`: read-only views of the one-kernel f's buffers,
-not copies): sdirk refreshes J at the Newton iterate it has just evaluated.
+its read-only structure); the numpy code is their reference. On a scene with the one-kernel
+f, the evaluation a Jacobian reads is that f's, as read-only views of its buffers, not copies
+(an f there first where they do not hold the state: sdirk refreshes J at the Newton iterate it
+has just evaluated, so they mostly do); else :meth:`model.system.System.evaluation_view`.
 
-Where those buffers hold the state, the groups bind their compiled kernels to them and to block
-arrays they keep (``JacobianContext.bound``, ``ElementGroup.bound_blocks``), and the next
-Jacobian at a state the buffers hold is one compiled call (:class:`StepChainPlan`): the point
-maps', the groups', the pair sums', the body rows' and the quaternion columns' kernels run in
-order from C (``model.compiled.assembly.StepChain``), then the CSR gather. It is made again when
-the discrete state or the one-kernel f changes. A group whose blocks need its Python (a numpy
+The groups bind their compiled kernels to those buffers and to block arrays they keep
+(``JacobianContext.bound``, ``ElementGroup.bound_blocks``), and the next Jacobian is one
+compiled call (:class:`StepChainPlan`): the point maps', the groups', the pair sums', the body
+rows' and the quaternion columns' kernels run in order from C
+(``model.compiled.assembly.StepChain``), then the CSR gather. It is made again when the discrete
+state or the one-kernel f changes. A group whose blocks need its Python (a numpy
 product, a free surface's wet fractions) gives no steps (``jacobian_steps`` None), and so does
 a scene whose node masses change with the state: those assemble through the groups every time.
 """
@@ -61,6 +61,7 @@ class StepChainPlan:
 
     def __init__(self, rhs: Any, key: bytes, pattern: Pattern, chain: Any, row_scale: np.ndarray) -> None:
         self.rhs, self.key, self.pattern, self.chain, self.row_scale = rhs, key, pattern, chain, row_scale
+
 
 class Jacobian:
     """``jac(t, x)`` for a :class:`model.system.System` as a CSR matrix (n x n) of the state."""
