@@ -263,21 +263,13 @@ class System(FluidEnvironment, OdeProblem):
         evaluation). A solver refreshes J at the Newton iterate it has just evaluated."""
         return self._evaluation(t, x, copy=False)
 
-    def kept_evaluation(self, t: float, x: np.ndarray) -> Evaluation | None:
-        """The latest evaluation ``evaluation_at`` kept, if it was made at this t [s] and state
-        in the same current and waves; else None."""
+    def _evaluation(self, t: float, x: np.ndarray, copy: bool) -> Evaluation:
         last = self._last
         if last is not None:
             ev, x_then, current, waves = last
             if ev.t == t and current is self.current and waves == self._has_waves \
                     and np.array_equal(x_then, x):
                 return ev
-        return None
-
-    def _evaluation(self, t: float, x: np.ndarray, copy: bool) -> Evaluation:
-        kept = self.kept_evaluation(t, x)
-        if kept is not None:
-            return kept
         rhs = self.compiled_rhs()     # the one-kernel f: its evaluation there, else a new one
         if rhs is None:
             return self.evaluate(t, x)    # (evaluate keeps it as the latest itself)

@@ -42,11 +42,6 @@ def segment_drag_forces(uf, vel, node, sel, length, tangent, ct, cn, wet, node_f
                           h_out if record else NULL)
 
 
-def segment_drag_blocks(uf, vel, node, sel, length, tangent, ct, cn, wet, dwet, Kb, Cu, Kw) -> None:
-    """``SegmentDragBlocks(...).run()``: once, on arrays bound for this call."""
-    SegmentDragBlocks(uf, vel, node, sel, length, tangent, ct, cn, wet, dwet, Kb, Cu, Kw).run()
-
-
 cdef class SegmentDragBlocks(BoundKernel):
     """Jacobian blocks of :func:`segment_drag_forces` for each end e (E,3,3): ``Kb`` dF/dp_b of
     the far end b of the segment (the axis and the length as functions of p_b; dF/dp_a = -Kb),
@@ -164,11 +159,6 @@ def knot_drag_forces(uf, vel, c, wet, node_force, hydro) -> None:
         knot_drag_core(U, v, cc, N, w if surface else NULL, f, h)
 
 
-def knot_drag_blocks(uf, vel, c, wet, dwet, Cu, Kw) -> None:
-    """``KnotDragBlocks(...).run()``: once, on arrays bound for this call."""
-    KnotDragBlocks(uf, vel, c, wet, dwet, Cu, Kw).run()
-
-
 cdef class KnotDragBlocks(BoundKernel):
     """Jacobian blocks of :func:`knot_drag_forces` (N,3,3): ``Cu`` d(c |u| u)/du times the wet
     fraction (dF/dv = -Cu) and, with a free surface, ``Kw`` F dphi/dz in the z column.
@@ -237,11 +227,6 @@ def seabed_forces(pos, vel, nodes, k, c, double depth, node_force) -> None:
     cdef double* f = wr(node_force, N, 3, "node_force")
     with nogil:
         seabed_core(p, v, nd, kk, cc, M, depth, f)
-
-
-def seabed_blocks(pos, nodes, k, c, depth, Kz, Cz) -> None:
-    """``SeabedBlocks(...).run()``: once, on arrays bound for this call."""
-    SeabedBlocks(pos, nodes, k, c, depth, Kz, Cz).run()
 
 
 cdef class SeabedBlocks(BoundKernel):

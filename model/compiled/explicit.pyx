@@ -620,10 +620,8 @@ cdef class LineRhs:
         masses m + phi A (B,3) [kg] or None) (else None)). The explicit
         loop's last evaluation is the FSAL one at its accepted state: the outputs there need no
         new f."""
-        cdef const double* xs = rd(x, self.n, 0, "x")
-        if not self.evaluated or t != self.t_last \
-                or memcmp(xs, &self.x_last[0], self.n * sizeof(double)) != 0:
-            return None     # compared bit for bit, as ``holds``
+        if not self.holds(t, x):
+            return None
         if copy:
             a = np.array
         else:

@@ -105,7 +105,7 @@ class PointBodies(ElementGroup):
             jc.blocks.add(K_, nb.node[cyl], nb.parent[cyl], K, -1.0)
 
     def _add_jacobian_compiled(self, ev: Evaluation, jc: "JacobianContext") -> None:
-        """The blocks of :meth:`add_jacobian` from ``model.compiled.bodies.point_blocks``."""
+        """The blocks of :meth:`add_jacobian` from ``model.compiled.bodies.PointBlocks``."""
         nb, B = self.data, len(self.data.node)
         wet = ev.wet is not None
 

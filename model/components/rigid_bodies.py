@@ -267,11 +267,8 @@ class RigidBodies(ElementGroup):
         vb = self.state_rows(ev.x)[2]
         comp = self.component0 + np.arange(B)
         if self.compiled:
-            if self.surface:        # phi, dphi computed for this evaluation: bound each time
-                self.bound_cache = None
-                phi, dphi = self.wet(ev)
-            else:
-                phi, dphi = self.no_values, self.no_values
+            # with a free surface phi, dphi are this evaluation's arrays: bound each time (key)
+            phi, dphi = self.wet(ev) if self.surface else (self.no_values, self.no_values)
 
             def make():
                 af = ev.af[self.fluid_rows] if ev.af is not None else self.no_rows
@@ -280,9 +277,9 @@ class RigidBodies(ElementGroup):
                                            ev.dx[self.layout.s_vb].reshape(B, 3), self.ct, self.cn,
                                            self.c_sphere, self.sphere_u8, self.fluid_inertia, b.added,
                                            b.attach, phi, dphi, self.rho_g_volume, *out), out
-            Kd, dFdu = self.bound_blocks(jc, make)
+            Kd, dFdu = self.bound_blocks(jc, make, key=phi)
             if self.surface:
-                self.steps = None
+                self.steps = None       # bound to this evaluation's phi: not a step to keep
             jc.blocks.add(K_, comp, comp, Kd)
             jc.blocks.add(C_, comp, comp, dFdu, -1.0)
             return
