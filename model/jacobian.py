@@ -63,6 +63,33 @@ class StepChainPlan:
         self.rhs, self.key, self.pattern, self.chain, self.row_scale = rhs, key, pattern, chain, row_scale
 
 
+class NativeJacobian:
+    """A chain's Jacobian as C steps for a compiled step loop (``model.compiled.esdirk``), so
+    that a Jacobian refresh calls no Python: ``assemble[k]`` runs the plan's kernels and the
+    CSR gather into ``data[k]``, the values of ``matrices[k]`` (made once, sharing the
+    pattern's structure). Two buffers, so that the one the solver holds is never written
+    while it holds it (``OdeProblem.jac``: a matrix handed over stays as it is). ``holds``: the
+    kernel f's ``native_holds`` (the steps read its buffers: the loop makes the f there first
+    where they do not hold the state, as :meth:`Jacobian.__call__` does). Valid while ``plan``
+    is the Jacobian's chain (:meth:`Jacobian.native`)."""
+
+    def __init__(self, plan: StepChainPlan) -> None:
+        pat = plan.pattern
+        indices, indptr, src = pat.csr[:3]
+        self.plan, self.rhs = plan, plan.rhs
+        self.data = (np.zeros(len(src)), np.zeros(len(src)))
+        self.matrices = tuple(csr_from_structure(pat.csr, d) for d in self.data)
+        self.assemble = tuple(compiled.assembly.StepChain(
+            list(plan.chain.steps) + [compiled.assembly.RowGather(pat.work, plan.row_scale, indptr, src, d)])
+            for d in self.data)
+        self.holds = plan.rhs.native_holds()
+
+    @property
+    def runs(self) -> int:
+        """Jacobians made by ``assemble``."""
+        return sum(a.runs for a in self.assemble)
+
+
 class Jacobian:
     """``jac(t, x)`` for a :class:`model.system.System` as a CSR matrix (n x n) of the state."""
 
@@ -86,6 +113,8 @@ class Jacobian:
         self.chain: StepChainPlan | None = None
         #: Jacobians made by that one call / through the groups' Python (``__call__``)
         self.n_chained = self.n_assembled = 0
+        self._native: NativeJacobian | None = None
+        self._native_runs = 0           # Jacobians made by the NativeJacobians before it
 
     # ---------------------------------------------------------------- layout tables
     def _dof_table(self) -> np.ndarray:
@@ -320,6 +349,25 @@ class Jacobian:
             compiled.assembly.quaternion_terms(Kb, quat, omega, pat.bcol, pat.bj,
                                                pat.work[pat.nsum:])
         return self._gather(pat, rs)
+
+    def native(self) -> NativeJacobian | None:
+        """The chain as a :class:`NativeJacobian` (made once per plan), or None where no chain
+        holds for the System's present kernel f and discrete state (the next ``__call__``
+        makes one, where the scene allows)."""
+        sysm, ch = self.sys, self.chain
+        if ch is None or ch.rhs is not sysm.compiled_rhs() or ch.key != sysm.discrete_key():
+            return None
+        nat = self._native
+        if nat is None or nat.plan is not ch:
+            if nat is not None:
+                self._native_runs += nat.runs
+            nat = self._native = NativeJacobian(ch)
+        return nat
+
+    @property
+    def n_native(self) -> int:
+        """Jacobians a compiled step loop made through :meth:`native`'s steps."""
+        return self._native_runs + (self._native.runs if self._native is not None else 0)
 
     @staticmethod
     def _gather(pat: Pattern, rs: np.ndarray) -> sps.csr_matrix:

@@ -322,6 +322,12 @@ class System(FluidEnvironment, OdeProblem):
             self._colored = ColoredJacobian(self.fun, self.jac_sparsity)
         return self._colored(t, x)
 
+    def compiled_jacobian(self) -> Any:
+        """The analytic Jacobian as C steps for a compiled step loop
+        (``model.jacobian.NativeJacobian``), or None (no chain holds now, or no analytic or
+        compiled Jacobian)."""
+        return self.jacobian.native() if self._analytic and self.jacobian.compiled else None
+
     def component_pairs(self) -> list[tuple[np.ndarray, np.ndarray]]:
         """Pairs of coupled components (nodes 0..N-1, bodies N..N+B-1, sliders after): the
         segments' end owners and every group's couplings."""

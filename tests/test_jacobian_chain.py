@@ -104,7 +104,8 @@ def test_a_run_in_waves_takes_nearly_every_jacobian_from_the_chain() -> None:
     # it; only a step-start Jacobian after the outputs' evaluation goes through the groups
     sim = _sim(_raw("cascapedia"), T=3.0)
     jac = sim.system.jacobian
-    assert jac.n_chained > 10 * jac.n_assembled > 0
+    # the compiled step loop makes them through the chain at C level (tests/test_native_jacobian.py)
+    assert jac.n_chained + jac.n_native > 10 * jac.n_assembled > 0
 
 
 def test_the_chain_follows_the_blocks_slip() -> None:

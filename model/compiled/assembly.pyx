@@ -183,14 +183,17 @@ cdef class BoundPairSums(BoundKernel):
                   1 if signed else 0, self.base, self.o)
 
 
-cdef class StepChain:
+cdef class StepChain(BoundKernel):
     """Bound kernels (each with a ``native()`` step: ``native.pxi``) run in their order by one
     call, without a Python frame between them: a Jacobian's blocks, sums and terms from the
-    present values of the arrays its steps were bound to."""
+    present values of the arrays its steps were bound to. Itself a bound kernel (``native``):
+    a compiled step loop runs it (``model.jacobian.NativeJacobian``); ``runs`` counts the
+    calls both ways."""
     cdef native_step_t* fns
     cdef void** objs
     cdef Py_ssize_t n
     cdef readonly list steps
+    cdef public long runs
 
     def __cinit__(self):
         self.fns, self.objs, self.n = NULL, NULL, 0
@@ -215,9 +218,13 @@ cdef class StepChain:
         free(self.objs)
 
     def __call__(self) -> None:
+        self.run_c()
+
+    cdef void run_c(self) noexcept:
         cdef Py_ssize_t i
         for i in range(self.n):
             self.fns[i](self.objs[i])
+        self.runs += 1
 
 
 def quaternion_terms(Aq, quat, omega, bcol, bj, out) -> None:
@@ -332,3 +339,39 @@ def row_gather(const double[::1] values, const double[::1] row_scale, const int[
     if bad >= n:
         raise ValueError(f"row_gather: sources must lie in [0, {V}), got {src[bad - n]} at entry "
                          f"{bad - n}")
+
+
+cdef class RowGather(BoundKernel):
+    """``row_gather(values, row_scale, indptr, src, out)`` bound once (checked here, as
+    ``row_gather`` checks each call): ``run`` or the C step ``native`` redo ``out`` from the
+    present values, for a Jacobian the compiled step loop takes without Python
+    (``model.jacobian.NativeJacobian``)."""
+    cdef const double[::1] values, row_scale
+    cdef const int[::1] indptr, src
+    cdef double[::1] out
+
+    def __init__(self, const double[::1] values, const double[::1] row_scale,
+                 const int[::1] indptr, const int[::1] src, double[::1] out) -> None:
+        cdef Py_ssize_t n = row_scale.shape[0], E = src.shape[0], V = values.shape[0], i, e
+        if indptr.shape[0] != n + 1 or out.shape[0] != E or indptr[0] != 0 or indptr[n] != E:
+            raise ValueError(f"RowGather: indptr ({indptr.shape[0]}) must be the row pointer of "
+                             f"{n} rows over the {E} sources, out ({out.shape[0]}) one per source")
+        for i in range(n):
+            if indptr[i + 1] < indptr[i]:
+                raise ValueError(f"RowGather: indptr decreases at row {i}")
+        for e in range(E):
+            if not 0 <= src[e] < V:
+                raise ValueError(f"RowGather: sources must lie in [0, {V}), got {src[e]} at entry {e}")
+        self.values, self.row_scale, self.indptr, self.src, self.out = values, row_scale, indptr, src, out
+
+    cdef void run_c(self) noexcept:
+        cdef Py_ssize_t n = self.row_scale.shape[0], i, e
+        cdef const double* v = &self.values[0]
+        cdef const int* src = &self.src[0] if self.src.shape[0] else NULL
+        cdef double* out = &self.out[0] if self.out.shape[0] else NULL
+        cdef double s
+        with nogil:
+            for i in range(n):
+                s = self.row_scale[i]
+                for e in range(self.indptr[i], self.indptr[i + 1]):
+                    out[e] = s * v[src[e]]

@@ -25,6 +25,7 @@ for the fill).
 from libc.math cimport fabs
 
 include "native.pxi"
+include "bound.pxi"
 
 cdef enum:
     LOCAL = 64          # band_lu: lower bandwidths up to this use a stack copy of the multipliers
@@ -248,6 +249,52 @@ def scatter(const int[::1] target, const double[::1] data, double[::1] buf) -> N
             buf[target[k]] += data[k]
 
 
+cdef class Scatter(BoundKernel):
+    """``scatter(target, data, buf)`` bound once (the targets checked against ``buf`` here):
+    ``run`` or the C step ``native`` redo ``buf`` from ``data``'s present values, for a
+    Jacobian the compiled step loop hands a tree without Python (``model.jacobian.NativeJacobian``)."""
+    cdef const int[::1] target
+    cdef const double[::1] data
+    cdef double[::1] buf
+
+    def __init__(self, const int[::1] target, const double[::1] data, double[::1] buf) -> None:
+        cdef Py_ssize_t k, m = buf.shape[0]
+        if data.shape[0] != target.shape[0]:
+            raise ValueError(f"Scatter: {data.shape[0]} values for {target.shape[0]} targets")
+        for k in range(target.shape[0]):
+            if not 0 <= target[k] < m:
+                raise ValueError(f"Scatter: targets must lie in [0, {m}), got {target[k]} at {k}")
+        self.target, self.data, self.buf = target, data, buf
+
+    cdef void run_c(self) noexcept:
+        cdef Py_ssize_t k, K = self.target.shape[0], m = self.buf.shape[0]
+        with nogil:
+            for k in range(m):
+                self.buf[k] = 0.0
+            for k in range(K):
+                self.buf[self.target[k]] += self.data[k]
+
+
+cdef int block_tree_factor(void* obj, double a, long* bad) noexcept:
+    """``native_factor_t`` of a BlockTreeKernel: ``factor``'s code (1 leaf, 2 band)."""
+    cdef long leaf = -1
+    cdef int info
+    with nogil:
+        info = (<BlockTreeKernel>obj).factor_c(a, &leaf)
+    if info == 0:
+        return 0
+    if leaf >= 0:
+        bad[0] = leaf
+        return 1
+    bad[0] = info
+    return 2
+
+
+cdef int velocity_tree_factor(void* obj, double a, long* bad) noexcept:
+    """``native_factor_t`` of a VelocityTreeKernel: ``factor``'s code (1 leaf, 2 band, 3 D)."""
+    return (<VelocityTreeKernel>obj).factor_c(a, bad)
+
+
 cdef class BlockTreeKernel:
     """Factor and solve ``I - a J`` for one ``BlockTreeLU`` layout and entry map.
 
@@ -364,6 +411,10 @@ cdef class BlockTreeKernel:
     def native(self) -> tuple:
         """(capsule of ``native.pxi``'s solve, self): ``solve`` for a compiled step loop."""
         return PyCapsule_New(<void*>block_tree_solve, NATIVE_SOLVE, NULL), self
+
+    def native_factor(self) -> tuple:
+        """(capsule of ``native.pxi``'s factor, self): ``factor`` for a compiled step loop."""
+        return PyCapsule_New(<void*>block_tree_factor, NATIVE_FACTOR, NULL), self
 
     cdef void solve_c(self, const double* rhs, double* out) noexcept nogil:
         """``solve`` at C level (rhs and out of n entries)."""
@@ -497,6 +548,12 @@ cdef class VelocityTreeKernel:
         """Factor ``I - a J`` (a [s]) from the values in ``jbuf``. Returns (0, 0) on success,
         (1, leaf) or (2, info) as ``BlockTreeKernel.factor`` for S, (3, component) for a
         singular D."""
+        cdef long bad = -1
+        cdef int what = self.factor_c(a, &bad)
+        return (what, int(bad)) if what else (0, 0)
+
+    cdef int factor_c(self, double a, long* detail) noexcept:
+        """``factor`` at C level: its code, ``detail`` its second entry (untouched on success)."""
         cdef long c, e, dq, dk, dqj, dkj, q0, nd, r, s, t, lo, hi, bad = -1
         cdef int info = 0, what = 0
         cdef double acc
@@ -573,10 +630,15 @@ cdef class VelocityTreeKernel:
                             X[slot[r * dkj + s]] = A[r * dkj + s] + a * acc
                 info = self.tree.factor_c(a, &bad)
         if what == 3:
-            return (3, int(bad))
+            detail[0] = bad
+            return 3
         if info != 0:
-            return (1, int(bad)) if bad >= 0 else (2, int(info))
-        return (0, 0)
+            if bad >= 0:
+                detail[0] = bad
+                return 1
+            detail[0] = info
+            return 2
+        return 0
 
     def solve(self, const double[::1] rhs, double[::1] out) -> None:
         """``out = (I - a J)^-1 rhs`` (n,) with the last successful factorization:
@@ -589,6 +651,10 @@ cdef class VelocityTreeKernel:
     def native(self) -> tuple:
         """(capsule of ``native.pxi``'s solve, self): ``solve`` for a compiled step loop."""
         return PyCapsule_New(<void*>velocity_tree_solve, NATIVE_SOLVE, NULL), self
+
+    def native_factor(self) -> tuple:
+        """(capsule of ``native.pxi``'s factor, self): ``factor`` for a compiled step loop."""
+        return PyCapsule_New(<void*>velocity_tree_factor, NATIVE_FACTOR, NULL), self
 
     cdef void solve_c(self, const double* rhs, double* out) noexcept nogil:
         """``solve`` at C level (rhs and out of n entries)."""

@@ -59,6 +59,22 @@ cdef class StageLoop:
     cdef void* s_obj
     cdef object s_keep
     cdef double[::1] Fv, Dv         # the C-level f's and solve's outputs
+    # the Jacobian and its factorization at C level (``set_jacobian``; jh_fn NULL: Python's):
+    # the kernel f's holds, per value buffer k the Jacobian into it and its scatter into the
+    # tree, the tree's factor and solve, the buffers, their matrices, the tree, gamma
+    cdef native_holds_t jh_fn
+    cdef native_step_t ja_fn[2]
+    cdef void* ja_obj[2]
+    cdef native_step_t sc_fn[2]
+    cdef void* sc_obj[2]
+    cdef native_factor_t fa_fn
+    cdef void* fa_obj
+    cdef const double* jd[2]
+    cdef Py_ssize_t jlen
+    cdef object j_keep, j_mat0, j_mat1, j_tree, j_solve
+    cdef double gamma
+    cdef bint j_wanted              # ask for it again after a Jacobian through Python
+    cdef double[::1] Jf             # the f a Jacobian needs first, where the buffers lack it
     #: f evaluations made through the C-level f (the caller adds them to ``nfev``)
     cdef public long nfev
 
@@ -79,6 +95,7 @@ cdef class StageLoop:
         self.f_fn, self.f_obj, self.f_keep = NULL, NULL, None
         self.s_fn, self.s_obj, self.s_keep = NULL, NULL, None
         self.nfev = 0
+        self.jh_fn, self.j_keep, self.j_wanted, self.Jf = NULL, None, False, np.empty(n)
 
     def set_native(self, f, solve) -> None:
         """Use C-level f and solve from now on: ``f`` a kernel's ``native()`` (capsule, object)
@@ -90,6 +107,99 @@ cdef class StageLoop:
             self.f_keep = f[1]
             self.f_obj = <void*>self.f_keep
         self.set_solve(solve)
+
+    def set_jacobian(self, spec, bint wanted) -> None:
+        """Make the Jacobians and their factorizations at C level from now on: ``spec`` the
+        solver's ``native_jacobian()`` (a tuple; it must be on the C-level f ``set_native``
+        gave) or None (the solver's Python methods); ``wanted``: ask the solver for it again
+        after each Jacobian or factorization made through Python (inside ``advance``)."""
+        cdef Py_ssize_t k
+        cdef const double[::1] d
+        self.j_wanted = wanted
+        if spec is None or self.f_fn == NULL or spec[0] is not self.f_keep:
+            self.jh_fn, self.j_keep = NULL, None
+            return
+        rhs, holds, assemble, scatter, factor, solve, data, mats, tree, gamma = spec
+        self.jh_fn = <native_holds_t>PyCapsule_GetPointer(holds[0], NATIVE_HOLDS)
+        for k in range(2):
+            self.ja_fn[k] = <native_step_t>PyCapsule_GetPointer(assemble[k][0], NATIVE_STEP)
+            self.ja_obj[k] = <void*>assemble[k][1]
+            self.sc_fn[k] = <native_step_t>PyCapsule_GetPointer(scatter[k][0], NATIVE_STEP)
+            self.sc_obj[k] = <void*>scatter[k][1]
+            d = data[k]
+            self.jd[k] = &d[0]
+            self.jlen = d.shape[0]
+        self.fa_fn = <native_factor_t>PyCapsule_GetPointer(factor[0], NATIVE_FACTOR)
+        self.fa_obj = <void*>factor[1]
+        self.j_keep, self.j_mat0, self.j_mat1, self.j_tree, self.j_solve = spec, mats[0], mats[1], tree, solve
+        self.gamma = gamma
+
+    cdef again(self, solver):
+        """After a Jacobian or factorization through Python: the C-level ones, if now held."""
+        if self.j_wanted:
+            self.set_jacobian(solver.native_jacobian(), True)
+
+    cdef int spare(self, solver):
+        """The value buffer the solver's J is not in."""
+        return 1 if solver._J is self.j_mat0 else 0
+
+    cdef void jacobian_into(self, int k, double t, const double* x) noexcept:
+        """J at (t [s], x) into buffer k: the kernel f there first unless its buffers hold it
+        (``Jacobian.__call__``'s order; that f is not counted, as there)."""
+        if not self.jh_fn(self.f_obj, t, x):
+            self.f_fn(self.f_obj, t, x, &self.Jf[0])
+        self.ja_fn[k](self.ja_obj[k])
+
+    cdef bint native_update(self, solver, double t, const double* x) except -1:
+        """``solver._update_jacobian()`` at C level (J at the step start (t [s], x))."""
+        cdef int k = self.spare(solver)
+        self.jacobian_into(k, t, x)
+        solver._J = self.j_mat1 if k else self.j_mat0
+        solver.njev += 1
+        solver._jac_current, solver._need_jac = True, False
+        solver.lu, solver._h_lu = None, NAN
+        return True
+
+    cdef bint native_factor(self, solver, double h) except -1:
+        """``solver._factor(h)`` at C level for a J in one of the buffers: its scatter into the
+        tree unless the tree has it, the factorization, the tree's solve; a singular block
+        goes to ``_factor`` (which tries the tree again, then SuperLU this once, and raises
+        where M is singular, as the Python paths)."""
+        cdef long bad = 0
+        cdef object J = solver._J
+        cdef int k = 1 if J is self.j_mat1 else 0
+        solver.nlu += 1
+        solver._h_lu = h
+        if solver._tree_J is not J:
+            self.sc_fn[k](self.sc_obj[k])
+            solver._tree_J = J
+        if self.fa_fn(self.fa_obj, h * self.gamma, &bad) == 0:
+            solver.lu = self.j_tree
+            self.set_solve(self.j_solve)
+            return True
+        solver.nlu -= 1
+        solver._factor(h)
+        self.set_solve(solver.native_solve())
+        return True
+
+    cdef bint native_refresh(self, solver, double t, const double* Y, double h) except -1:
+        """``solver.refresh_jacobian(t, Y, h)`` at C level: J at the iterate (t [s], Y) into the
+        spare buffer, M factored again for h [s]; False if J is not finite or M singular."""
+        cdef int k = self.spare(solver)
+        self.jacobian_into(k, t, Y)
+        solver.njev += 1
+        solver.nrefresh += 1
+        solver._jac_current = False
+        solver._h_jac = h
+        if first_nonfinite(self.jd[k], self.jlen) >= 0:
+            return False
+        solver._J = self.j_mat1 if k else self.j_mat0
+        try:
+            self.native_factor(solver, h)
+        except (RuntimeError, LinAlgError):
+            solver.lu, solver._h_lu = None, NAN
+            return False
+        return True
 
     cdef set_solve(self, solve):
         if solve is None:
@@ -134,7 +244,7 @@ cdef class StageLoop:
         cdef Py_ssize_t j, bad
         cdef double hg = h * self.A[self.stages - 1, self.stages - 1], tol = self.tol
         cdef double s, ti, dn, dn_old, rate = 0.0, rate_max = 0.0, eta
-        cdef bint converged, failing
+        cdef bint converged, failing, ok
         if x.shape[0] != n or f.shape[0] != n:
             raise ValueError(f"x and f must have {n} entries")
         for j in range(n):
@@ -183,12 +293,17 @@ cdef class StageLoop:
                     if refreshes > 0 and first_nonfinite(&Y[0], n) < 0:
                         # J at the last iterate, this stage's Newton restarted there
                         refreshes -= 1
-                        if not solver.refresh_jacobian(ti, Yarr, h):
+                        if self.jh_fn != NULL:
+                            ok = self.native_refresh(solver, ti, &Y[0], h)
+                        else:
+                            ok = solver.refresh_jacobian(ti, Yarr, h)
+                            if ok and self.s_fn != NULL:    # the refactored solve's entry point
+                                self.set_solve(solver.native_solve())
+                            self.again(solver)
+                        if not ok:
                             self.worst = 0
                             self.why = "Jacobian singular or not finite at an iterate"
                             return False, rate_max
-                        if self.s_fn != NULL:       # the refactored solve's entry point
-                            self.set_solve(solver.native_solve())
                         dn_old, k, eta, rate_max = INFINITY, 0, 1.0, 0.0
                         continue
                     self.worst = argmax_ratio(&dY[0], &scale[0], n)
@@ -291,18 +406,26 @@ cdef class StageLoop:
                 if h < h_min_rel * (fabs(t) if fabs(t) > 1.0 else 1.0):
                     return 1, h
                 if solver._need_jac:
-                    solver._update_jacobian()
+                    if self.jh_fn != NULL:
+                        self.native_update(solver, t, &x[0])
+                    else:
+                        solver._update_jacobian()
+                        self.again(solver)
                     solver._h_jac = h
                 if solver.lu is None or not fabs(solver._h_lu - h) <= 1e-12 * h:
                     try:
-                        solver._factor(h)
+                        if self.jh_fn != NULL and (solver._J is self.j_mat0 or solver._J is self.j_mat1):
+                            self.native_factor(solver, h)
+                        else:
+                            solver._factor(h)
+                            self.set_solve(solver.native_solve())
+                            self.again(solver)
                     except (RuntimeError, LinAlgError):     # I - h gamma J singular
                         solver.lu, solver._h_lu = None, NAN
                         solver.nrejected += 1
                         solver._worst, solver._why = 0, "singular iteration matrix"
                         h_abs, rejected = 0.5 * h, True
                         continue
-                    self.set_solve(solver.native_solve())
                 fresh = solver._jac_current
                 refreshed = solver.nrefresh
                 ok, rate = self.run(solver, t, x_obj, h, solver.f, solver._eta, solver.newton_refresh)
@@ -398,6 +521,7 @@ cdef class StageLoop:
                 return 2, 0.0
             if changed or changed_d:
                 solver._invalidate(changed_d)
-                if changed_d:           # the discrete state's f and solve
+                if changed_d:           # the discrete state's f, solve and Jacobian
                     self.set_native(solver.native_f(), None if self.s_fn == NULL else solver.native_solve())
+                    self.again(solver)
         return 0, 0.0

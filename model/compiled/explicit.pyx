@@ -650,6 +650,10 @@ cdef class LineRhs:
         return self.evaluated and t == self.t_last and \
             memcmp(xs, &self.x_last[0], self.n * sizeof(double)) == 0
 
+    def native_holds(self) -> tuple:
+        """(capsule of ``native.pxi``'s holds, self): ``holds`` for a compiled step loop."""
+        return PyCapsule_New(<void*>line_rhs_holds, NATIVE_HOLDS, NULL), self
+
     def capped_flags(self):
         """The buffer behind the latest evaluation's held segments, (S,) uint8, read-only: 1
         where a lift block's line is held at its weight, all zero when none is (``capped`` is
@@ -681,6 +685,12 @@ cdef class LineRhs:
 cdef void line_rhs_f(void* obj, double t, const double* x, double* dx) noexcept:
     """``native_f_t`` of a LineRhs (``LineRhs.native``)."""
     (<LineRhs>obj).eval(t, x, dx)
+
+
+cdef int line_rhs_holds(void* obj, double t, const double* x) noexcept:
+    """``native_holds_t`` of a LineRhs (``LineRhs.native_holds``): ``holds`` on C data."""
+    cdef LineRhs r = <LineRhs>obj
+    return r.evaluated and t == r.t_last and memcmp(x, &r.x_last[0], r.n * sizeof(double)) == 0
 
 
 cdef class ExplicitLoop:

@@ -16,3 +16,13 @@ cdef const char* NATIVE_SOLVE = b"aquasim.native_solve"
 # ``model.compiled.assembly.StepChain`` runs a list of them); checked when bound, cannot fail
 ctypedef void (*native_step_t)(void* obj) noexcept
 cdef const char* NATIVE_STEP = b"aquasim.native_step"
+
+# holds(obj, t [s], x (n,)): 1 if a LineRhs's buffers hold its latest evaluation, made at exactly
+# (t, x) (``LineRhs.holds``), else 0
+ctypedef int (*native_holds_t)(void* obj, double t, const double* x) noexcept
+cdef const char* NATIVE_HOLDS = b"aquasim.native_holds"
+
+# factor(obj, a [s], bad out): I - a J factored from the values the kernel's buffer holds; 0, or
+# the kernel's ``factor`` code (``bad``: its detail, as the Python ``factor`` returns them)
+ctypedef int (*native_factor_t)(void* obj, double a, long* bad) noexcept
+cdef const char* NATIVE_FACTOR = b"aquasim.native_factor"

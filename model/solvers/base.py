@@ -34,7 +34,9 @@ class OdeProblem:
     (``model.solvers.blocktree``, ``model.solvers.second_order``), or None;
     ``compiled_rhs()``: f as one compiled kernel (``model.compiled.explicit.LineRhs``), up to date
     with the problem's inputs at each call, or None; the explicit solver's compiled loop calls it
-    without Python where it is ``node_only`` (then ``project`` and ``after_step`` do nothing).
+    without Python where it is ``node_only`` (then ``project`` and ``after_step`` do nothing);
+    ``compiled_jacobian()``: ``jac`` as C steps on that kernel's buffers
+    (``model.jacobian.NativeJacobian``) for sdirk's compiled steps, or None (then ``jac``).
     """
 
     n: int = 0
@@ -64,6 +66,9 @@ class OdeProblem:
         return None
 
     def compiled_rhs(self) -> Any:
+        return None
+
+    def compiled_jacobian(self) -> Any:
         return None
 
     def quaternion_rows(self) -> slice | None:

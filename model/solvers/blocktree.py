@@ -83,6 +83,7 @@ class BlockTreeLU:
         self._pattern = SparsityMemo()     # of the last J
         self.kernel = None         # compiled kernel of the current map (compiled only)
         self._buf = np.zeros(0)
+        self._native: tuple | None = None   # (kernel, data, native_factor's result)
 
     # ---- J -> blocks (once per Jacobian) -------------------------------------------------
     def set_jacobian(self, J) -> None:
@@ -206,6 +207,20 @@ class BlockTreeLU:
             raise np.linalg.LinAlgError(f"singular banded Schur complement (info {info})")
         self._ab, self._piv = lu, piv
         return self
+
+    def native_factor(self, J, data: tuple) -> tuple | None:
+        """For a compiled step loop (``model.jacobian.NativeJacobian``): (the scatter of each
+        of ``data``'s value arrays of J's pattern into the tree's buffer, as bound kernels;
+        ``factor`` and ``solve`` at C level), valid while the tree's entry map is J's pattern;
+        None on the numpy path or before the tree has taken that pattern (``set_jacobian``)."""
+        if not self.compiled or self.kernel is None or not self._pattern.same(J):
+            return None
+        got = self._native
+        if got is None or got[0] is not self.kernel or got[1] is not data:
+            got = self._native = (self.kernel, data, (
+                tuple(kernels.blocktree.Scatter(self._map[0], d, self._buf) for d in data),
+                self.kernel.native_factor(), self.kernel.native()))
+        return got[2]
 
     def native_solve(self) -> tuple | None:
         """``solve`` at C level for a compiled step loop (``model/compiled/native.pxi``), valid

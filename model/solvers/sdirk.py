@@ -301,6 +301,24 @@ class SDIRK(Solver):
         lu = self.lu
         return lu.native_solve() if lu is not None and lu is self._tree else None
 
+    def native_jacobian(self) -> tuple | None:
+        """The Jacobian with its factorization and solve at C level, for the compiled step loop
+        (``StageLoop.set_jacobian``): the problem's ``compiled_jacobian`` and the block tree's
+        ``native_factor``; None where either has none now (the loop then calls
+        ``_update_jacobian``, ``refresh_jacobian`` and ``_factor``, and asks again after)."""
+        if self.jac_kind != "analytic" or self._tree is None:
+            return None
+        nat = self.problem.compiled_jacobian()
+        if nat is None:
+            return None
+        tree = self._tree.native_factor(nat.matrices[0], nat.data)
+        if tree is None:
+            return None
+        scatters, factor, solve = tree
+        return (nat.rhs, nat.holds, tuple(a.native() for a in nat.assemble),
+                tuple(sc.native() for sc in scatters), factor, solve, nat.data, nat.matrices,
+                self._tree, float(self.gamma))
+
     def advance(self, t_end: float) -> None:
         """As ``Solver.advance``; with ``step_loop`` "compiled", every step in one call."""
         f = self.native_f() if self.step_loop == "compiled" else None
@@ -312,6 +330,7 @@ class SDIRK(Solver):
         loop = self._loop
         start, stop = rows.indices(self.n)[:2]
         loop.set_native(f, self.native_solve())
+        loop.set_jacobian(self.native_jacobian(), True)
         self._t_limit = t_end
         try:
             code, h = loop.advance(self, self.problem, t_end, self.tableau.e, start, (stop - start) // 4)
@@ -320,6 +339,7 @@ class SDIRK(Solver):
             self.nfev += loop.nfev
             loop.nfev = 0
             loop.set_native(None, None)
+            loop.set_jacobian(None, False)
         if code == 1:
             raise self.fail(h, self._worst, self._why)
         if code == 2:

@@ -162,6 +162,11 @@ class SecondOrderLU:
         self._lu = splu(S, permc_spec="MMD_AT_PLUS_A")
         return self
 
+    def native_factor(self, J, data: tuple) -> None:
+        """None: its ``set_jacobian`` and ``factor`` take J's values through numpy slices, and
+        its SuperLU fallback per factorization is Python's (a compiled step loop calls them)."""
+        return None
+
     def native_solve(self) -> tuple | None:
         """``solve`` at C level for a compiled step loop (``model/compiled/native.pxi``) when the
         last factorization is the compiled block LU, valid until the next ``factor``; None when

@@ -84,6 +84,7 @@ class VelocityTreeLU:
         self._dst_slots()
         self._pattern = SparsityMemo()      # of the last J
         self._kernel = None
+        self._native: tuple | None = None   # (kernel, data, native_factor's result)
 
     # ---- structure (once per layout) --------------------------------------------------------
     def _pair_classes(self) -> list[dict]:
@@ -257,6 +258,20 @@ class VelocityTreeLU:
         self.inner.factor(a)
         self._a = a
         return self
+
+    def native_factor(self, J, data: tuple) -> tuple | None:
+        """For a compiled step loop (``model.jacobian.NativeJacobian``): (the scatter of each
+        of ``data``'s value arrays of J's pattern into the tree's buffer, as bound kernels;
+        ``factor`` and ``solve`` at C level), valid while the tree's entry map is J's pattern;
+        None on the numpy path or before the tree has taken that pattern (``set_jacobian``)."""
+        if not self.compiled or self._kernel is None or not self._pattern.same(J):
+            return None
+        got = self._native
+        if got is None or got[0] is not self._kernel or got[1] is not data:
+            got = self._native = (self._kernel, data, (
+                tuple(kernels.blocktree.Scatter(self._target, d, self._jbuf) for d in data),
+                self._kernel.native_factor(), self._kernel.native()))
+        return got[2]
 
     def native_solve(self) -> tuple | None:
         """``solve`` at C level for a compiled step loop (``model/compiled/native.pxi``), valid

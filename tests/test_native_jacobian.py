@@ -1,0 +1,152 @@
+"""The Jacobian refresh at C level in sdirk's compiled steps (``model.jacobian.NativeJacobian``,
+``StageLoop.set_jacobian`` of ``model.compiled.esdirk``): the chain's kernels and the CSR gather
+into one of two value buffers, the scatter into the block tree, its factorization and solve,
+called by the step loop without Python.
+
+- its Jacobian equals the System's (``Jacobian.__call__``) bit for bit, and the bound gather
+  and scatter equal ``row_gather`` and ``scatter``;
+- a run in waves makes its Jacobians and factorizations there, with no call of the solver's
+  Python Jacobian or factorization methods, and every Jacobian is counted once;
+- a singular factorization goes to the Python ``_factor`` (the tree again, then SuperLU this
+  once): the same steps as the Python step loop, bit for bit.
+
+The steps' agreement with the Python steps in every other case is tests/test_compiled_steps.py
+(which now runs this path) and the state round trip tests/test_compiled_esdirk.py.
+"""
+from __future__ import annotations
+
+import tomllib
+
+import numpy as np
+import pytest
+import scipy.sparse as sps
+
+from model import compiled
+from model.equilibrium import static_equilibrium
+from model.kinds import make_system
+from model.scene import load_scene, scene_from_dict
+from model.solvers import make_solver
+from model.solvers.blocktree import BlockTreeLU
+
+pytestmark = pytest.mark.skipif(compiled.esdirk is None, reason="compiled kernels not built")
+
+COUNTERS = ("nfev", "njev", "nlu", "naccepted", "nrejected", "nnewton_fail", "nrefresh")
+WAVES = {"theory": "stokes2", "height": 3.0, "period": 8.5, "direction": 67.5}
+OPTS = dict(rtol=1e-2, atol=1e-3, max_step=1.0)
+
+
+def _solver(step_loop: str = "compiled"):
+    raw = tomllib.loads(load_scene("cascapedia").source)
+    raw["wave"] = dict(WAVES)
+    system = make_system(scene_from_dict(raw))
+    x0, _ = static_equilibrium(system, 0.0, system.initial_state())
+    return make_solver("sdirk", system, 0.0, x0, step_loop=step_loop, **OPTS)
+
+
+def test_the_native_jacobian_equals_the_systems_bit_for_bit():
+    s = _solver()
+    s.advance(0.5)
+    sysm = s.problem
+    nat = sysm.compiled_jacobian()
+    assert nat is not None and nat.rhs is sysm.compiled_rhs()
+    rng = np.random.default_rng(3)
+    x = s.x + 1e-3 * rng.standard_normal(s.n) * (np.abs(s.x) + 1e-2)
+    t = s.t + 0.05
+    J = sysm.jac(t, x)                  # the Python call: f there, then the chain, then the gather
+    before = nat.runs
+    for k in (0, 1):
+        nat.assemble[k].run()           # the buffers hold (t, x) now: the same J
+        assert np.array_equal(nat.data[k], J.data)
+        assert nat.matrices[k].data is nat.data[k]
+        assert np.array_equal(nat.matrices[k].indices, J.indices)
+        assert np.array_equal(nat.matrices[k].indptr, J.indptr)
+    assert nat.runs == before + 2
+    assert sysm.compiled_jacobian() is nat          # made once per chain
+
+
+def test_the_bound_gather_and_scatter_equal_their_one_call_kernels():
+    rng = np.random.default_rng(4)
+    n, V, E = 7, 40, 23
+    indptr = np.sort(rng.integers(0, E + 1, n - 1))
+    indptr = np.r_[0, indptr, E].astype(np.int32)
+    src = rng.integers(0, V, E).astype(np.int32)
+    values, scale = rng.standard_normal(V), rng.standard_normal(n)
+    ref, out = np.empty(E), np.empty(E)
+    compiled.assembly.row_gather(values, scale, indptr, src, ref)
+    g = compiled.assembly.RowGather(values, scale, indptr, src, out)
+    g.run()
+    assert np.array_equal(out, ref)
+    values[:] = rng.standard_normal(V)          # the present values, read again
+    g.run()
+    compiled.assembly.row_gather(values, scale, indptr, src, ref)
+    assert np.array_equal(out, ref)
+    with pytest.raises(ValueError, match="sources must lie in"):
+        compiled.assembly.RowGather(values, scale, indptr, np.r_[src[:-1], V].astype(np.int32), out)
+    with pytest.raises(ValueError, match="row pointer"):
+        compiled.assembly.RowGather(values, scale, indptr[:-1], src, out)
+    target = rng.integers(0, 11, E).astype(np.int32)
+    buf_ref, buf = np.full(11, 5.0), np.full(11, 5.0)
+    compiled.blocktree.scatter(target, out, buf_ref)
+    compiled.blocktree.Scatter(target, out, buf).run()
+    assert np.array_equal(buf, buf_ref)
+    assert np.array_equal(buf, np.bincount(target, out, 11))
+    with pytest.raises(ValueError, match="targets must lie in"):
+        compiled.blocktree.Scatter(np.r_[target[:-1], 11].astype(np.int32), out, buf)
+
+
+def test_a_run_refreshes_its_jacobians_without_python():
+    s = _solver()
+    s.advance(0.5)          # the first Jacobians through Python: they make the chain
+    sysm = s.problem
+    jac = sysm.jacobian
+    calls = []
+
+    def forbid(name):
+        def f(*a, **k):
+            calls.append(name)
+            raise AssertionError(f"{name} called")
+        return f
+    for name in ("refresh_jacobian", "_update_jacobian", "_factor"):
+        setattr(s, name, forbid(name))
+    sysm.jac = forbid("jac")
+    njev, nlu, nrefresh, native = s.njev, s.nlu, s.nrefresh, jac.n_native
+    s.advance(3.0)
+    assert calls == []
+    assert s.nrefresh > nrefresh and s.nlu > nlu
+    assert jac.n_native - native == s.njev - njev > 10      # each Jacobian counted once
+
+
+def test_a_singular_factorization_goes_to_python_and_takes_the_same_steps():
+    """The tree's C factorization replaced by one that always finds a singular band: each
+    factorization then goes to ``_factor`` (which factors the same J by the tree's Python
+    entry), and the steps are the Python step loop's, bit for bit."""
+    # a 2-state core whose I - a J is exactly singular for any a in the steps' range:
+    # a J = 1e300 a everywhere absorbs the identity
+    lay = {"core": np.array([[0, 1]]), "core_bandwidth": 1, "leaves": []}
+    bad = BlockTreeLU(lay, 2, compiled=True)
+    bad.set_jacobian(sps.csr_matrix(np.full((2, 2), 1e300)))
+    with pytest.raises(np.linalg.LinAlgError):
+        bad.factor(1e-3)
+    runs, fallbacks = {}, []
+    for loop in ("python", "compiled"):
+        s = _solver(loop)
+        if loop == "compiled":
+            tree, real = s._tree, s._tree.native_factor
+            tree.native_factor = lambda J, data: None if real(J, data) is None else \
+                (real(J, data)[0], bad.kernel.native_factor(), real(J, data)[2])
+            real_factor = s._factor
+
+            def counted(h, f=real_factor):
+                fallbacks.append(h)
+                f(h)
+            s._factor = counted
+        xs = []
+        for k in range(1, 16):
+            s.advance(0.1 * k)
+            xs.append(s.x.copy())
+        runs[loop] = (s, np.array(xs))
+    (a, xa), (b, xb) = runs["python"], runs["compiled"]
+    assert len(fallbacks) > 0 and b.linear_solver == "velocity-tree"
+    assert tuple(getattr(b, c) for c in COUNTERS) == tuple(getattr(a, c) for c in COUNTERS)
+    assert np.array_equal(xa, xb) and np.array_equal(a.f, b.f)
+    assert b.problem.jacobian.n_native > 0
