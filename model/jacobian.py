@@ -32,9 +32,10 @@ has just evaluated, so they mostly do); else :meth:`model.system.System.evaluati
 
 The groups bind their compiled kernels to those buffers and to block arrays they keep
 (``JacobianContext.bound``, ``ElementGroup.bound_blocks``), and the next Jacobian is one
-compiled call (:class:`StepChainPlan`): the point maps', the groups', the pair sums', the body
-rows' and the quaternion columns' kernels run in order from C
-(``model.compiled.assembly.StepChain``), then the CSR gather. It is made again when the discrete
+compiled call (:class:`model.jacobian_chain.StepChainPlan`): the point maps', the groups', the
+pair sums', the body rows' and the quaternion columns' kernels run in order from C
+(``model.compiled.assembly.StepChain``), then the CSR gather; sdirk's compiled steps take all of
+it, the gather included, without Python (:meth:`Jacobian.native`). It is made again when the discrete
 state or the one-kernel f changes. A group whose blocks need its Python (a numpy
 product, a free surface's wet fractions) gives no steps (``jacobian_steps`` None), and so does
 a scene whose node masses change with the state: those assemble through the groups every time.
@@ -49,45 +50,9 @@ import scipy.sparse as sps
 from model import compiled
 from model.components.base import Evaluation
 from model.jacobian_blocks import MAX_PATTERNS, Blocks, JacobianContext, Pattern, csr_from_structure
+from model.jacobian_chain import NativeJacobian, StepChainPlan
 from model.line_kernel import kernel_evaluation
 from model.rigid import qrate_jacobian, xi_matrix
-
-
-class StepChainPlan:
-    """A Jacobian as one compiled call (``model.compiled.assembly.StepChain``): the groups'
-    kernels, the pair sums, the body rows and the quaternion columns, bound to the one-kernel
-    f ``rhs``'s buffers and to ``pattern``'s buffer, valid while ``rhs`` and the discrete state
-    ``key`` are the ones it was made in; ``row_scale`` the final gather's."""
-
-    def __init__(self, rhs: Any, key: bytes, pattern: Pattern, chain: Any, row_scale: np.ndarray) -> None:
-        self.rhs, self.key, self.pattern, self.chain, self.row_scale = rhs, key, pattern, chain, row_scale
-
-
-class NativeJacobian:
-    """A chain's Jacobian as C steps for a compiled step loop (``model.compiled.esdirk``), so
-    that a Jacobian refresh calls no Python: ``assemble[k]`` runs the plan's kernels and the
-    CSR gather into ``data[k]``, the values of ``matrices[k]`` (made once, sharing the
-    pattern's structure). Two buffers, so that the one the solver holds is never written
-    while it holds it (``OdeProblem.jac``: a matrix handed over stays as it is). ``holds``: the
-    kernel f's ``native_holds`` (the steps read its buffers: the loop makes the f there first
-    where they do not hold the state, as :meth:`Jacobian.__call__` does). Valid while ``plan``
-    is the Jacobian's chain (:meth:`Jacobian.native`)."""
-
-    def __init__(self, plan: StepChainPlan) -> None:
-        pat = plan.pattern
-        indices, indptr, src = pat.csr[:3]
-        self.plan, self.rhs = plan, plan.rhs
-        self.data = (np.zeros(len(src)), np.zeros(len(src)))
-        self.matrices = tuple(csr_from_structure(pat.csr, d) for d in self.data)
-        self.assemble = tuple(compiled.assembly.StepChain(
-            list(plan.chain.steps) + [compiled.assembly.RowGather(pat.work, plan.row_scale, indptr, src, d)])
-            for d in self.data)
-        self.holds = plan.rhs.native_holds()
-
-    @property
-    def runs(self) -> int:
-        """Jacobians made by ``assemble``."""
-        return sum(a.runs for a in self.assemble)
 
 
 class Jacobian:

@@ -324,7 +324,7 @@ class System(FluidEnvironment, OdeProblem):
 
     def compiled_jacobian(self) -> Any:
         """The analytic Jacobian as C steps for a compiled step loop
-        (``model.jacobian.NativeJacobian``), or None (no chain holds now, or no analytic or
+        (``model.jacobian_chain.NativeJacobian``), or None (no chain holds now, or no analytic or
         compiled Jacobian)."""
         return self.jacobian.native() if self._analytic and self.jacobian.compiled else None
 
@@ -445,6 +445,10 @@ class System(FluidEnvironment, OdeProblem):
         if changed:
             self.forget_evaluation()
         return changed
+
+    def after_step_needed(self) -> bool:
+        """Whether a group's discrete state can still change (a block has not slipped)."""
+        return any(g.may_change() for g in self._others)
 
     def discrete_state(self) -> dict[str, np.ndarray]:
         out: dict[str, np.ndarray] = {}

@@ -159,6 +159,7 @@ def test_failures_alike():
                         return case == "nan"      # changed: f at the new discrete state
                     return False
                 system.after_step = poison
+                system.after_step_needed = lambda: True     # (every block slipped already)
             with pytest.raises(StepFailure) as info:
                 s.advance(1.0)
             got[loop] = (str(info.value), tuple(getattr(s, c) for c in COUNTERS), s.t)

@@ -1,4 +1,4 @@
-"""The Jacobian as one compiled call (``model.jacobian.StepChainPlan``): the groups' kernels, the
+"""The Jacobian as one compiled call (``model.jacobian_chain.StepChainPlan``): the groups' kernels, the
 pair sums, the body rows and the quaternion columns bound once to the one-kernel f's buffers and
 run by ``model.compiled.assembly.StepChain``, against the same Jacobian assembled through the
 groups' Python (bit for bit: the same kernels on the same values) and against the numpy backend

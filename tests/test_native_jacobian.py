@@ -1,4 +1,4 @@
-"""The Jacobian refresh at C level in sdirk's compiled steps (``model.jacobian.NativeJacobian``,
+"""The Jacobian refresh at C level in sdirk's compiled steps (``model.jacobian_chain.NativeJacobian``,
 ``StageLoop.set_jacobian`` of ``model.compiled.esdirk``): the chain's kernels and the CSR gather
 into one of two value buffers, the scatter into the block tree, its factorization and solve,
 called by the step loop without Python.
@@ -6,7 +6,8 @@ called by the step loop without Python.
 - its Jacobian equals the System's (``Jacobian.__call__``) bit for bit, and the bound gather
   and scatter equal ``row_gather`` and ``scatter``;
 - a run in waves makes its Jacobians and factorizations there, with no call of the solver's
-  Python Jacobian or factorization methods, and every Jacobian is counted once;
+  Python Jacobian or factorization methods (nor of ``after_step`` once every block has
+  slipped: ``after_step_needed``), and every Jacobian is counted once;
 - a singular factorization goes to the Python ``_factor`` (the tree again, then SuperLU this
   once): the same steps as the Python step loop, bit for bit.
 
@@ -95,10 +96,14 @@ def test_the_bound_gather_and_scatter_equal_their_one_call_kernels():
 
 
 def test_a_run_refreshes_its_jacobians_without_python():
+    """Between communication points the compiled steps call none of the solver's Python
+    Jacobian or factorization methods, and not the System's ``after_step`` once every block
+    has slipped (Cascapedia's 18, in the static solve)."""
     s = _solver()
     s.advance(0.5)          # the first Jacobians through Python: they make the chain
     sysm = s.problem
     jac = sysm.jacobian
+    assert sysm.after_step_needed() is False and sysm.structure.blocks.slipped.all()
     calls = []
 
     def forbid(name):
@@ -109,6 +114,7 @@ def test_a_run_refreshes_its_jacobians_without_python():
     for name in ("refresh_jacobian", "_update_jacobian", "_factor"):
         setattr(s, name, forbid(name))
     sysm.jac = forbid("jac")
+    sysm.after_step = forbid("after_step")
     njev, nlu, nrefresh, native = s.njev, s.nlu, s.nrefresh, jac.n_native
     s.advance(3.0)
     assert calls == []

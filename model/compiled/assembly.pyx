@@ -9,7 +9,7 @@ df/dx gathered from that buffer with one scale per row (the nodes' 1/m).
 
 ``PairSums.bind`` and ``QuaternionTerms`` are bound to their arrays once; with the groups' bound
 kernels they are the steps of a ``StepChain``, which runs a whole Jacobian's kernels in one call
-(``model.jacobian.StepChainPlan``).
+(``model.jacobian_chain.StepChainPlan``).
 """
 
 
@@ -187,7 +187,7 @@ cdef class StepChain(BoundKernel):
     """Bound kernels (each with a ``native()`` step: ``native.pxi``) run in their order by one
     call, without a Python frame between them: a Jacobian's blocks, sums and terms from the
     present values of the arrays its steps were bound to. Itself a bound kernel (``native``):
-    a compiled step loop runs it (``model.jacobian.NativeJacobian``); ``runs`` counts the
+    a compiled step loop runs it (``model.jacobian_chain.NativeJacobian``); ``runs`` counts the
     calls both ways."""
     cdef native_step_t* fns
     cdef void** objs
@@ -345,7 +345,7 @@ cdef class RowGather(BoundKernel):
     """``row_gather(values, row_scale, indptr, src, out)`` bound once (checked here, as
     ``row_gather`` checks each call): ``run`` or the C step ``native`` redo ``out`` from the
     present values, for a Jacobian the compiled step loop takes without Python
-    (``model.jacobian.NativeJacobian``)."""
+    (``model.jacobian_chain.NativeJacobian``)."""
     cdef const double[::1] values, row_scale
     cdef const int[::1] indptr, src
     cdef double[::1] out

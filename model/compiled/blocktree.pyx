@@ -252,7 +252,7 @@ def scatter(const int[::1] target, const double[::1] data, double[::1] buf) -> N
 cdef class Scatter(BoundKernel):
     """``scatter(target, data, buf)`` bound once (the targets checked against ``buf`` here):
     ``run`` or the C step ``native`` redo ``buf`` from ``data``'s present values, for a
-    Jacobian the compiled step loop hands a tree without Python (``model.jacobian.NativeJacobian``)."""
+    Jacobian the compiled step loop hands a tree without Python (``model.jacobian_chain.NativeJacobian``)."""
     cdef const int[::1] target
     cdef const double[::1] data
     cdef double[::1] buf

@@ -15,7 +15,10 @@ Python is called back for f (``solver.fun``, which counts ``nfev``), the linear 
 (``solver.lu.solve``: whatever object the solver factored last, looked up at each call since a
 refresh replaces it) and ``solver.refresh_jacobian``; after ``set_native`` f and the solve are
 the kernels' C entry points (``native.pxi``) instead, the solve's fetched again after every
-factorization (a refresh or a new pattern can replace the kernel). Work arrays are allocated
+factorization (a refresh or a new pattern can replace the kernel), and after ``set_jacobian``
+the Jacobian (``model.jacobian_chain.NativeJacobian``), the block tree's scatter and factorization
+too, with the solver's bookkeeping of ``refresh_jacobian``, ``_update_jacobian`` and ``_factor``
+done here (the same counters and attributes). Work arrays are allocated
 once. The stage
 value handed to f lives in one of two buffers, and a buffer f has seen is not written before
 the next f call (an Evaluation of ``model.system`` views the state it was made at, and a
@@ -346,9 +349,11 @@ cdef class StageLoop:
         the bound after a Newton failure), then ``Solver.step``'s quaternion renormalisation
         (``n_quat`` unit quaternions from state ``q_start``, as ``RigidBodies.project``), the
         problem's ``after_step`` and the FSAL f at a changed state, in the same operations and
-        order (tests/test_compiled_steps.py: bitwise against the Python steps). Python is called
-        for ``after_step`` and for the Jacobian and its factorization (``_update_jacobian``,
-        ``_factor``, ``refresh_jacobian``); f and the solve are the ones ``set_native`` gave.
+        order (tests/test_compiled_steps.py: bitwise against the Python steps). f and the solve
+        are the ones ``set_native`` gave, the Jacobian and its factorization ``set_jacobian``'s
+        (else Python's ``_update_jacobian``, ``_factor``, ``refresh_jacobian``, and where a
+        factorization is singular); Python's ``after_step`` is called while the problem's
+        ``after_step_needed`` says it can change anything.
         The solver's attributes hold the step state throughout (get_state/set_state unchanged).
         Returns (code, h [s]): 0 at t_end; 1 the step fell below the minimum at h (the worst
         component and the reason in the solver's ``_worst``, ``_why``); 2 f not finite at an
@@ -373,6 +378,8 @@ cdef class StageLoop:
         cdef double jac_lo = 1 / solver.jac_h_ratio, jac_hi = solver.jac_h_ratio
         cdef double third = -1.0 / 3.0
         cdef bint fixed = solver.fixed_step is not None, clipped, rejected, ok, fresh, changed
+        # the discrete update, while it can change anything (every block slipped: never again)
+        cdef bint updates = problem.after_step_needed()
         cdef long refreshed
         cdef Py_ssize_t j, b, i, bad
         if e.shape[0] != st:
@@ -516,7 +523,7 @@ cdef class StageLoop:
             # evaluation, and again if the discrete state changed (Solver.step's order)
             if changed and not self.accepted_f(solver):
                 return 2, 0.0
-            changed_d = bool(problem.after_step(solver.t, solver.x))
+            changed_d = updates and bool(problem.after_step(solver.t, solver.x))
             if changed_d and not self.accepted_f(solver):
                 return 2, 0.0
             if changed or changed_d:
@@ -524,4 +531,5 @@ cdef class StageLoop:
                 if changed_d:           # the discrete state's f, solve and Jacobian
                     self.set_native(solver.native_f(), None if self.s_fn == NULL else solver.native_solve())
                     self.again(solver)
+                    updates = problem.after_step_needed()
         return 0, 0.0

@@ -28,7 +28,8 @@ class OdeProblem:
     for a coloured finite-difference Jacobian, or None (dense differences); ``project(x)``:
     called on every accepted state (e.g. quaternion renormalisation); ``after_step(t, x) ->
     bool``: discrete-state update,
-    True if it changed (the solver then drops FSAL values, Newton history and its Jacobian);
+    True if it changed (the solver then drops FSAL values, Newton history and its Jacobian),
+    ``after_step_needed()``: False while it can change nothing;
     ``component_name(i)``: names state index ``i`` in error messages; ``linear_layout()`` and
     ``second_order_layout()``: structures the implicit solver's linear algebra can use
     (``model.solvers.blocktree``, ``model.solvers.second_order``), or None;
@@ -36,7 +37,7 @@ class OdeProblem:
     with the problem's inputs at each call, or None; the explicit solver's compiled loop calls it
     without Python where it is ``node_only`` (then ``project`` and ``after_step`` do nothing);
     ``compiled_jacobian()``: ``jac`` as C steps on that kernel's buffers
-    (``model.jacobian.NativeJacobian``) for sdirk's compiled steps, or None (then ``jac``).
+    (``model.jacobian_chain.NativeJacobian``) for sdirk's compiled steps, or None (then ``jac``).
     """
 
     n: int = 0
@@ -55,6 +56,12 @@ class OdeProblem:
 
     def after_step(self, t: float, x: np.ndarray) -> bool:
         return False
+
+    def after_step_needed(self) -> bool:
+        """False while ``after_step`` cannot change anything until the state is set again
+        (every block of a longline slipped, say): sdirk's compiled steps then do not call it.
+        Asked at each ``advance`` and after each change of the discrete state."""
+        return True
 
     def component_name(self, i: int) -> str:
         return f"x[{int(i)}]"

@@ -209,7 +209,7 @@ class BlockTreeLU:
         return self
 
     def native_factor(self, J, data: tuple) -> tuple | None:
-        """For a compiled step loop (``model.jacobian.NativeJacobian``): (the scatter of each
+        """For a compiled step loop (``model.jacobian_chain.NativeJacobian``): (the scatter of each
         of ``data``'s value arrays of J's pattern into the tree's buffer, as bound kernels;
         ``factor`` and ``solve`` at C level), valid while the tree's entry map is J's pattern;
         None on the numpy path or before the tree has taken that pattern (``set_jacobian``)."""
