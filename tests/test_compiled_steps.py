@@ -89,7 +89,7 @@ def test_long_communication_steps_and_fixed_steps_bit_for_bit():
 
 
 def test_net_in_waves_same_steps_bit_for_bit():
-    """The 20 x 20 net in waves: its block LU's solve at C level (``ReducedSolve``)."""
+    """The 20 x 20 net in waves: its block LU's factorization and solve at C level (``ReducedLU``)."""
     raw = tomllib.loads(load_scene("net_20x20").source)
     raw["wave"] = {"theory": "airy", "height": 2.0, "period": 6.0}
     py, c = run(raw, "python", 2.0), run(raw, "compiled", 2.0)

@@ -9,7 +9,10 @@ called by the step loop without Python.
   Python Jacobian or factorization methods (nor of ``after_step`` once every block has
   slipped: ``after_step_needed``), and every Jacobian is counted once;
 - a singular factorization goes to the Python ``_factor`` (the tree again, then SuperLU this
-  once): the same steps as the Python step loop, bit for bit.
+  once): the same steps as the Python step loop, bit for bit;
+- the net's second-order LU alike (``ReducedTake``, ``ReducedLU``): its take equals
+  ``set_jacobian``'s, a J whose kinematic rows are not dq/dt = v is refused by its C factor,
+  and a run in waves makes every Jacobian and factorization at C level.
 
 The steps' agreement with the Python steps in every other case is tests/test_compiled_steps.py
 (which now runs this path) and the state round trip tests/test_compiled_esdirk.py.
@@ -27,7 +30,8 @@ from model.equilibrium import static_equilibrium
 from model.kinds import make_system
 from model.scene import load_scene, scene_from_dict
 from model.solvers import make_solver
-from model.solvers.blocktree import BlockTreeLU
+from model.jacobian_blocks import csr_from_structure
+from model.solvers.blocktree import BlockTreeLU, NotStructured
 
 pytestmark = pytest.mark.skipif(compiled.esdirk is None, reason="compiled kernels not built")
 
@@ -156,3 +160,58 @@ def test_a_singular_factorization_goes_to_python_and_takes_the_same_steps():
     assert tuple(getattr(b, c) for c in COUNTERS) == tuple(getattr(a, c) for c in COUNTERS)
     assert np.array_equal(xa, xb) and np.array_equal(a.f, b.f)
     assert b.problem.jacobian.n_native > 0
+
+
+def _net_solver():
+    raw = tomllib.loads(load_scene("net_20x20").source)
+    raw["wave"] = {"theory": "airy", "height": 2.0, "period": 6.0}
+    system = make_system(scene_from_dict(raw))
+    x0, _ = static_equilibrium(system, 0.0, system.initial_state())
+    return make_solver("sdirk", system, 0.0, x0, **OPTS)
+
+
+def test_the_net_refreshes_its_jacobians_without_python():
+    s = _net_solver()
+    s.advance(0.5)
+    assert s.linear_solver == "second-order"
+    calls = []
+    for name in ("refresh_jacobian", "_update_jacobian", "_factor"):
+        setattr(s, name, lambda *a, name=name: calls.append(name))
+    njev, nlu, native = s.njev, s.nlu, s.problem.jacobian.n_native
+    s.advance(8.0)
+    assert calls == [] and s.nlu > nlu
+    assert s.problem.jacobian.n_native - native == s.njev - njev > 3
+
+
+def test_the_nets_take_equals_set_jacobian_and_refuses_other_kinematic_rows():
+    s = _net_solver()
+    s.advance(0.3)
+    lu, nat = s._tree, s.problem.compiled_jacobian()
+    takes, factor, solve = lu.native_factor(nat.matrices[0], nat.data)
+    rng = np.random.default_rng(5)
+    x = s.x + 1e-4 * rng.standard_normal(s.n)
+    J = s.problem.jac(0.3, x)
+    nat.assemble[1].run()                       # the buffers hold (0.3, x): J's values
+    assert np.array_equal(nat.data[1], J.data)
+    lu.set_jacobian(J)
+    want = (lu._aq_vals.copy(), lu._av_vals.copy(), lu._Aq.data.copy())
+    lu._aq_vals[:], lu._av_vals[:], lu._Aq.data[:] = 0.0, 0.0, 0.0
+    takes[1].run()
+    assert all(np.array_equal(a, b) for a, b in zip((lu._aq_vals, lu._av_vals, lu._Aq.data), want))
+    a = 0.02
+    assert lu._rlu.factor(a) == 0 and lu._rlu.ok
+    b = rng.standard_normal(s.n)
+    out = np.empty(s.n)
+    lu._rlu.solve(b, out)
+    M = np.eye(s.n) - a * J.toarray()
+    assert np.abs(M @ out - b).max() <= 1e-10 * np.abs(b).max()
+    # a J whose position rows are not dq/dt = v: set_jacobian raises, the take's C factor refuses
+    k = lu._kin_pos[np.flatnonzero(lu._kin_expected)[0]]
+    nat.data[1][k] = 2.0
+    takes[1].run()
+    assert lu._rlu.kin_bad and lu._rlu.factor(a) == 2 and not lu._rlu.ok
+    with pytest.raises(NotStructured):
+        lu.set_jacobian(csr_from_structure(nat.plan.pattern.csr, nat.data[1].copy()))
+    nat.data[1][k] = 1.0
+    takes[1].run()
+    assert not lu._rlu.kin_bad and lu._rlu.factor(a) == 0

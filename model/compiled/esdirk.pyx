@@ -165,9 +165,10 @@ cdef class StageLoop:
 
     cdef bint native_factor(self, solver, double h) except -1:
         """``solver._factor(h)`` at C level for a J in one of the buffers: its scatter into the
-        tree unless the tree has it, the factorization, the tree's solve; a singular block
-        goes to ``_factor`` (which tries the tree again, then SuperLU this once, and raises
-        where M is singular, as the Python paths)."""
+        linear solver unless it has it, the factorization, the solve; a failed factorization
+        (a singular block, a net's J outside its layout) goes to ``_factor`` (which tries the
+        linear solver again, then SuperLU this once, and raises where M is singular, as the
+        Python paths)."""
         cdef long bad = 0
         cdef object J = solver._J
         cdef int k = 1 if J is self.j_mat1 else 0
@@ -180,7 +181,10 @@ cdef class StageLoop:
             solver.lu = self.j_tree
             self.set_solve(self.j_solve)
             return True
+        # the linear solver's Python takes J again (its checks raise where J leaves its
+        # layout: the next candidate) and factors it, by SuperLU where the block is singular
         solver.nlu -= 1
+        solver._tree_J = None
         solver._factor(h)
         self.set_solve(solver.native_solve())
         return True

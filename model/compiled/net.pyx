@@ -16,7 +16,10 @@ U's diagonal blocks; ``W`` (mb, 3, 3) work.
 """
 from libc.math cimport fabs, sqrt
 
+import numpy as np
+
 include "native.pxi"
+include "bound.pxi"
 
 
 cdef inline void _mul_sub(double* c, const double* a, const double* b) noexcept nogil:
@@ -67,87 +70,41 @@ def block_lu(const long[::1] Bp, const long[::1] Bi, const long[::1] bdpos, doub
     """Block LU in place of the matrix whose blocks sit in ``Bv`` (zeros at the fill). Returns
     -1, or the block row whose diagonal block is nearly singular (``_inverse``'s test with
     ``pivot_tol``; the caller then refactors with pivoting)."""
-    cdef long mb = bdpos.shape[0], i, t, s, k, e, bad = -1
-    cdef double L[9]
-    cdef double* w
+    cdef long bad = -1
     if Bv.shape[0] == 0:
         return -1
     with nogil:
-        for i in range(mb):
-            for t in range(Bp[i], Bp[i + 1]):
-                w = &W[Bi[t], 0, 0]
-                for e in range(9):
-                    w[e] = (&Bv[t, 0, 0])[e]
-            for t in range(Bp[i], bdpos[i]):
-                k = Bi[t]
-                _mul(L, &W[k, 0, 0], &Dinv[k, 0, 0])
-                w = &W[k, 0, 0]
-                for e in range(9):
-                    w[e] = L[e]
-                for s in range(bdpos[k] + 1, Bp[k + 1]):
-                    _mul_sub(&W[Bi[s], 0, 0], L, &Bv[s, 0, 0])
-            for t in range(Bp[i], Bp[i + 1]):
-                w = &W[Bi[t], 0, 0]
-                for e in range(9):
-                    (&Bv[t, 0, 0])[e] = w[e]
-            if not _inverse(&Dinv[i, 0, 0], &Bv[bdpos[i], 0, 0], pivot_tol):
-                bad = i
-                break
+        bad = block_lu_c(Bp, Bi, bdpos, Bv, Dinv, W, pivot_tol)
     return bad
 
 
-def reduced_solve(const double[::1] rhs, double[::1] out, const long[::1] q, const long[::1] v,
-                  const long[::1] Ap, const long[::1] Ai, const double[::1] Ax, double a,
-                  const long[::1] perm, const long[::1] Bp, const long[::1] Bi,
-                  const long[::1] bdpos, const double[:, :, ::1] Bv, const double[:, :, ::1] Dinv,
-                  double[::1] x) -> None:
-    """``SecondOrderLU.solve`` with ``block_lu``'s factors: r = rhs[v] + a A_q rhs[q] (A_q in CSR
-    ``Ap``, ``Ai``, ``Ax`` over the m position unknowns), dv = S^-1 r (block rows in the order
-    ``perm``: block p is unknowns 3 perm[p] .. 3 perm[p] + 2), out[v] = dv and
-    out[q] = rhs[q] + a dv; ``x`` (m,) is work."""
-    with nogil:
-        reduced_solve_c(&rhs[0], &out[0], q, v, Ap, Ai, Ax, a, perm, Bp, Bi, bdpos, Bv, Dinv, x)
-
-
-cdef class ReducedSolve:
-    """``reduced_solve`` with its arguments but rhs and out taken once (the factors' arrays,
-    which ``block_lu`` refills in place, and ``a``), for a compiled step loop: ``native()``."""
-    cdef const long[::1] q, v, Ap, Ai, perm, Bp, Bi, bdpos
-    cdef const double[::1] Ax
-    cdef const double[:, :, ::1] Bv, Dinv
-    cdef double[::1] x
-    cdef double a
-    cdef readonly Py_ssize_t n
-
-    def __init__(self, Py_ssize_t n, const long[::1] q, const long[::1] v, const long[::1] Ap,
-                 const long[::1] Ai, const double[::1] Ax, double a, const long[::1] perm,
-                 const long[::1] Bp, const long[::1] Bi, const long[::1] bdpos,
-                 const double[:, :, ::1] Bv, const double[:, :, ::1] Dinv, double[::1] x):
-        if q.shape[0] != v.shape[0] or q.shape[0] + v.shape[0] != n or x.shape[0] != q.shape[0] \
-                or 3 * bdpos.shape[0] != q.shape[0] or Ap.shape[0] != q.shape[0] + 1:
-            raise ValueError("ReducedSolve: arrays do not match the layout")
-        self.n, self.q, self.v, self.Ap, self.Ai, self.Ax, self.a = n, q, v, Ap, Ai, Ax, a
-        self.perm, self.Bp, self.Bi, self.bdpos, self.Bv, self.Dinv, self.x = perm, Bp, Bi, bdpos, Bv, Dinv, x
-
-    def native(self) -> tuple:
-        """(capsule of ``native.pxi``'s solve, self)."""
-        return PyCapsule_New(<void*>reduced_solve_native, NATIVE_SOLVE, NULL), self
-
-    def solve(self, const double[::1] rhs, double[::1] out) -> None:
-        """``out = (I - a J)^-1 rhs`` (n,): the C entry's solve, called from Python (tests)."""
-        if rhs.shape[0] != self.n or out.shape[0] != self.n:
-            raise ValueError(f"rhs and out must have {self.n} entries")
-        with nogil:
-            self.solve_c(&rhs[0], &out[0])
-
-    cdef void solve_c(self, const double* rhs, double* out) noexcept nogil:
-        reduced_solve_c(rhs, out, self.q, self.v, self.Ap, self.Ai, self.Ax, self.a, self.perm,
-                        self.Bp, self.Bi, self.bdpos, self.Bv, self.Dinv, self.x)
-
-
-cdef void reduced_solve_native(void* obj, const double* rhs, double* out) noexcept:
-    """``native_solve_t`` of a ReducedSolve."""
-    (<ReducedSolve>obj).solve_c(rhs, out)
+cdef long block_lu_c(const long[::1] Bp, const long[::1] Bi, const long[::1] bdpos,
+                     double[:, :, ::1] Bv, double[:, :, ::1] Dinv, double[:, :, ::1] W,
+                     double pivot_tol) noexcept nogil:
+    """The body of ``block_lu`` (Bv not empty)."""
+    cdef long mb = bdpos.shape[0], i, t, s, k, e
+    cdef double L[9]
+    cdef double* w
+    for i in range(mb):
+        for t in range(Bp[i], Bp[i + 1]):
+            w = &W[Bi[t], 0, 0]
+            for e in range(9):
+                w[e] = (&Bv[t, 0, 0])[e]
+        for t in range(Bp[i], bdpos[i]):
+            k = Bi[t]
+            _mul(L, &W[k, 0, 0], &Dinv[k, 0, 0])
+            w = &W[k, 0, 0]
+            for e in range(9):
+                w[e] = L[e]
+            for s in range(bdpos[k] + 1, Bp[k + 1]):
+                _mul_sub(&W[Bi[s], 0, 0], L, &Bv[s, 0, 0])
+        for t in range(Bp[i], Bp[i + 1]):
+            w = &W[Bi[t], 0, 0]
+            for e in range(9):
+                (&Bv[t, 0, 0])[e] = w[e]
+        if not _inverse(&Dinv[i, 0, 0], &Bv[bdpos[i], 0, 0], pivot_tol):
+            return i
+    return -1
 
 
 cdef inline void reduced_solve_c(const double* rhs, double* out, const long[::1] q, const long[::1] v,
@@ -155,7 +112,10 @@ cdef inline void reduced_solve_c(const double* rhs, double* out, const long[::1]
                                  const long[::1] perm, const long[::1] Bp, const long[::1] Bi,
                                  const long[::1] bdpos, const double[:, :, ::1] Bv,
                                  const double[:, :, ::1] Dinv, double[::1] x) noexcept nogil:
-    """The body of ``reduced_solve`` (rhs and out of n entries)."""
+    """``ReducedLU``'s solve (rhs and out of n entries): r = rhs[v] + a A_q rhs[q] (A_q in CSR
+    ``Ap``, ``Ai``, ``Ax`` over the m position unknowns), dv = S^-1 r by the block LU's factors
+    (block rows in the order ``perm``: block p is unknowns 3 perm[p] .. 3 perm[p] + 2),
+    out[v] = dv and out[q] = rhs[q] + a dv; ``x`` (m,) is work."""
     cdef long m = q.shape[0], mb = bdpos.shape[0], i, t, p, j
     cdef double acc, y0, y1, y2
     cdef const double* b
@@ -199,14 +159,164 @@ def reduced_blocks(double[::1] Bv, const long[::1] diag_slot, const long[::1] av
     """The reduced matrix S = I - a A_v - a^2 A_q written straight into the block LU's values
     ``Bv`` (flattened, zeros at the fill): the slot of each diagonal entry, of each stored A_v
     and A_q value (each slot once per array)."""
+    with nogil:
+        reduced_blocks_c(Bv, diag_slot, av_slot, av, aq_slot, aq, a)
+
+
+cdef void reduced_blocks_c(double[::1] Bv, const long[::1] diag_slot, const long[::1] av_slot,
+                           const double[::1] av, const long[::1] aq_slot, const double[::1] aq,
+                           double a) noexcept nogil:
+    """The body of ``reduced_blocks``."""
     cdef long t
     cdef double a2 = a * a
-    with nogil:
-        for t in range(Bv.shape[0]):
-            Bv[t] = 0.0
-        for t in range(diag_slot.shape[0]):
-            Bv[diag_slot[t]] = 1.0
-        for t in range(av_slot.shape[0]):
-            Bv[av_slot[t]] -= a * av[t]
-        for t in range(aq_slot.shape[0]):
-            Bv[aq_slot[t]] -= a2 * aq[t]
+    for t in range(Bv.shape[0]):
+        Bv[t] = 0.0
+    for t in range(diag_slot.shape[0]):
+        Bv[diag_slot[t]] = 1.0
+    for t in range(av_slot.shape[0]):
+        Bv[av_slot[t]] -= a * av[t]
+    for t in range(aq_slot.shape[0]):
+        Bv[aq_slot[t]] -= a2 * aq[t]
+
+
+cdef in_range(const long[::1] idx, Py_ssize_t hi, str what):
+    """ValueError naming ``what`` unless every entry of ``idx`` lies in [0, hi)."""
+    cdef Py_ssize_t t
+    for t in range(idx.shape[0]):
+        if not 0 <= idx[t] < hi:
+            raise ValueError(f"{what} must lie in [0, {hi}), got {idx[t]} at {t}")
+
+
+cdef class ReducedLU:
+    """The compiled path of ``SecondOrderLU`` for one sparsity pattern, as one object: S = I -
+    a A_v - a^2 A_q written into the block LU's values from the A_v and A_q values ``av``,
+    ``aq`` (``reduced_blocks``, slots ``diag_slot``, ``av_slot``, ``aq_slot``), ``block_lu``
+    in place, and the solve with ``a`` and the factors (``reduced_solve_c``; A_q's CSR values
+    ``Ax``). ``ok``: the last factorization succeeded (the solve holds it). A compiled step
+    loop calls ``factor`` and ``solve`` at C level (``native_factor``, ``native``), the values
+    taken from J by a :class:`ReducedTake`."""
+    cdef const long[::1] diag_slot, av_slot, aq_slot, q, v, Ap, Ai, perm, Bp, Bi, bdpos
+    cdef const double[::1] av, aq, Ax
+    cdef double[::1] Bflat, x
+    cdef double[:, :, ::1] Bv, Dinv, W
+    cdef double pivot_tol
+    cdef readonly double a
+    cdef public bint ok
+    cdef public bint kin_bad         # a ReducedTake found J's kinematic rows not dq/dt = v
+    cdef readonly Py_ssize_t n
+
+    def __init__(self, Py_ssize_t n, const long[::1] q, const long[::1] v, const long[::1] diag_slot,
+                 const long[::1] av_slot, const double[::1] av, const long[::1] aq_slot,
+                 const double[::1] aq, const long[::1] Ap, const long[::1] Ai, const double[::1] Ax,
+                 const long[::1] perm, const long[::1] Bp, const long[::1] Bi,
+                 const long[::1] bdpos, double[:, :, ::1] Bv, double[:, :, ::1] Dinv,
+                 double[:, :, ::1] W, double[::1] x, double pivot_tol):
+        cdef Py_ssize_t m = q.shape[0], nb = Bv.shape[0] * 9
+        if q.shape[0] != v.shape[0] or 2 * m != n or x.shape[0] != m or 3 * bdpos.shape[0] != m \
+                or Ap.shape[0] != m + 1 or Ax.shape[0] != Ai.shape[0] or aq.shape[0] != aq_slot.shape[0] \
+                or av.shape[0] != av_slot.shape[0] or Dinv.shape[0] != bdpos.shape[0] \
+                or W.shape[0] != bdpos.shape[0] or Bp.shape[0] != bdpos.shape[0] + 1 \
+                or Bi.shape[0] != Bv.shape[0]:
+            raise ValueError("ReducedLU: arrays do not match the layout")
+        in_range(diag_slot, nb, "ReducedLU: slots")
+        in_range(av_slot, nb, "ReducedLU: slots")
+        in_range(aq_slot, nb, "ReducedLU: slots")
+        self.n, self.q, self.v, self.diag_slot, self.av_slot, self.aq_slot = n, q, v, diag_slot, av_slot, aq_slot
+        self.av, self.aq, self.Ap, self.Ai, self.Ax, self.perm = av, aq, Ap, Ai, Ax, perm
+        self.Bp, self.Bi, self.bdpos, self.Bv, self.Dinv, self.W, self.x = Bp, Bi, bdpos, Bv, Dinv, W, x
+        self.Bflat = np.asarray(Bv).reshape(-1)     # (a view: the same values)
+        self.pivot_tol, self.a, self.ok, self.kin_bad = pivot_tol, 0.0, False, False
+
+    def factor(self, double a) -> int:
+        """Factor ``I - a J`` (a [s]) from ``av``, ``aq``: 0, 1 for a nearly singular diagonal
+        block (``block_lu``'s test; the caller refactors by SuperLU), 2 when the values came
+        from a J whose kinematic rows are not dq/dt = v."""
+        cdef long bad = 0
+        return self.factor_c(a, &bad)
+
+    cdef int factor_c(self, double a, long* detail) noexcept:
+        cdef long bad
+        self.ok = False
+        if self.kin_bad:
+            return 2
+        with nogil:
+            reduced_blocks_c(self.Bflat, self.diag_slot, self.av_slot, self.av, self.aq_slot, self.aq, a)
+            bad = block_lu_c(self.Bp, self.Bi, self.bdpos, self.Bv, self.Dinv, self.W,
+                             self.pivot_tol) if self.Bv.shape[0] else -1
+        if bad >= 0:
+            detail[0] = bad
+            return 1
+        self.a, self.ok = a, True
+        return 0
+
+    def native(self) -> tuple:
+        """(capsule of ``native.pxi``'s solve, self): valid after a successful ``factor``."""
+        return PyCapsule_New(<void*>reduced_lu_solve, NATIVE_SOLVE, NULL), self
+
+    def native_factor(self) -> tuple:
+        """(capsule of ``native.pxi``'s factor, self)."""
+        return PyCapsule_New(<void*>reduced_lu_factor, NATIVE_FACTOR, NULL), self
+
+    def solve(self, const double[::1] rhs, double[::1] out) -> None:
+        """``out = (I - a J)^-1 rhs`` (n,) with the last successful factorization."""
+        if rhs.shape[0] != self.n or out.shape[0] != self.n:
+            raise ValueError(f"rhs and out must have {self.n} entries")
+        if not self.ok:
+            raise RuntimeError("ReducedLU: no successful factorization to solve with")
+        with nogil:
+            self.solve_c(&rhs[0], &out[0])
+
+    cdef void solve_c(self, const double* rhs, double* out) noexcept nogil:
+        reduced_solve_c(rhs, out, self.q, self.v, self.Ap, self.Ai, self.Ax, self.a, self.perm,
+                        self.Bp, self.Bi, self.bdpos, self.Bv, self.Dinv, self.x)
+
+
+cdef void reduced_lu_solve(void* obj, const double* rhs, double* out) noexcept:
+    """``native_solve_t`` of a ReducedLU."""
+    (<ReducedLU>obj).solve_c(rhs, out)
+
+
+cdef int reduced_lu_factor(void* obj, double a, long* bad) noexcept:
+    """``native_factor_t`` of a ReducedLU."""
+    return (<ReducedLU>obj).factor_c(a, bad)
+
+
+cdef class ReducedTake(BoundKernel):
+    """``SecondOrderLU.set_jacobian``'s values from J's ``data`` (bound once, its positions
+    checked here): ``aq[i] = Ax[i] = data[aq_pos[i]]``, ``av[i] = data[av_pos[i]]``, and its
+    check of the kinematic rows (|data[kin_pos] - expected| <= tol), whose result it leaves in
+    ``lu.kin_bad`` (``ReducedLU.factor`` then refuses), for a compiled step loop."""
+    cdef ReducedLU lu
+    cdef const double[::1] data, expected
+    cdef const long[::1] aq_pos, av_pos, kin_pos
+    cdef double[::1] aq, av, Ax
+    cdef double tol
+
+    def __init__(self, ReducedLU lu, const double[::1] data, const long[::1] kin_pos,
+                 const double[::1] expected, double tol, const long[::1] aq_pos,
+                 const long[::1] av_pos, double[::1] aq, double[::1] av, double[::1] Ax) -> None:
+        cdef Py_ssize_t E = data.shape[0]
+        if kin_pos.shape[0] != expected.shape[0] or aq_pos.shape[0] != aq.shape[0] \
+                or aq.shape[0] != Ax.shape[0] or av_pos.shape[0] != av.shape[0]:
+            raise ValueError("ReducedTake: positions and values of different lengths")
+        in_range(kin_pos, E, "ReducedTake: positions")
+        in_range(aq_pos, E, "ReducedTake: positions")
+        in_range(av_pos, E, "ReducedTake: positions")
+        self.lu, self.data, self.expected, self.tol = lu, data, expected, tol
+        self.kin_pos, self.aq_pos, self.av_pos, self.aq, self.av, self.Ax = kin_pos, aq_pos, av_pos, aq, av, Ax
+
+    cdef void run_c(self) noexcept:
+        cdef Py_ssize_t i
+        cdef double d
+        cdef bint bad = False
+        with nogil:
+            for i in range(self.kin_pos.shape[0]):      # (a NaN passes, as set_jacobian's test)
+                if fabs(self.data[self.kin_pos[i]] - self.expected[i]) > self.tol:
+                    bad = True
+            for i in range(self.aq_pos.shape[0]):
+                d = self.data[self.aq_pos[i]]
+                self.aq[i] = d
+                self.Ax[i] = d
+            for i in range(self.av_pos.shape[0]):
+                self.av[i] = self.data[self.av_pos[i]]
+        self.lu.kin_bad = bad

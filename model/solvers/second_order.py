@@ -81,6 +81,8 @@ class SecondOrderLU:
         self._av_pos = Av.data.astype(np.int64) - 1
         self._Aq = sps.csr_matrix((np.zeros(Aq.nnz), Aq.indices, Aq.indptr), shape=(m, m))
         self._aq_csr = (Aq.indptr.astype(np.int64), Aq.indices.astype(np.int64))   # the kernel's index type
+        # J's values of A_q and A_v, in place (the compiled LU reads these arrays)
+        self._aq_vals, self._av_vals = np.zeros(Aq.nnz), np.zeros(Av.nnz)
         # reduced matrix S = I - a A_v - a^2 A_q on the union pattern, CSC for SuperLU
         aq, av = Aq.tocoo(), Av.tocoo()
         diag = np.arange(m)
@@ -100,6 +102,11 @@ class SecondOrderLU:
             self._build_block_fill(S)
             slot = self._slot           # S's stored entries -> Bv: compose with S's maps
             self._bslots = ((slot[self._s_diag], slot[self._s_av]), slot[self._s_aq])
+            self._rlu = kernels.net.ReducedLU(
+                self.n, self.q, self.v, *self._bslots[0], self._av_vals, self._bslots[1],
+                self._aq_vals, *self._aq_csr, self._Aq.data, self._perm, *self._bfill, self._Bv,
+                self._Dinv, self._W, self._x, self.PIVOT_TOL)
+            self._native = None
 
     def _build_block_fill(self, S: sps.csc_matrix) -> None:
         """Order of the 3 x 3 blocks (unknowns 3b, 3b+1, 3b+2; SuperLU's minimum degree on
@@ -140,15 +147,16 @@ class SecondOrderLU:
         # otherwise (beyond finite-difference round-off) does not belong to this layout
         if self._kin_pos.size and np.abs(d[self._kin_pos] - self._kin_expected).max() > self.KIN_TOL:
             raise NotStructured("position rows are not dq/dt = v")
-        self._aq_vals, self._av_vals = d[self._aq_pos], d[self._av_pos]
+        np.take(d, self._aq_pos, out=self._aq_vals)
+        np.take(d, self._av_pos, out=self._av_vals)
         self._Aq.data[:] = self._aq_vals
+        if self._block:
+            self._rlu.kin_bad = False
 
     def factor(self, a: float) -> "SecondOrderLU":
         self._a = a
         if self._block:
-            kernels.net.reduced_blocks(self._Bv.reshape(-1), *self._bslots[0], self._av_vals,
-                                       self._bslots[1], self._aq_vals, a)
-            if kernels.net.block_lu(*self._bfill, self._Bv, self._Dinv, self._W, self.PIVOT_TOL) < 0:
+            if self._rlu.factor(a) == 0:
                 self._lu = None
                 return self
             self.pivot_fallbacks += 1       # nearly singular diagonal block: SuperLU
@@ -162,27 +170,36 @@ class SecondOrderLU:
         self._lu = splu(S, permc_spec="MMD_AT_PLUS_A")
         return self
 
-    def native_factor(self, J, data: tuple) -> None:
-        """None: its ``set_jacobian`` and ``factor`` take J's values through numpy slices, and
-        its SuperLU fallback per factorization is Python's (a compiled step loop calls them)."""
-        return None
+    def native_factor(self, J, data: tuple) -> tuple | None:
+        """For a compiled step loop (``model.jacobian_chain.NativeJacobian``): (the take of
+        A_q and A_v from each of ``data``'s value arrays of J's pattern, as bound kernels;
+        ``factor`` and ``solve`` of the compiled block LU at C level), valid while the maps are
+        J's pattern's; None without the block LU or before ``set_jacobian`` took that pattern.
+        A nearly singular block (SuperLU's case) or J's kinematic rows not dq/dt = v make the
+        C ``factor`` fail: the loop then calls ``factor`` through ``_factor``."""
+        if not self._block or not self._pattern.same(J):
+            return None
+        got = self._native
+        if got is None or got[0] is not data:
+            takes = tuple(kernels.net.ReducedTake(self._rlu, d, self._kin_pos, self._kin_expected,
+                                                  self.KIN_TOL, self._aq_pos, self._av_pos,
+                                                  self._aq_vals, self._av_vals, self._Aq.data)
+                          for d in data)
+            got = self._native = (data, (takes, self._rlu.native_factor(), self._rlu.native()))
+        return got[1]
 
     def native_solve(self) -> tuple | None:
         """``solve`` at C level for a compiled step loop (``model/compiled/native.pxi``) when the
         last factorization is the compiled block LU, valid until the next ``factor``; None when
         it is SuperLU's (the loop then calls ``solve``)."""
-        if not (self._lu is None and self._block):
+        if not (self._block and self._rlu.ok):
             return None
-        return kernels.net.ReducedSolve(self.n, self.q, self.v, *self._aq_csr, self._Aq.data, self._a,
-                                        self._perm, *self._bfill, self._Bv, self._Dinv,
-                                        self._x).native()
+        return self._rlu.native()
 
     def solve(self, rhs: np.ndarray) -> np.ndarray:
-        if self._lu is None and self._block:      # compiled block LU: one fused kernel
+        if self._block and self._rlu.ok:          # compiled block LU: one fused kernel
             out = np.empty(self.n)
-            kernels.net.reduced_solve(np.ascontiguousarray(rhs, dtype=float), out, self.q, self.v,
-                                      *self._aq_csr, self._Aq.data, self._a, self._perm,
-                                      *self._bfill, self._Bv, self._Dinv, self._x)
+            self._rlu.solve(np.ascontiguousarray(rhs, dtype=float), out)
             return out
         rq, rv = rhs[self._qs], rhs[self._vs]
         r = rv + self._a * (self._Aq @ rq)
