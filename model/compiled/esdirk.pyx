@@ -76,7 +76,8 @@ cdef class StageLoop:
     cdef Py_ssize_t jlen
     cdef object j_keep, j_mat0, j_mat1, j_tree, j_solve
     cdef double gamma
-    cdef bint j_wanted              # ask for it again after a Jacobian through Python
+    cdef bint j_wanted              # ask the solver for it (inside ``advance``)
+    cdef bint j_stale               # ask again before the next Jacobian or factorization
     cdef double[::1] Jf             # the f a Jacobian needs first, where the buffers lack it
     #: f evaluations made through the C-level f (the caller adds them to ``nfev``)
     cdef public long nfev
@@ -98,7 +99,7 @@ cdef class StageLoop:
         self.f_fn, self.f_obj, self.f_keep = NULL, NULL, None
         self.s_fn, self.s_obj, self.s_keep = NULL, NULL, None
         self.nfev = 0
-        self.jh_fn, self.j_keep, self.j_wanted, self.Jf = NULL, None, False, np.empty(n)
+        self.jh_fn, self.j_keep, self.j_wanted, self.j_stale, self.Jf = NULL, None, False, False, np.empty(n)
 
     def set_native(self, f, solve) -> None:
         """Use C-level f and solve from now on: ``f`` a kernel's ``native()`` (capsule, object)
@@ -111,14 +112,28 @@ cdef class StageLoop:
             self.f_obj = <void*>self.f_keep
         self.set_solve(solve)
 
-    def set_jacobian(self, spec, bint wanted) -> None:
+    def want_jacobian(self, bint wanted) -> None:
+        """``wanted``: make the Jacobians and their factorizations at C level where the solver
+        has them (``native_jacobian()``, asked before the first one an ``advance`` needs and
+        again after each made through Python or a change of the discrete state); False: the
+        solver's Python methods."""
+        self.j_wanted, self.j_stale = wanted, wanted
+        self.set_jacobian(None)
+
+    cdef bint jnative(self, solver) except -1:
+        """Whether the next Jacobian or factorization is made at C level (asking the solver
+        first where the last answer is stale)."""
+        if self.j_stale:
+            self.j_stale = False
+            self.set_jacobian(solver.native_jacobian())
+        return self.jh_fn != NULL
+
+    def set_jacobian(self, spec) -> None:
         """Make the Jacobians and their factorizations at C level from now on: ``spec`` the
         solver's ``native_jacobian()`` (a tuple; it must be on the C-level f ``set_native``
-        gave) or None (the solver's Python methods); ``wanted``: ask the solver for it again
-        after each Jacobian or factorization made through Python (inside ``advance``)."""
+        gave) or None (the solver's Python methods)."""
         cdef Py_ssize_t k
         cdef const double[::1] d
-        self.j_wanted = wanted
         if spec is None or self.f_fn == NULL or spec[0] is not self.f_keep:
             self.jh_fn, self.j_keep = NULL, None
             return
@@ -137,10 +152,10 @@ cdef class StageLoop:
         self.j_keep, self.j_mat0, self.j_mat1, self.j_tree, self.j_solve = spec, mats[0], mats[1], tree, solve
         self.gamma = gamma
 
-    cdef again(self, solver):
-        """After a Jacobian or factorization through Python: the C-level ones, if now held."""
-        if self.j_wanted:
-            self.set_jacobian(solver.native_jacobian(), True)
+    cdef void again(self) noexcept:
+        """After a Jacobian or factorization through Python, or a new discrete state: ask for
+        the C-level ones before the next."""
+        self.j_stale = self.j_wanted
 
     cdef int spare(self, solver):
         """The value buffer the solver's J is not in."""
@@ -300,13 +315,13 @@ cdef class StageLoop:
                     if refreshes > 0 and first_nonfinite(&Y[0], n) < 0:
                         # J at the last iterate, this stage's Newton restarted there
                         refreshes -= 1
-                        if self.jh_fn != NULL:
+                        if self.jnative(solver):
                             ok = self.native_refresh(solver, ti, &Y[0], h)
                         else:
                             ok = solver.refresh_jacobian(ti, Yarr, h)
                             if ok and self.s_fn != NULL:    # the refactored solve's entry point
                                 self.set_solve(solver.native_solve())
-                            self.again(solver)
+                            self.again()
                         if not ok:
                             self.worst = 0
                             self.why = "Jacobian singular or not finite at an iterate"
@@ -417,20 +432,20 @@ cdef class StageLoop:
                 if h < h_min_rel * (fabs(t) if fabs(t) > 1.0 else 1.0):
                     return 1, h
                 if solver._need_jac:
-                    if self.jh_fn != NULL:
+                    if self.jnative(solver):
                         self.native_update(solver, t, &x[0])
                     else:
                         solver._update_jacobian()
-                        self.again(solver)
+                        self.again()
                     solver._h_jac = h
                 if solver.lu is None or not fabs(solver._h_lu - h) <= 1e-12 * h:
                     try:
-                        if self.jh_fn != NULL and (solver._J is self.j_mat0 or solver._J is self.j_mat1):
+                        if self.jnative(solver) and (solver._J is self.j_mat0 or solver._J is self.j_mat1):
                             self.native_factor(solver, h)
                         else:
                             solver._factor(h)
                             self.set_solve(solver.native_solve())
-                            self.again(solver)
+                            self.again()
                     except (RuntimeError, LinAlgError):     # I - h gamma J singular
                         solver.lu, solver._h_lu = None, NAN
                         solver.nrejected += 1
@@ -534,6 +549,6 @@ cdef class StageLoop:
                 solver._invalidate(changed_d)
                 if changed_d:           # the discrete state's f, solve and Jacobian
                     self.set_native(solver.native_f(), None if self.s_fn == NULL else solver.native_solve())
-                    self.again(solver)
+                    self.again()
                     updates = problem.after_step_needed()
         return 0, 0.0

@@ -303,7 +303,7 @@ class SDIRK(Solver):
 
     def native_jacobian(self) -> tuple | None:
         """The Jacobian with its factorization and solve at C level, for the compiled step loop
-        (``StageLoop.set_jacobian``): the problem's ``compiled_jacobian`` and the block tree's
+        (``StageLoop.want_jacobian``): the problem's ``compiled_jacobian`` and the block tree's
         ``native_factor``; None where either has none now (the loop then calls
         ``_update_jacobian``, ``refresh_jacobian`` and ``_factor``, and asks again after)."""
         if self.jac_kind != "analytic" or self._tree is None:
@@ -330,7 +330,7 @@ class SDIRK(Solver):
         loop = self._loop
         start, stop = rows.indices(self.n)[:2]
         loop.set_native(f, self.native_solve())
-        loop.set_jacobian(self.native_jacobian(), True)
+        loop.want_jacobian(True)
         self._t_limit = t_end
         try:
             code, h = loop.advance(self, self.problem, t_end, self.tableau.e, start, (stop - start) // 4)
@@ -339,7 +339,7 @@ class SDIRK(Solver):
             self.nfev += loop.nfev
             loop.nfev = 0
             loop.set_native(None, None)
-            loop.set_jacobian(None, False)
+            loop.want_jacobian(False)
         if code == 1:
             raise self.fail(h, self._worst, self._why)
         if code == 2:
