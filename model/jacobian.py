@@ -35,7 +35,7 @@ The groups bind their compiled kernels to those buffers and to block arrays they
 compiled call (:class:`model.jacobian_chain.StepChainPlan`): the point maps', the groups', the
 pair sums', the body rows' and the quaternion columns' kernels run in order from C
 (``model.compiled.assembly.StepChain``), then the CSR gather; sdirk's compiled steps take all of
-it, the gather included, without Python (:meth:`Jacobian.native`). It is made again when the discrete
+it, the gather included, without Python (:meth:`Jacobian.current_chain`). It is made again when the discrete
 state or the one-kernel f changes. A group whose blocks need its Python (a numpy
 product, a free surface's wet fractions) gives no steps (``jacobian_steps`` None), and so does
 a scene whose node masses change with the state: those assemble through the groups every time.
@@ -50,7 +50,7 @@ import scipy.sparse as sps
 from model import compiled
 from model.components.base import Evaluation
 from model.jacobian_blocks import MAX_PATTERNS, Blocks, JacobianContext, Pattern, csr_from_structure
-from model.jacobian_chain import NativeJacobian, StepChainPlan
+from model.jacobian_chain import StepChainPlan
 from model.line_kernel import kernel_evaluation
 from model.rigid import qrate_jacobian, xi_matrix
 
@@ -78,8 +78,6 @@ class Jacobian:
         self.chain: StepChainPlan | None = None
         #: Jacobians made by that one call / through the groups' Python (``__call__``)
         self.n_chained = self.n_assembled = 0
-        self._native: NativeJacobian | None = None
-        self._native_runs = 0           # Jacobians made by the NativeJacobians before it
 
     # ---------------------------------------------------------------- layout tables
     def _dof_table(self) -> np.ndarray:
@@ -315,24 +313,14 @@ class Jacobian:
                                                pat.work[pat.nsum:])
         return self._gather(pat, rs)
 
-    def native(self) -> NativeJacobian | None:
-        """The chain as a :class:`NativeJacobian` (made once per plan), or None where no chain
-        holds for the System's present kernel f and discrete state (the next ``__call__``
-        makes one, where the scene allows)."""
+    def current_chain(self) -> StepChainPlan | None:
+        """The chain if it holds for the System's present kernel f and discrete state, else None
+        (the next ``__call__`` makes one, where the scene allows): what a compiled step loop
+        binds its :class:`model.jacobian_chain.NativeJacobian` to."""
         sysm, ch = self.sys, self.chain
         if ch is None or ch.rhs is not sysm.compiled_rhs() or ch.key != sysm.discrete_key():
             return None
-        nat = self._native
-        if nat is None or nat.plan is not ch:
-            if nat is not None:
-                self._native_runs += nat.runs
-            nat = self._native = NativeJacobian(ch)
-        return nat
-
-    @property
-    def n_native(self) -> int:
-        """Jacobians a compiled step loop made through :meth:`native`'s steps."""
-        return self._native_runs + (self._native.runs if self._native is not None else 0)
+        return ch
 
     @staticmethod
     def _gather(pat: Pattern, rs: np.ndarray) -> sps.csr_matrix:

@@ -31,7 +31,8 @@ class NativeJacobian:
     while it holds it (``OdeProblem.jac``: a matrix handed over stays as it is). ``holds``: the
     kernel f's ``native_holds`` (the steps read its buffers: the loop makes the f there first
     where they do not hold the state, as :meth:`Jacobian.__call__` does). Valid while ``plan``
-    is the Jacobian's chain (:meth:`Jacobian.native`)."""
+    is the Jacobian's chain (``Jacobian.current_chain``). Each solver makes its own (the buffers
+are the solver's: two solvers on one System do not write each other's matrices)."""
 
     def __init__(self, plan: StepChainPlan) -> None:
         pat = plan.pattern

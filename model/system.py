@@ -323,10 +323,10 @@ class System(FluidEnvironment, OdeProblem):
         return self._colored(t, x)
 
     def compiled_jacobian(self) -> Any:
-        """The analytic Jacobian as C steps for a compiled step loop
-        (``model.jacobian_chain.NativeJacobian``), or None (no chain holds now, or no analytic or
-        compiled Jacobian)."""
-        return self.jacobian.native() if self._analytic and self.jacobian.compiled else None
+        """The analytic Jacobian as one compiled call on the kernel f's buffers
+        (``model.jacobian_chain.StepChainPlan``) for a compiled step loop, or None (no chain
+        holds now, or no analytic or compiled Jacobian)."""
+        return self.jacobian.current_chain() if self._analytic and self.jacobian.compiled else None
 
     def component_pairs(self) -> list[tuple[np.ndarray, np.ndarray]]:
         """Pairs of coupled components (nodes 0..N-1, bodies N..N+B-1, sliders after): the

@@ -105,7 +105,7 @@ def test_a_run_in_waves_takes_nearly_every_jacobian_from_the_chain() -> None:
     sim = _sim(_raw("cascapedia"), T=3.0)
     jac = sim.system.jacobian
     # the compiled step loop makes them through the chain at C level (tests/test_native_jacobian.py)
-    assert jac.n_chained + jac.n_native > 10 * jac.n_assembled > 0
+    assert jac.n_chained + sim.solver.nnative > 10 * jac.n_assembled > 0
 
 
 def test_the_chain_follows_the_blocks_slip() -> None:

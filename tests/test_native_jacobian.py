@@ -52,8 +52,9 @@ def test_the_native_jacobian_equals_the_systems_bit_for_bit():
     s = _solver()
     s.advance(0.5)
     sysm = s.problem
-    nat = sysm.compiled_jacobian()
-    assert nat is not None and nat.rhs is sysm.compiled_rhs()
+    assert s.native_jacobian() is not None
+    nat = s._native
+    assert nat.plan is sysm.compiled_jacobian() and nat.rhs is sysm.compiled_rhs()
     rng = np.random.default_rng(3)
     x = s.x + 1e-3 * rng.standard_normal(s.n) * (np.abs(s.x) + 1e-2)
     t = s.t + 0.05
@@ -66,7 +67,8 @@ def test_the_native_jacobian_equals_the_systems_bit_for_bit():
         assert np.array_equal(nat.matrices[k].indices, J.indices)
         assert np.array_equal(nat.matrices[k].indptr, J.indptr)
     assert nat.runs == before + 2
-    assert sysm.compiled_jacobian() is nat          # made once per chain
+    s.native_jacobian()
+    assert s._native is nat                         # made once per chain
 
 
 def test_the_bound_gather_and_scatter_equal_their_one_call_kernels():
@@ -119,11 +121,12 @@ def test_a_run_refreshes_its_jacobians_without_python():
         setattr(s, name, forbid(name))
     sysm.jac = forbid("jac")
     sysm.after_step = forbid("after_step")
-    njev, nlu, nrefresh, native = s.njev, s.nlu, s.nrefresh, jac.n_native
+    njev, nlu, nrefresh, native = s.njev, s.nlu, s.nrefresh, s.nnative
     s.advance(3.0)
     assert calls == []
     assert s.nrefresh > nrefresh and s.nlu > nlu
-    assert jac.n_native - native == s.njev - njev > 10      # each Jacobian counted once
+    assert s.nnative - native == s.njev - njev > 10      # each Jacobian counted once
+    assert jac.n_chained + jac.n_assembled > 0           # (the first ones, through Python)
 
 
 def test_a_singular_factorization_goes_to_python_and_takes_the_same_steps():
@@ -159,7 +162,7 @@ def test_a_singular_factorization_goes_to_python_and_takes_the_same_steps():
     assert len(fallbacks) > 0 and b.linear_solver == "velocity-tree"
     assert tuple(getattr(b, c) for c in COUNTERS) == tuple(getattr(a, c) for c in COUNTERS)
     assert np.array_equal(xa, xb) and np.array_equal(a.f, b.f)
-    assert b.problem.jacobian.n_native > 0
+    assert b.nnative > 0
 
 
 def _net_solver():
@@ -177,16 +180,17 @@ def test_the_net_refreshes_its_jacobians_without_python():
     calls = []
     for name in ("refresh_jacobian", "_update_jacobian", "_factor"):
         setattr(s, name, lambda *a, name=name: calls.append(name))
-    njev, nlu, native = s.njev, s.nlu, s.problem.jacobian.n_native
+    njev, nlu, native = s.njev, s.nlu, s.nnative
     s.advance(8.0)
     assert calls == [] and s.nlu > nlu
-    assert s.problem.jacobian.n_native - native == s.njev - njev > 3
+    assert s.nnative - native == s.njev - njev > 3
 
 
 def test_the_nets_take_equals_set_jacobian_and_refuses_other_kinematic_rows():
     s = _net_solver()
     s.advance(0.3)
-    lu, nat = s._tree, s.problem.compiled_jacobian()
+    s.native_jacobian()
+    lu, nat = s._tree, s._native
     takes, factor, solve = lu.native_factor(nat.matrices[0], nat.data)
     rng = np.random.default_rng(5)
     x = s.x + 1e-4 * rng.standard_normal(s.n)
@@ -215,3 +219,46 @@ def test_the_nets_take_equals_set_jacobian_and_refuses_other_kinematic_rows():
     nat.data[1][k] = 1.0
     takes[1].run()
     assert not lu._rlu.kin_bad and lu._rlu.factor(a) == 0
+
+
+def test_a_restored_state_without_a_factorization_takes_the_python_steps():
+    """A state saved while no factorization was held (``h_lu`` NaN: after a failed one, or
+    edited) and restored later in the run: the solver's J is then in neither value buffer, and
+    the tree last took one of them; the next Jacobian written there must be taken again."""
+    runs = {}
+    for loop in ("python", "compiled"):
+        s = _solver(loop)
+        s.advance(1.0)
+        state = s.get_state()
+        state["h_lu"], state["need_jac"] = np.nan, 1.0
+        s.advance(2.6)
+        s.set_state(state)
+        xs = []
+        for k in range(11, 31):
+            s.advance(0.1 * k)
+            xs.append(s.x.copy())
+        runs[loop] = (s, np.array(xs))
+    (a, xa), (b, xb) = runs["python"], runs["compiled"]
+    assert tuple(getattr(b, c) for c in COUNTERS) == tuple(getattr(a, c) for c in COUNTERS)
+    assert np.array_equal(xa, xb) and b.nnative > 0
+
+
+def test_two_solvers_on_one_system_keep_their_own_jacobians():
+    """Each solver's Jacobian buffers are its own: a second solver on the same System leaves
+    the first one's matrix as it was (``OdeProblem.jac``), and the first then goes on as a
+    solver alone would."""
+    a = _solver()
+    x0 = a.x.copy()
+    a.advance(1.0)
+    J = a._J.data.copy()
+    b = make_solver("sdirk", a.problem, 0.0, x0, **OPTS)
+    b.advance(0.3)
+    assert b.nnative > 0 and b._native is not a._native
+    assert np.array_equal(a._J.data, J)
+    alone = _solver()
+    alone.advance(1.0)
+    for T in (1.5, 2.0):
+        a.advance(T)
+        alone.advance(T)
+    assert np.array_equal(a.x, alone.x)
+    assert tuple(getattr(a, c) for c in COUNTERS) == tuple(getattr(alone, c) for c in COUNTERS)

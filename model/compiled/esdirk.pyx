@@ -161,17 +161,22 @@ cdef class StageLoop:
         """The value buffer the solver's J is not in."""
         return 1 if solver._J is self.j_mat0 else 0
 
-    cdef void jacobian_into(self, int k, double t, const double* x) noexcept:
+    cdef int jacobian_into(self, solver, int k, double t, const double* x) except -1:
         """J at (t [s], x) into buffer k: the kernel f there first unless its buffers hold it
-        (``Jacobian.__call__``'s order; that f is not counted, as there)."""
+        (``Jacobian.__call__``'s order; that f is not counted, as there). A linear solver that
+        took buffer k's old values no longer holds this buffer's (after a ``set_state`` the
+        solver's J is in neither buffer, and k may be the one the linear solver took last)."""
+        if solver._tree_J is (self.j_mat1 if k else self.j_mat0):
+            solver._tree_J = None
         if not self.jh_fn(self.f_obj, t, x):
             self.f_fn(self.f_obj, t, x, &self.Jf[0])
         self.ja_fn[k](self.ja_obj[k])
+        return 0
 
     cdef bint native_update(self, solver, double t, const double* x) except -1:
         """``solver._update_jacobian()`` at C level (J at the step start (t [s], x))."""
         cdef int k = self.spare(solver)
-        self.jacobian_into(k, t, x)
+        self.jacobian_into(solver, k, t, x)
         solver._J = self.j_mat1 if k else self.j_mat0
         solver.njev += 1
         solver._jac_current, solver._need_jac = True, False
@@ -200,6 +205,7 @@ cdef class StageLoop:
         # layout: the next candidate) and factors it, by SuperLU where the block is singular
         solver.nlu -= 1
         solver._tree_J = None
+        self.again()                # (``_factor`` may move to the next linear solver)
         solver._factor(h)
         self.set_solve(solver.native_solve())
         return True
@@ -208,7 +214,7 @@ cdef class StageLoop:
         """``solver.refresh_jacobian(t, Y, h)`` at C level: J at the iterate (t [s], Y) into the
         spare buffer, M factored again for h [s]; False if J is not finite or M singular."""
         cdef int k = self.spare(solver)
-        self.jacobian_into(k, t, Y)
+        self.jacobian_into(solver, k, t, Y)
         solver.njev += 1
         solver.nrefresh += 1
         solver._jac_current = False
@@ -396,7 +402,7 @@ cdef class StageLoop:
         cdef double growth = solver.newton_growth, jac_rate = solver.jac_rate
         cdef double jac_lo = 1 / solver.jac_h_ratio, jac_hi = solver.jac_h_ratio
         cdef double third = -1.0 / 3.0
-        cdef bint fixed = solver.fixed_step is not None, clipped, rejected, ok, fresh, changed
+        cdef bint fixed = solver.fixed_step is not None, clipped, rejected, ok, fresh, changed, in_c
         # the discrete update, while it can change anything (every block slipped: never again)
         cdef bint updates = problem.after_step_needed()
         cdef long refreshed
@@ -439,8 +445,9 @@ cdef class StageLoop:
                         self.again()
                     solver._h_jac = h
                 if solver.lu is None or not fabs(solver._h_lu - h) <= 1e-12 * h:
+                    in_c = self.jnative(solver) and (solver._J is self.j_mat0 or solver._J is self.j_mat1)
                     try:
-                        if self.jnative(solver) and (solver._J is self.j_mat0 or solver._J is self.j_mat1):
+                        if in_c:
                             self.native_factor(solver, h)
                         else:
                             solver._factor(h)

@@ -187,6 +187,16 @@ cdef in_range(const long[::1] idx, Py_ssize_t hi, str what):
             raise ValueError(f"{what} must lie in [0, {hi}), got {idx[t]} at {t}")
 
 
+cdef row_pointer(const long[::1] ptr, Py_ssize_t nnz, str what):
+    """ValueError naming ``what`` unless ``ptr`` is a row pointer over ``nnz`` entries."""
+    cdef Py_ssize_t t, R = ptr.shape[0] - 1
+    if R < 0 or ptr[0] != 0 or ptr[R] != nnz:
+        raise ValueError(f"{what} must run from 0 to {nnz}")
+    for t in range(R):
+        if ptr[t + 1] < ptr[t]:
+            raise ValueError(f"{what} decreases at row {t}")
+
+
 cdef class ReducedLU:
     """The compiled path of ``SecondOrderLU`` for one sparsity pattern, as one object: S = I -
     a A_v - a^2 A_q written into the block LU's values from the A_v and A_q values ``av``,
@@ -211,7 +221,7 @@ cdef class ReducedLU:
                  const long[::1] perm, const long[::1] Bp, const long[::1] Bi,
                  const long[::1] bdpos, double[:, :, ::1] Bv, double[:, :, ::1] Dinv,
                  double[:, :, ::1] W, double[::1] x, double pivot_tol):
-        cdef Py_ssize_t m = q.shape[0], nb = Bv.shape[0] * 9
+        cdef Py_ssize_t m = q.shape[0], nb = Bv.shape[0] * 9, t
         if q.shape[0] != v.shape[0] or 2 * m != n or x.shape[0] != m or 3 * bdpos.shape[0] != m \
                 or Ap.shape[0] != m + 1 or Ax.shape[0] != Ai.shape[0] or aq.shape[0] != aq_slot.shape[0] \
                 or av.shape[0] != av_slot.shape[0] or Dinv.shape[0] != bdpos.shape[0] \
@@ -221,6 +231,17 @@ cdef class ReducedLU:
         in_range(diag_slot, nb, "ReducedLU: slots")
         in_range(av_slot, nb, "ReducedLU: slots")
         in_range(aq_slot, nb, "ReducedLU: slots")
+        # everything the factor and the solve index with (they do not check)
+        in_range(q, n, "ReducedLU: q")
+        in_range(v, n, "ReducedLU: v")
+        in_range(perm, bdpos.shape[0], "ReducedLU: perm")
+        in_range(Bi, bdpos.shape[0], "ReducedLU: Bi")
+        in_range(Ai, m, "ReducedLU: Ai")
+        row_pointer(Ap, Ai.shape[0], "ReducedLU: Ap")
+        row_pointer(Bp, Bi.shape[0], "ReducedLU: Bp")
+        for t in range(bdpos.shape[0]):
+            if not Bp[t] <= bdpos[t] < Bp[t + 1]:
+                raise ValueError(f"ReducedLU: bdpos[{t}] = {bdpos[t]} outside block row {t}")
         self.n, self.q, self.v, self.diag_slot, self.av_slot, self.aq_slot = n, q, v, diag_slot, av_slot, aq_slot
         self.av, self.aq, self.Ap, self.Ai, self.Ax, self.perm = av, aq, Ap, Ai, Ax, perm
         self.Bp, self.Bi, self.bdpos, self.Bv, self.Dinv, self.W, self.x = Bp, Bi, bdpos, Bv, Dinv, W, x

@@ -36,8 +36,8 @@ class OdeProblem:
     ``compiled_rhs()``: f as one compiled kernel (``model.compiled.explicit.LineRhs``), up to date
     with the problem's inputs at each call, or None; the explicit solver's compiled loop calls it
     without Python where it is ``node_only`` (then ``project`` and ``after_step`` do nothing);
-    ``compiled_jacobian()``: ``jac`` as C steps on that kernel's buffers
-    (``model.jacobian_chain.NativeJacobian``) for sdirk's compiled steps, or None (then ``jac``).
+    ``compiled_jacobian()``: ``jac`` as one compiled call on that kernel's buffers
+    (``model.jacobian_chain.StepChainPlan``) for sdirk's compiled steps, or None (then ``jac``).
     """
 
     n: int = 0

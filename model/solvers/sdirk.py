@@ -77,6 +77,7 @@ from scipy.sparse.linalg import splu
 
 from model import compiled as kernels
 from model.errors import SceneError, StepFailure
+from model.jacobian_chain import NativeJacobian
 from model.solvers.base import EPS, Solver, as_csr, first_nonfinite, rms_norm
 from model.solvers.blocktree import BlockTreeLU, NotStructured
 from model.solvers.jacobian import ColoredJacobian
@@ -211,6 +212,8 @@ class SDIRK(Solver):
         self._setup_jacobian(problem)
         if not self._need_jac:
             self._h_jac = self.h_abs
+        self._native: NativeJacobian | None = None     # the compiled steps' Jacobian buffers
+        self._native_runs = 0
         self._loop = None if stage_loop == "python" else kernels.esdirk.StageLoop(
             self.n, self.tableau.A, self.tableau.c, self.atol, self.rtol, self.newton_tol,
             self.max_newton, self.predictor == "slope")
@@ -308,9 +311,14 @@ class SDIRK(Solver):
         ``_update_jacobian``, ``refresh_jacobian`` and ``_factor``, and asks again after)."""
         if self.jac_kind != "analytic" or self._tree is None:
             return None
-        nat = self.problem.compiled_jacobian()
-        if nat is None:
+        plan = self.problem.compiled_jacobian()
+        if plan is None:
             return None
+        nat = self._native
+        if nat is None or nat.plan is not plan:     # this solver's buffers for the new chain
+            if nat is not None:
+                self._native_runs += nat.runs
+            nat = self._native = NativeJacobian(plan)
         tree = self._tree.native_factor(nat.matrices[0], nat.data)
         if tree is None:
             return None
@@ -318,6 +326,11 @@ class SDIRK(Solver):
         return (nat.rhs, nat.holds, tuple(a.native() for a in nat.assemble),
                 tuple(sc.native() for sc in scatters), factor, solve, nat.data, nat.matrices,
                 self._tree, float(self.gamma))
+
+    @property
+    def nnative(self) -> int:
+        """Jacobians the compiled steps made at C level (``native_jacobian``; diagnostic)."""
+        return self._native_runs + (self._native.runs if self._native is not None else 0)
 
     def advance(self, t_end: float) -> None:
         """As ``Solver.advance``; with ``step_loop`` "compiled", every step in one call."""
@@ -548,6 +561,7 @@ class SDIRK(Solver):
                                  np.array(s["jac_indices"]), np.array(s["jac_indptr"])),
                                 shape=(self.n, self.n)) if s["has_jac"] else None
         self.lu, self._h_lu = None, np.nan
+        self._tree_J = None         # the linear solver holds another J's values
         if np.isfinite(s["h_lu"]) and self._J is not None:
             # SuperLU is deterministic: refactoring the same matrix gives the same LU
             self._factor(float(s["h_lu"]))
