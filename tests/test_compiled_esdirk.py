@@ -244,3 +244,23 @@ def test_round_trip_is_bitwise_with_the_compiled_loop():
     b.set_state(state)
     b.advance(0.8)
     assert np.array_equal(a.x, b.x) and counters(a) == counters(b)
+
+
+def test_the_loops_nonfinite_search_equals_numpys():
+    """The step loops' search for NaN / inf (an integer test of the exponent bits) against
+    ``model.solvers.base.first_nonfinite`` (numpy's isfinite): every special value, at every
+    position, among finite extremes (the largest double, subnormals, -0)."""
+    from model.solvers.base import first_nonfinite
+    rng = np.random.default_rng(11)
+    extremes = [np.finfo(float).max, -np.finfo(float).max, 5e-324, -5e-324, -0.0, 0.0, 1.0]
+    for n in (0, 1, 2, 3, 7, 64, 1001):
+        with np.errstate(over="ignore"):        # (max * 1e300: inf, replaced below)
+            v = rng.choice(extremes, n) * rng.choice([1.0, 1e-300, 1e300], n) if n else np.zeros(0)
+        v[~np.isfinite(v)] = 1.0
+        assert compiled.esdirk.nonfinite_at(v) == first_nonfinite(v) == -1
+        for bad in (np.nan, np.inf, -np.inf, -np.nan):
+            for j in {0, n // 2, n - 1} if n else ():
+                w = v.copy()
+                w[j] = bad
+                w[min(n - 1, j + 1)] = bad if j + 1 < n else w[min(n - 1, j + 1)]
+                assert compiled.esdirk.nonfinite_at(w) == first_nonfinite(w) == j

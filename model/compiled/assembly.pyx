@@ -365,13 +365,16 @@ cdef class RowGather(BoundKernel):
         self.values, self.row_scale, self.indptr, self.src, self.out = values, row_scale, indptr, src, out
 
     cdef void run_c(self) noexcept:
+        # local pointers: the loop reads no attribute of self (which the stores could alias)
         cdef Py_ssize_t n = self.row_scale.shape[0], i, e
         cdef const double* v = &self.values[0]
         cdef const int* src = &self.src[0] if self.src.shape[0] else NULL
         cdef double* out = &self.out[0] if self.out.shape[0] else NULL
+        cdef const double* scale = &self.row_scale[0] if n else NULL
+        cdef const int* ptr = &self.indptr[0]
         cdef double s
         with nogil:
             for i in range(n):
-                s = self.row_scale[i]
-                for e in range(self.indptr[i], self.indptr[i + 1]):
+                s = scale[i]
+                for e in range(ptr[i], ptr[i + 1]):
                     out[e] = s * v[src[e]]

@@ -267,12 +267,16 @@ cdef class Scatter(BoundKernel):
         self.target, self.data, self.buf = target, data, buf
 
     cdef void run_c(self) noexcept:
+        # local pointers: the loop reads no attribute of self (which the stores could alias)
         cdef Py_ssize_t k, K = self.target.shape[0], m = self.buf.shape[0]
+        cdef double* buf = &self.buf[0] if m else NULL
+        cdef const int* target = &self.target[0] if K else NULL
+        cdef const double* data = &self.data[0] if K else NULL
         with nogil:
             for k in range(m):
-                self.buf[k] = 0.0
+                buf[k] = 0.0
             for k in range(K):
-                self.buf[self.target[k]] += self.data[k]
+                buf[target[k]] += data[k]
 
 
 cdef int block_tree_factor(void* obj, double a, long* bad) noexcept:

@@ -559,3 +559,8 @@ cdef class StageLoop:
                     self.again()
                     updates = problem.after_step_needed()
         return 0, 0.0
+
+
+def nonfinite_at(const double[::1] v) -> int:
+    """``first_nonfinite`` of the step loops on an array (tests hold it to numpy's)."""
+    return first_nonfinite(&v[0], v.shape[0]) if v.shape[0] else -1

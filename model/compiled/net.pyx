@@ -327,17 +327,21 @@ cdef class ReducedTake(BoundKernel):
         self.kin_pos, self.aq_pos, self.av_pos, self.aq, self.av, self.Ax = kin_pos, aq_pos, av_pos, aq, av, Ax
 
     cdef void run_c(self) noexcept:
+        # local views: the loops read no attribute of self (which the stores could alias)
         cdef Py_ssize_t i
-        cdef double d
+        cdef double d, tol = self.tol
         cdef bint bad = False
+        cdef const double[::1] data = self.data, expected = self.expected
+        cdef const long[::1] kin_pos = self.kin_pos, aq_pos = self.aq_pos, av_pos = self.av_pos
+        cdef double[::1] aq = self.aq, av = self.av, Ax = self.Ax
         with nogil:
-            for i in range(self.kin_pos.shape[0]):      # (a NaN passes, as set_jacobian's test)
-                if fabs(self.data[self.kin_pos[i]] - self.expected[i]) > self.tol:
+            for i in range(kin_pos.shape[0]):      # (a NaN passes, as set_jacobian's test)
+                if fabs(data[kin_pos[i]] - expected[i]) > tol:
                     bad = True
-            for i in range(self.aq_pos.shape[0]):
-                d = self.data[self.aq_pos[i]]
-                self.aq[i] = d
-                self.Ax[i] = d
-            for i in range(self.av_pos.shape[0]):
-                self.av[i] = self.data[self.av_pos[i]]
+            for i in range(aq_pos.shape[0]):
+                d = data[aq_pos[i]]
+                aq[i] = d
+                Ax[i] = d
+            for i in range(av_pos.shape[0]):
+                av[i] = data[av_pos[i]]
         self.lu.kin_bad = bad

@@ -2,6 +2,8 @@
 # explicit.pyx: rk45's steps), as model.solvers.base computes them: one source for both.
 
 from libc.math cimport sqrt, fabs, isfinite, isnan
+from libc.stdint cimport uint64_t
+from libc.string cimport memcpy
 from scipy.linalg.cython_blas cimport ddot
 
 
@@ -11,9 +13,25 @@ cdef inline double rms(const double* w, int n) noexcept nogil:
     return sqrt(ddot(&n, <double*>w, &inc, <double*>w, &inc)) / sqrt(<double>n)
 
 
+cdef inline bint all_finite(const double* v, Py_ssize_t n) noexcept nogil:
+    """No NaN or inf among v's n entries. Those are the doubles whose exponent bits are all
+    ones; adding one to the exponent field carries into the sign bit for them only, so one OR
+    over the n sums tells: integer operations, which the compiler vectorizes (isfinite's float
+    compares, one branch per entry, were 7 instructions an entry)."""
+    cdef uint64_t acc = 0, b
+    cdef uint64_t exponent = (<uint64_t>0x7FF) << 52, one = (<uint64_t>1) << 52
+    cdef Py_ssize_t j
+    for j in range(n):
+        memcpy(&b, &v[j], sizeof(double))
+        acc |= (b & exponent) + one
+    return (acc >> 63) == 0
+
+
 cdef inline Py_ssize_t first_nonfinite(const double* v, Py_ssize_t n) noexcept nogil:
     """model.solvers.base.first_nonfinite: the first NaN/inf entry of v (n), -1 if none."""
     cdef Py_ssize_t j
+    if all_finite(v, n):
+        return -1
     for j in range(n):
         if not isfinite(v[j]):
             return j
