@@ -262,3 +262,24 @@ def test_two_solvers_on_one_system_keep_their_own_jacobians():
         alone.advance(T)
     assert np.array_equal(a.x, alone.x)
     assert tuple(getattr(a, c) for c in COUNTERS) == tuple(getattr(alone, c) for c in COUNTERS)
+
+
+def test_the_block_tree_takes_the_same_steps_at_c_level():
+    """The whole-state block tree (``linear_solver = "block-tree"``) through its own scatter and
+    factor capsules: the Python step loop's steps, bit for bit."""
+    runs = {}
+    for loop in ("python", "compiled"):
+        raw = tomllib.loads(load_scene("cascapedia").source)
+        raw["wave"] = dict(WAVES)
+        system = make_system(scene_from_dict(raw))
+        x0, _ = static_equilibrium(system, 0.0, system.initial_state())
+        s = make_solver("sdirk", system, 0.0, x0, step_loop=loop, linear_solver="block-tree", **OPTS)
+        xs = []
+        for k in range(1, 16):
+            s.advance(0.1 * k)
+            xs.append(s.x.copy())
+        runs[loop] = (s, np.array(xs))
+    (a, xa), (b, xb) = runs["python"], runs["compiled"]
+    assert b.linear_solver == "block-tree" and b.nnative > 0
+    assert tuple(getattr(b, c) for c in COUNTERS) == tuple(getattr(a, c) for c in COUNTERS)
+    assert np.array_equal(xa, xb)

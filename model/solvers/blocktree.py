@@ -6,6 +6,8 @@ the problem describes its Jacobian with a ``linear_layout``; anything outside th
 """
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import scipy.sparse as sps
 from scipy.linalg.lapack import dgbtrf, dgbtrs
@@ -17,6 +19,24 @@ from model.solvers.base import SparsityMemo
 
 class NotStructured(Exception):
     """The matrix has an entry outside the block-tree layout (fall back to SuperLU)."""
+
+
+class NativeFactor:
+    """A compiled tree's ``native_factor`` result, made once per (kernel, value arrays): the
+    bound scatter of each value array into the kernel's buffer (its ``target`` map), the
+    kernel's C-level factor and solve."""
+
+    def __init__(self) -> None:
+        self._key: tuple | None = None
+        self._got: tuple | None = None
+
+    def get(self, kernel: Any, target: np.ndarray, buf: np.ndarray, data: tuple) -> tuple:
+        key = self._key
+        if key is None or key[0] is not kernel or key[1] is not data:
+            self._got = (tuple(kernels.blocktree.Scatter(target, d, buf) for d in data),
+                         kernel.native_factor(), kernel.native())
+            self._key = (kernel, data)
+        return self._got
 
 
 class BlockTreeLU:
@@ -83,7 +103,7 @@ class BlockTreeLU:
         self._pattern = SparsityMemo()     # of the last J
         self.kernel = None         # compiled kernel of the current map (compiled only)
         self._buf = np.zeros(0)
-        self._native: tuple | None = None   # (kernel, data, native_factor's result)
+        self._native = NativeFactor()
 
     # ---- J -> blocks (once per Jacobian) -------------------------------------------------
     def set_jacobian(self, J) -> None:
@@ -215,12 +235,7 @@ class BlockTreeLU:
         None on the numpy path or before the tree has taken that pattern (``set_jacobian``)."""
         if not self.compiled or self.kernel is None or not self._pattern.same(J):
             return None
-        got = self._native
-        if got is None or got[0] is not self.kernel or got[1] is not data:
-            got = self._native = (self.kernel, data, (
-                tuple(kernels.blocktree.Scatter(self._map[0], d, self._buf) for d in data),
-                self.kernel.native_factor(), self.kernel.native()))
-        return got[2]
+        return self._native.get(self.kernel, self._map[0], self._buf, data)
 
     def native_solve(self) -> tuple | None:
         """``solve`` at C level for a compiled step loop (``model/compiled/native.pxi``), valid

@@ -26,7 +26,7 @@ import scipy.sparse as sps
 from model import compiled as kernels
 from model.jacobian_blocks import index32
 from model.solvers.base import SparsityMemo
-from model.solvers.blocktree import BlockTreeLU, NotStructured
+from model.solvers.blocktree import BlockTreeLU, NativeFactor, NotStructured
 
 
 class VelocityTreeLU:
@@ -84,7 +84,7 @@ class VelocityTreeLU:
         self._dst_slots()
         self._pattern = SparsityMemo()      # of the last J
         self._kernel = None
-        self._native: tuple | None = None   # (kernel, data, native_factor's result)
+        self._native = NativeFactor()
 
     # ---- structure (once per layout) --------------------------------------------------------
     def _pair_classes(self) -> list[dict]:
@@ -266,12 +266,7 @@ class VelocityTreeLU:
         None on the numpy path or before the tree has taken that pattern (``set_jacobian``)."""
         if not self.compiled or self._kernel is None or not self._pattern.same(J):
             return None
-        got = self._native
-        if got is None or got[0] is not self._kernel or got[1] is not data:
-            got = self._native = (self._kernel, data, (
-                tuple(kernels.blocktree.Scatter(self._target, d, self._jbuf) for d in data),
-                self._kernel.native_factor(), self._kernel.native()))
-        return got[2]
+        return self._native.get(self._kernel, self._target, self._jbuf, data)
 
     def native_solve(self) -> tuple | None:
         """``solve`` at C level for a compiled step loop (``model/compiled/native.pxi``), valid
