@@ -48,6 +48,23 @@ def _solver(step_loop: str = "compiled"):
     return make_solver("sdirk", system, 0.0, x0, step_loop=step_loop, **OPTS)
 
 
+def _states(s, times) -> np.ndarray:
+    """The states after advancing ``s`` to each of ``times`` [s]."""
+    xs = []
+    for T in times:
+        s.advance(T)
+        xs.append(s.x.copy())
+    return np.array(xs)
+
+
+def _assert_same_steps(runs: dict) -> None:
+    """The compiled steps' run equals the Python steps' run: counters and states, bit for bit."""
+    (a, xa), (b, xb) = runs["python"], runs["compiled"]
+    assert tuple(getattr(b, c) for c in COUNTERS) == tuple(getattr(a, c) for c in COUNTERS)
+    assert np.array_equal(xa, xb) and np.array_equal(a.f, b.f)
+    assert b.nnative > 0
+
+
 def test_the_native_jacobian_equals_the_systems_bit_for_bit():
     s = _solver()
     s.advance(0.5)
@@ -153,16 +170,9 @@ def test_a_singular_factorization_goes_to_python_and_takes_the_same_steps():
                 fallbacks.append(h)
                 f(h)
             s._factor = counted
-        xs = []
-        for k in range(1, 16):
-            s.advance(0.1 * k)
-            xs.append(s.x.copy())
-        runs[loop] = (s, np.array(xs))
-    (a, xa), (b, xb) = runs["python"], runs["compiled"]
-    assert len(fallbacks) > 0 and b.linear_solver == "velocity-tree"
-    assert tuple(getattr(b, c) for c in COUNTERS) == tuple(getattr(a, c) for c in COUNTERS)
-    assert np.array_equal(xa, xb) and np.array_equal(a.f, b.f)
-    assert b.nnative > 0
+        runs[loop] = (s, _states(s, 0.1 * np.arange(1, 16)))
+    assert len(fallbacks) > 0 and runs["compiled"][0].linear_solver == "velocity-tree"
+    _assert_same_steps(runs)
 
 
 def _net_solver():
@@ -233,14 +243,8 @@ def test_a_restored_state_without_a_factorization_takes_the_python_steps():
         state["h_lu"], state["need_jac"] = np.nan, 1.0
         s.advance(2.6)
         s.set_state(state)
-        xs = []
-        for k in range(11, 31):
-            s.advance(0.1 * k)
-            xs.append(s.x.copy())
-        runs[loop] = (s, np.array(xs))
-    (a, xa), (b, xb) = runs["python"], runs["compiled"]
-    assert tuple(getattr(b, c) for c in COUNTERS) == tuple(getattr(a, c) for c in COUNTERS)
-    assert np.array_equal(xa, xb) and b.nnative > 0
+        runs[loop] = (s, _states(s, 0.1 * np.arange(11, 31)))
+    _assert_same_steps(runs)
 
 
 def test_two_solvers_on_one_system_keep_their_own_jacobians():
@@ -274,12 +278,6 @@ def test_the_block_tree_takes_the_same_steps_at_c_level():
         system = make_system(scene_from_dict(raw))
         x0, _ = static_equilibrium(system, 0.0, system.initial_state())
         s = make_solver("sdirk", system, 0.0, x0, step_loop=loop, linear_solver="block-tree", **OPTS)
-        xs = []
-        for k in range(1, 16):
-            s.advance(0.1 * k)
-            xs.append(s.x.copy())
-        runs[loop] = (s, np.array(xs))
-    (a, xa), (b, xb) = runs["python"], runs["compiled"]
-    assert b.linear_solver == "block-tree" and b.nnative > 0
-    assert tuple(getattr(b, c) for c in COUNTERS) == tuple(getattr(a, c) for c in COUNTERS)
-    assert np.array_equal(xa, xb)
+        runs[loop] = (s, _states(s, 0.1 * np.arange(1, 16)))
+    assert runs["compiled"][0].linear_solver == "block-tree"
+    _assert_same_steps(runs)
