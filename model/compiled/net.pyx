@@ -65,23 +65,12 @@ cdef inline bint _inverse(double* inv, const double* a, double tol) noexcept nog
     return True
 
 
-def block_lu(const long[::1] Bp, const long[::1] Bi, const long[::1] bdpos, double[:, :, ::1] Bv,
-             double[:, :, ::1] Dinv, double[:, :, ::1] W, double pivot_tol):
-    """Block LU in place of the matrix whose blocks sit in ``Bv`` (zeros at the fill). Returns
-    -1, or the block row whose diagonal block is nearly singular (``_inverse``'s test with
-    ``pivot_tol``; the caller then refactors with pivoting)."""
-    cdef long bad = -1
-    if Bv.shape[0] == 0:
-        return -1
-    with nogil:
-        bad = block_lu_c(Bp, Bi, bdpos, Bv, Dinv, W, pivot_tol)
-    return bad
-
-
 cdef long block_lu_c(const long[::1] Bp, const long[::1] Bi, const long[::1] bdpos,
                      double[:, :, ::1] Bv, double[:, :, ::1] Dinv, double[:, :, ::1] W,
                      double pivot_tol) noexcept nogil:
-    """The body of ``block_lu`` (Bv not empty)."""
+    """Block LU in place of the matrix whose blocks sit in ``Bv`` (not empty; zeros at the fill):
+    -1, or the block row whose diagonal block is nearly singular (``_inverse``'s test with
+    ``pivot_tol``; the caller then refactors with pivoting)."""
     cdef long mb = bdpos.shape[0], i, t, s, k, e
     cdef double L[9]
     cdef double* w
@@ -154,19 +143,12 @@ cdef inline void reduced_solve_c(const double* rhs, double* out, const long[::1]
             out[q[i]] = rhs[q[i]] + a * x[3 * p + j]
 
 
-def reduced_blocks(double[::1] Bv, const long[::1] diag_slot, const long[::1] av_slot,
-                   const double[::1] av, const long[::1] aq_slot, const double[::1] aq, double a):
-    """The reduced matrix S = I - a A_v - a^2 A_q written straight into the block LU's values
-    ``Bv`` (flattened, zeros at the fill): the slot of each diagonal entry, of each stored A_v
-    and A_q value (each slot once per array)."""
-    with nogil:
-        reduced_blocks_c(Bv, diag_slot, av_slot, av, aq_slot, aq, a)
-
-
 cdef void reduced_blocks_c(double[::1] Bv, const long[::1] diag_slot, const long[::1] av_slot,
                            const double[::1] av, const long[::1] aq_slot, const double[::1] aq,
                            double a) noexcept nogil:
-    """The body of ``reduced_blocks``."""
+    """The reduced matrix S = I - a A_v - a^2 A_q written straight into the block LU's values
+    ``Bv`` (flattened, zeros at the fill): the slot of each diagonal entry, of each stored A_v
+    and A_q value (each slot once per array)."""
     cdef long t
     cdef double a2 = a * a
     for t in range(Bv.shape[0]):
