@@ -182,7 +182,7 @@ cdef row_pointer(const long[::1] ptr, Py_ssize_t nnz, str what):
 cdef class ReducedLU:
     """The compiled path of ``SecondOrderLU`` for one sparsity pattern, as one object: S = I -
     a A_v - a^2 A_q written into the block LU's values from the A_v and A_q values ``av``,
-    ``aq`` (``reduced_blocks``, slots ``diag_slot``, ``av_slot``, ``aq_slot``), ``block_lu``
+    ``aq`` (``reduced_blocks_c``, slots ``diag_slot``, ``av_slot``, ``aq_slot``), ``block_lu_c``
     in place, and the solve with ``a`` and the factors (``reduced_solve_c``; A_q's CSR values
     ``Ax``). ``ok``: the last factorization succeeded (the solve holds it). A compiled step
     loop calls ``factor`` and ``solve`` at C level (``native_factor``, ``native``), the values
@@ -232,7 +232,7 @@ cdef class ReducedLU:
 
     def factor(self, double a) -> int:
         """Factor ``I - a J`` (a [s]) from ``av``, ``aq``: 0, 1 for a nearly singular diagonal
-        block (``block_lu``'s test; the caller refactors by SuperLU), 2 when the values came
+        block (``block_lu_c``'s test; the caller refactors by SuperLU), 2 when the values came
         from a J whose kinematic rows are not dq/dt = v."""
         cdef long bad = 0
         return self.factor_c(a, &bad)
